@@ -1,0 +1,393 @@
+"""Safe parsing of user expressions into sympy.
+
+System files (TOML) give Hamiltonians, Casimirs, metric entries, ... as
+strings.  :func:`parse_expression` turns such a string into a sympy
+expression **without executing anything**: the text is parsed by
+``ast.parse(text, mode="eval")`` and the syntax tree is walked with an
+explicit whitelist.  Python's evaluator, ``exec``, sympy's string
+conversion functions and ``parse_expr`` are never used, so a string such as
+``__import__('os').system('rm -rf ~')`` is only ever data.
+
+Grammar
+-------
+::
+
+    expr     := expr ("+" | "-") expr
+              | expr ("*" | "/") expr
+              | expr "**" expr
+              | ("+" | "-") expr
+              | "(" expr ")"
+              | FUNCTION "(" expr ")"
+              | NAME
+              | NUMBER
+    FUNCTION := sqrt | exp | log | sin | cos | tan | sinh | cosh | tanh
+              | asin | acos | atan | abs
+    NAME     := a key of ``names`` | pi | E
+    NUMBER   := decimal int or float literal (Python syntax, e.g. 3, 0.25, 1e-3)
+
+Operator precedence is Python's (``-x**2`` is ``-(x**2)``, ``**`` is right
+associative).  ``^`` is *not* a power: it is rejected with a hint to use
+``**``.  Each function takes exactly one positional argument (``log`` is
+the natural logarithm; no base argument).  ``abs`` maps to ``sympy.Abs``,
+``pi`` and ``E`` to ``sympy.pi`` and ``sympy.E``; a declared name shadows
+these two constants.
+
+Everything else is rejected with an :class:`ExpressionError`: attribute
+access, subscripts, calls of other names or of non-names, keyword or
+starred arguments, lambda, comprehensions, containers, strings and
+f-strings, bytes, booleans, None, complex literals, comparisons, ``and``/
+``or``/``not``, ``//``, ``%``, ``@``, bitwise operators, conditional
+expressions, ``:=``, ``await``, ``yield``.
+
+Exactness
+---------
+Numbers are exact.  An integer literal becomes ``sympy.Integer``; a float
+literal becomes ``sympy.Rational`` of its *source text*, so ``0.1`` is
+exactly ``1/10`` (not the binary double nearest to 0.1) and ``1e-3`` is
+``1/1000``.  No ``sympy.Float`` is ever created.
+
+Resource limits
+---------------
+Parsing is cheap and bounded: at most :data:`MAX_LENGTH` characters,
+:data:`MAX_NODES` expression nodes and a nesting depth of
+:data:`MAX_DEPTH` (chains of ``+ -`` and of ``* /`` count as one level, so
+long sums are fine).  A literal has at most :data:`MAX_DIGITS` digits and a
+float literal a decimal exponent of at most :data:`MAX_DIGITS` in size.  A
+numeric exponent must satisfy ``|k| <= MAX_EXPONENT``, and a power of a
+number is refused *before* sympy computes it when its result would exceed
+:data:`MAX_NUMBER_BITS` bits; so is any numeric intermediate larger than
+that.  ``9**9**9**9`` is therefore refused at once.  Results containing
+``zoo``, ``nan`` or infinities (``1/0``, ``log(0)``) are refused too.
+
+Examples
+--------
+>>> import sympy
+>>> L1, I1 = sympy.symbols("L1 I1")
+>>> parse_expression("L1**2/(2*I1) + 0.1*sin(L1)", {"L1": L1, "I1": I1})
+sin(L1)/10 + L1**2/(2*I1)
+"""
+
+from __future__ import annotations
+
+import ast
+import keyword
+import re
+from collections.abc import Mapping
+
+import sympy
+
+__all__ = [
+    "CONSTANTS",
+    "FUNCTIONS",
+    "MAX_DEPTH",
+    "MAX_DIGITS",
+    "MAX_EXPONENT",
+    "MAX_LENGTH",
+    "MAX_NODES",
+    "MAX_NUMBER_BITS",
+    "ExpressionError",
+    "parse_expression",
+]
+
+MAX_LENGTH = 10_000
+MAX_NODES = 5_000
+MAX_DEPTH = 100
+MAX_DIGITS = 100
+MAX_EXPONENT = 1_000
+MAX_NUMBER_BITS = 10_000  # about 3000 decimal digits (printable: Python limits str(int) to 4300)
+
+FUNCTIONS = {
+    "sqrt": sympy.sqrt,
+    "exp": sympy.exp,
+    "log": sympy.log,
+    "sin": sympy.sin,
+    "cos": sympy.cos,
+    "tan": sympy.tan,
+    "sinh": sympy.sinh,
+    "cosh": sympy.cosh,
+    "tanh": sympy.tanh,
+    "asin": sympy.asin,
+    "acos": sympy.acos,
+    "atan": sympy.atan,
+    "abs": sympy.Abs,
+}
+CONSTANTS = {"pi": sympy.pi, "E": sympy.E}
+
+_OPERATORS = {
+    ast.FloorDiv: "//", ast.Mod: "%", ast.MatMult: "@", ast.LShift: "<<",
+    ast.RShift: ">>", ast.BitOr: "|", ast.BitXor: "^", ast.BitAnd: "&",
+    ast.Not: "not", ast.Invert: "~",
+}
+_FORBIDDEN = {
+    ast.Attribute: "attribute access",
+    ast.Subscript: "subscripts (indexing)",
+    ast.Lambda: "lambda",
+    ast.ListComp: "comprehensions", ast.SetComp: "comprehensions",
+    ast.DictComp: "comprehensions", ast.GeneratorExp: "comprehensions",
+    ast.List: "lists", ast.Tuple: "tuples", ast.Set: "sets", ast.Dict: "dicts",
+    ast.JoinedStr: "f-strings",
+    ast.Starred: "starred expressions",
+    ast.NamedExpr: "assignment expressions (:=)",
+    ast.IfExp: "conditional expressions",
+    ast.Compare: "comparisons",
+    ast.BoolOp: "boolean operators (and/or)",
+    ast.Await: "await", ast.Yield: "yield", ast.YieldFrom: "yield",
+}
+_FLOAT = re.compile(r"(?P<mant>[0-9_]*\.?[0-9_]*)(?:[eE](?P<exp>[+-]?[0-9_]+))?")
+_UNDEFINED = (sympy.zoo, sympy.nan, sympy.oo, -sympy.oo)
+
+
+def _shorten(text: str, width: int = 80) -> str:
+    return repr(text if len(text) <= width else text[: width - 3] + "...")
+
+
+class ExpressionError(ValueError):
+    """An expression string was rejected.
+
+    The message reads ``"<source>:<line>: <reason> in <expression>"``
+    (``":<line>"`` is left out when the line is unknown).
+
+    Attributes
+    ----------
+    source : str
+        Where the expression came from, e.g. a file name.
+    line : int or None
+        Line in ``source``, if known.
+    column : int or None
+        1-based column of the offending part inside the expression.
+    expression : str
+        The full expression text.
+    reason : str
+        What is wrong, including the column where known.
+    """
+
+    def __init__(self, reason: str, expression: str, source: str = "<string>",
+                 line: int | None = None, column: int | None = None):
+        self.reason, self.expression = reason, expression
+        self.source, self.line, self.column = source, line, column
+        where = source if line is None else f"{source}:{line}"
+        super().__init__(f"{where}: {reason} in {_shorten(expression)}")
+
+    def __reduce__(self):
+        return type(self), (self.reason, self.expression, self.source, self.line, self.column)
+
+
+class _Converter:
+    def __init__(self, text, names, source, line):
+        self.text, self.names, self.source, self.line = text, names, source, line
+        self.stripped = text.strip()
+        prefix = text[: len(text) - len(text.lstrip())]
+        self.line_shift = prefix.count("\n")
+        self.col_shift = len(prefix.rsplit("\n", 1)[-1])
+
+    # -- errors -----------------------------------------------------------
+    def error(self, reason, lineno=None, column=None):
+        """Build an error; lineno/column (1-based chars) refer to ``stripped``."""
+        if column is not None:
+            if lineno in (None, 1):
+                column += self.col_shift
+            lineno = (lineno or 1) + self.line_shift
+            where = f"column {column}" if lineno == 1 else f"line {lineno}, column {column}"
+            reason = f"{reason} at {where}"
+        return ExpressionError(reason, self.text, self.source, self.line, column)
+
+    def node_error(self, node, reason):
+        lineno = getattr(node, "lineno", None)
+        if lineno is None:
+            return self.error(reason)
+        raw = self.stripped.split("\n")[lineno - 1].encode("utf-8")
+        column = len(raw[: node.col_offset].decode("utf-8", "replace")) + 1
+        return self.error(reason, lineno, column)
+
+    # -- driver -----------------------------------------------------------
+    def parse(self):
+        if len(self.text) > MAX_LENGTH:
+            size = len(self.text)
+            raise self.error(f"expression is too long ({size} characters, limit {MAX_LENGTH})")
+        if not self.stripped:
+            raise self.error("empty expression")
+        try:
+            tree = ast.parse(self.stripped, mode="eval")
+        except SyntaxError as exc:
+            raise self.syntax_error(exc) from None
+        except (RecursionError, MemoryError):
+            reason = "expression is too complex for the parser (nested too deeply)"
+            raise self.error(reason) from None
+        except ValueError as exc:
+            raise self.error(f"syntax error ({exc})") from None
+        count = sum(isinstance(node, ast.expr) for node in ast.walk(tree))
+        if count > MAX_NODES:
+            raise self.error(f"expression is too large ({count} nodes, limit {MAX_NODES})")
+        result = self.convert(tree.body, 0)
+        if result.has(*_UNDEFINED):
+            raise self.error("expression is undefined (division by zero or similar)")
+        return result
+
+    def syntax_error(self, exc):
+        reason = f"syntax error ({exc.msg})"
+        hits = [n for n in self.names
+                if keyword.iskeyword(n) and re.search(rf"\b{n}\b", self.stripped)]
+        if hits:
+            reason += (f"; {', '.join(map(repr, hits))} is a Python keyword"
+                       " and cannot be used as a name")
+        if exc.offset:
+            return self.error(reason, exc.lineno, exc.offset)
+        return self.error(reason)
+
+    # -- tree walk --------------------------------------------------------
+    def convert(self, node, depth):
+        if depth > MAX_DEPTH:
+            raise self.node_error(node, f"expression is nested too deeply (limit {MAX_DEPTH})")
+        if isinstance(node, ast.Constant):
+            return self.constant(node)
+        if isinstance(node, ast.Name):
+            return self.name(node)
+        if isinstance(node, ast.BinOp):
+            return self.binop(node, depth)
+        if isinstance(node, ast.UnaryOp):
+            if isinstance(node.op, ast.USub):
+                return -self.convert(node.operand, depth + 1)
+            if isinstance(node.op, ast.UAdd):
+                return self.convert(node.operand, depth + 1)
+            raise self.node_error(node, f"operator '{_OPERATORS[type(node.op)]}' is not allowed")
+        if isinstance(node, ast.Call):
+            return self.call(node, depth)
+        what = _FORBIDDEN.get(type(node), f"{type(node).__name__} expressions")
+        verb = "is" if what in ("attribute access", "lambda", "await", "yield") else "are"
+        raise self.node_error(node, f"{what} {verb} not allowed")
+
+    def constant(self, node):
+        value = node.value
+        if isinstance(value, bool):
+            raise self.node_error(node, f"boolean literal {value} is not allowed")
+        if isinstance(value, int):
+            if abs(value) >= 10**MAX_DIGITS:
+                raise self.node_error(node, f"number has more than {MAX_DIGITS} digits")
+            return sympy.Integer(value)
+        if isinstance(value, float):
+            literal = (ast.get_source_segment(self.stripped, node) or "").replace("_", "")
+            match = _FLOAT.fullmatch(literal)
+            if match is None:
+                raise self.node_error(node, f"unsupported number {literal!r}")
+            digits = sum(c.isdigit() for c in match["mant"])
+            exp = (match["exp"] or "0").lstrip("+-").lstrip("0") or "0"
+            if digits > MAX_DIGITS or len(exp) > 3 or int(exp) > MAX_DIGITS:
+                raise self.node_error(node, f"number {_shorten(literal, 30)} is too long or too "
+                                            f"large (limit {MAX_DIGITS} digits and exponent)")
+            return sympy.Rational(literal)
+        kind = {complex: "complex numbers", str: "strings", bytes: "bytes"}.get(type(value))
+        if kind is None:
+            raise self.node_error(node, f"{value!r} is not allowed")
+        raise self.node_error(node, f"{kind} are not allowed")
+
+    def name(self, node):
+        if node.id in self.names:
+            return self.names[node.id]
+        if node.id in CONSTANTS:
+            return CONSTANTS[node.id]
+        declared = ", ".join(self.names) or "none"
+        raise self.node_error(node, f"unknown name '{node.id}' (declared: {declared})")
+
+    def binop(self, node, depth):
+        op = type(node.op)
+        if op in (ast.Add, ast.Sub, ast.Mult, ast.Div):
+            # flatten the left spine of a chain of + - (or * /) iteratively
+            group = (ast.Add, ast.Sub) if op in (ast.Add, ast.Sub) else (ast.Mult, ast.Div)
+            top, items = node, []
+            while isinstance(node, ast.BinOp) and isinstance(node.op, group):
+                right = self.convert(node.right, depth + 1)
+                if isinstance(node.op, ast.Sub):
+                    right = -right
+                elif isinstance(node.op, ast.Div):
+                    if right == 0:
+                        raise self.node_error(node.right, "division by zero")
+                    right = self.power(node.right, right, sympy.Integer(-1))
+                items.append(right)
+                node = node.left
+            items.append(self.convert(node, depth + 1))
+            items.reverse()
+            combine = sympy.Add if group[0] is ast.Add else sympy.Mul
+            return self.check_size(top, combine(*items))
+        if op is ast.Pow:
+            base = self.convert(node.left, depth + 1)
+            exponent = self.convert(node.right, depth + 1)
+            return self.power(node, base, exponent)
+        hint = " (use ** for powers)" if op is ast.BitXor else ""
+        raise self.node_error(node, f"operator '{_OPERATORS[op]}' is not allowed{hint}")
+
+    def power(self, node, base, exponent):
+        if exponent.is_Number:
+            if abs(exponent) > MAX_EXPONENT:
+                raise self.node_error(node, f"exponent {_shorten(str(exponent), 30)} is too large "
+                                            f"(limit {MAX_EXPONENT})")
+            if base.is_Rational:
+                bits = max(abs(base.p).bit_length(), base.q.bit_length())
+                if bits * abs(float(exponent)) > MAX_NUMBER_BITS:
+                    raise self.node_error(node, "power of a number is too large "
+                                                f"(limit {MAX_NUMBER_BITS} bits)")
+        return self.check_size(node, sympy.Pow(base, exponent))
+
+    def check_size(self, node, value):
+        if value.is_Rational and max(abs(value.p), value.q).bit_length() > MAX_NUMBER_BITS:
+            raise self.node_error(node, f"number is too large (limit {MAX_NUMBER_BITS} bits)")
+        return value
+
+    def call(self, node, depth):
+        func = node.func
+        if isinstance(func, ast.Attribute):
+            raise self.node_error(func, f"attribute access is not allowed ('.{func.attr}')")
+        allowed = ", ".join(FUNCTIONS)
+        if not isinstance(func, ast.Name):
+            raise self.node_error(func, f"only named functions can be called (allowed: {allowed})")
+        if func.id not in FUNCTIONS:
+            raise self.node_error(func, f"function '{func.id}' is not allowed (allowed: {allowed})")
+        if node.keywords:
+            raise self.node_error(node, f"keyword arguments are not allowed in call of '{func.id}'")
+        starred = [arg for arg in node.args if isinstance(arg, ast.Starred)]
+        if starred:
+            raise self.node_error(starred[0], "starred arguments are not allowed")
+        if len(node.args) != 1:
+            raise self.node_error(node, f"function '{func.id}' takes exactly 1 argument "
+                                        f"({len(node.args)} given)")
+        return self.check_size(node, FUNCTIONS[func.id](self.convert(node.args[0], depth + 1)))
+
+
+def parse_expression(text: str, names: Mapping[str, sympy.Basic], *,
+                     source: str = "<string>", line: int | None = None) -> sympy.Expr:
+    """Parse ``text`` into a sympy expression using the restricted grammar.
+
+    Parameters
+    ----------
+    text : str
+        The expression, e.g. ``"L1**2/(2*I1) + L2**2/(2*I2)"``.  Leading and
+        trailing whitespace is ignored.
+    names : Mapping[str, sympy.Basic]
+        The declared names (coordinates, parameters) and the sympy
+        expressions (usually symbols) they stand for.  Values must be
+        ``sympy.Expr`` instances.
+    source : str, optional
+        Origin used in error messages, e.g. the TOML file name.
+    line : int, optional
+        Line of the expression in ``source``, used in error messages.
+
+    Returns
+    -------
+    sympy.Expr
+        The expression, built with sympy's ordinary automatic evaluation.
+
+    Raises
+    ------
+    ExpressionError
+        If the text is not valid Python syntax, uses anything outside the
+        whitelist, or exceeds a resource limit.
+    TypeError
+        If ``text`` is not a string or a value of ``names`` is not a sympy
+        expression.
+    """
+    if not isinstance(text, str):
+        raise TypeError(f"expression must be a string, not {type(text).__name__}")
+    for key, value in names.items():
+        if not isinstance(key, str) or not isinstance(value, sympy.Expr):
+            raise TypeError(f"names[{key!r}] must map a string to a sympy expression, "
+                            f"got {value!r}")
+    return _Converter(text, dict(names), source, line).parse()
