@@ -1,0 +1,241 @@
+r"""The registry of built-in Lie algebras.
+
+``rpgeom.algebras.get(name, **params)`` builds an algebra, ``names()`` lists them,
+``register(name, factory)`` adds one. Every table below is validated (antisymmetry
+and Jacobi) when built.
+
+=================  =========================================================================
+name               brackets (zero-based storage, one-based names)
+=================  =========================================================================
+``so3``            :math:`[e_i, e_j] = \epsilon_{ijk} e_k`
+``su2``            from the matrices :math:`-\tfrac{i}{2}\sigma_k` (isomorphic to so3)
+``so`` (``n``)     :math:`E_{ab}=e_a e_b^T - e_b e_a^T`, :math:`a<b`, commutator bracket
+``sl2``            :math:`[H,E]=2E,\ [H,F]=-2F,\ [E,F]=H`
+``heisenberg``     (``m``) :math:`[x_i, y_i] = z`
+``e2``             so(2) ⋉ R²: :math:`[J,P_1]=P_2,\ [J,P_2]=-P_1`
+``heavy_top``      so(3) ⋉ R³ in the basis (L1, L2, L3, Γ1, Γ2, Γ3): :math:`[L_i,L_j]=\epsilon_{ijk}L_k`,
+                   :math:`[L_i,\Gamma_j]=\epsilon_{ijk}\Gamma_k`; ``se3`` is the same algebra
+``bianchi_I`` ..   the Bianchi types of 3-dimensional real Lie algebras (below)
+=================  =========================================================================
+
+Bianchi types (basis e1, e2, e3; unlisted brackets vanish): I abelian; II :math:`[e_2,e_3]=e_1`;
+III :math:`[e_1,e_3]=e_1`; IV :math:`[e_1,e_3]=e_1,\ [e_2,e_3]=e_1+e_2`; V :math:`[e_1,e_3]=e_1,\
+[e_2,e_3]=e_2`; VI_h :math:`[e_1,e_3]=e_1,\ [e_2,e_3]=h e_2` (:math:`h\ne 0, 1`; :math:`h=-1` is VI_0);
+VII_h :math:`[e_1,e_3]=e_2,\ [e_2,e_3]=-e_1+h e_2` (:math:`h \ge 0`; VII_0 is e(2));
+VIII :math:`[e_1,e_2]=-e_3,\ [e_2,e_3]=e_1,\ [e_3,e_1]=e_2` (sl(2,R)); IX :math:`[e_i,e_j]=\epsilon_{ijk}e_k` (so(3)).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import sympy
+
+from .exact import to_exact
+from .lie_algebra import LieAlgebra
+from .registry import Registry
+
+__all__ = ["get", "names", "register", "entries", "REGISTRY", "parse_spec"]
+
+REGISTRY: Registry[LieAlgebra] = Registry("algebra", entry_point_group="rpgeom.algebras")
+
+
+def register(name: str, factory: Callable[..., LieAlgebra], description: str = "") -> None:
+    """Register an algebra factory under ``name``."""
+    REGISTRY.register(name, factory, description)
+
+
+def get(name: str, **params: Any) -> LieAlgebra:
+    """Build the registered algebra ``name`` (e.g. ``get("so", n=10)``)."""
+    return REGISTRY.get(name, **params)
+
+
+def names() -> list[str]:
+    """Names of all registered algebras."""
+    return REGISTRY.names()
+
+
+def entries() -> list[Any]:
+    """Registry entries (name, factory, description, parameters)."""
+    return REGISTRY.entries()
+
+
+def parse_spec(spec: str) -> LieAlgebra:
+    """Build an algebra from ``"NAME"`` or ``"NAME:key=value,..."`` (e.g. ``"so:n=10"``)."""
+    name, _, rest = spec.partition(":")
+    params: dict[str, Any] = {}
+    for item in filter(None, (s.strip() for s in rest.split(","))):
+        key, eq, value = item.partition("=")
+        if not eq:
+            raise ValueError(f"algebra parameter {item!r} in {spec!r} is not of the form key=value")
+        params[key.strip()] = _parse_value(value.strip(), key.strip())
+    return get(name.strip(), **params)
+
+
+def _parse_value(text: str, key: str) -> Any:
+    try:
+        return int(text)
+    except ValueError:
+        return to_exact(text, f"parameter {key}")
+
+
+def _eps(i: int, j: int, k: int) -> int:
+    return int(sympy.LeviCivita(i, j, k))
+
+
+def _table(pairs: dict[tuple[int, int], dict[int, Any]]) -> dict[tuple[int, int, int], Any]:
+    """Antisymmetric sparse table from ``{(i, j): {k: value}}`` for i<j (zero-based)."""
+    out: dict[tuple[int, int, int], Any] = {}
+    for (i, j), row in pairs.items():
+        for k, v in row.items():
+            out[(i, j, k)] = v
+            out[(j, i, k)] = -v
+    return out
+
+
+def so3() -> LieAlgebra:
+    """so(3): [e_i, e_j] = eps_ijk e_k (the rigid body algebra)."""
+    t = {(i, j, k): _eps(i, j, k) for i in range(3) for j in range(3) for k in range(3)
+         if _eps(i, j, k)}
+    return LieAlgebra(t, basis=("L1", "L2", "L3"), name="so3", dim=3)
+
+
+def su2() -> LieAlgebra:
+    """su(2): span of -i sigma_k / 2 (isomorphic to so(3), same structure constants)."""
+    i = sympy.I
+    sig = [sympy.Matrix([[0, 1], [1, 0]]), sympy.Matrix([[0, -i], [i, 0]]),
+           sympy.Matrix([[1, 0], [0, -1]])]
+    return LieAlgebra.from_matrices([-i * s / 2 for s in sig], basis=("s1", "s2", "s3"), name="su2")
+
+
+def so_n(n: int = 3) -> LieAlgebra:
+    """so(n), n >= 2: basis E_ab = e_a e_b^T - e_b e_a^T (a<b, lexicographic)."""
+    if not isinstance(n, int) or n < 2:
+        raise ValueError(f"so(n) needs an integer n >= 2, got {n!r}")
+    pairs = [(a, b) for a in range(n) for b in range(a + 1, n)]
+    index = {p: m for m, p in enumerate(pairs)}
+
+    def e(a: int, b: int) -> tuple[int, int] | None:
+        if a == b:
+            return None
+        return (index[(a, b)], 1) if a < b else (index[(b, a)], -1)
+
+    table: dict[tuple[int, int, int], Any] = {}
+    for p, (a, b) in enumerate(pairs):
+        for q, (c, d) in enumerate(pairs):
+            # [E_ab, E_cd] = d_bc E_ad - d_ac E_bd - d_bd E_ac + d_ad E_bc
+            acc: dict[int, int] = {}
+            for cond, (x, y), s in (((b == c), (a, d), 1), ((a == c), (b, d), -1),
+                                    ((b == d), (a, c), -1), ((a == d), (b, c), 1)):
+                if cond:
+                    r = e(x, y)
+                    if r is not None:
+                        acc[r[0]] = acc.get(r[0], 0) + s * r[1]
+            for k, v in acc.items():
+                if v:
+                    table[(p, q, k)] = sympy.Integer(v)
+    basis = tuple(f"M{a + 1}{b + 1}" if n < 10 else f"M{a + 1}_{b + 1}" for a, b in pairs)
+    return LieAlgebra(table, basis=basis, name=f"so({n})", dim=len(pairs))
+
+
+def sl2() -> LieAlgebra:
+    """sl(2, R) in the basis (H, E, F): [H,E]=2E, [H,F]=-2F, [E,F]=H."""
+    h = [[1, 0], [0, -1]]
+    e = [[0, 1], [0, 0]]
+    f = [[0, 0], [1, 0]]
+    return LieAlgebra.from_matrices([h, e, f], basis=("H", "E", "F"), name="sl2")
+
+
+def heisenberg(m: int = 1) -> LieAlgebra:
+    """Heisenberg algebra of dimension 2m+1: [x_i, y_i] = z."""
+    if not isinstance(m, int) or m < 1:
+        raise ValueError(f"heisenberg needs an integer m >= 1, got {m!r}")
+    z = 2 * m
+    t = _table({(i, m + i): {z: 1} for i in range(m)})
+    basis = (tuple(f"x{i + 1}" for i in range(m)) + tuple(f"y{i + 1}" for i in range(m)) + ("z",))
+    if m == 1:
+        basis = ("x", "y", "z")
+    return LieAlgebra(t, basis=basis, name=f"heisenberg({2 * m + 1})", dim=2 * m + 1)
+
+
+def _rotation_generators() -> list[sympy.Matrix]:
+    # (rho_i)_{jk} = -eps_ijk: the vector representation of so(3), rho_i v = e_i x v.
+    return [sympy.Matrix(3, 3, lambda j, k: -_eps(i, j, k)) for i in range(3)]
+
+
+def heavy_top() -> LieAlgebra:
+    """so(3) ⋉ R³ in the basis (L1, L2, L3, Gamma1, Gamma2, Gamma3) (the heavy top)."""
+    return LieAlgebra.semidirect(so3(), _rotation_generators(),
+                                 basis=("L1", "L2", "L3", "Gamma1", "Gamma2", "Gamma3"),
+                                 name="heavy_top")
+
+
+def se3() -> LieAlgebra:
+    """se(3) = so(3) ⋉ R³ (same table as heavy_top; basis names L1..L3, P1..P3)."""
+    return LieAlgebra.semidirect(so3(), _rotation_generators(),
+                                 basis=("L1", "L2", "L3", "P1", "P2", "P3"), name="se3")
+
+
+def e2() -> LieAlgebra:
+    """e(2) = so(2) ⋉ R²: [J, P1] = P2, [J, P2] = -P1."""
+    so2 = LieAlgebra({}, basis=("J",), name="so2", dim=1)
+    return LieAlgebra.semidirect(so2, [[[0, -1], [1, 0]]], basis=("J", "P1", "P2"), name="e2")
+
+
+def _bianchi(name: str, pairs: dict[tuple[int, int], dict[int, Any]]) -> LieAlgebra:
+    return LieAlgebra(_table(pairs), basis=("e1", "e2", "e3"), name=name, dim=3)
+
+
+def _bianchi_factories() -> dict[str, Callable[..., LieAlgebra]]:
+    def b1() -> LieAlgebra:
+        """Bianchi I: abelian R³."""
+        return _bianchi("bianchi_I", {})
+
+    def b2() -> LieAlgebra:
+        """Bianchi II: Heisenberg, [e2, e3] = e1."""
+        return _bianchi("bianchi_II", {(1, 2): {0: 1}})
+
+    def b3() -> LieAlgebra:
+        """Bianchi III: [e1, e3] = e1."""
+        return _bianchi("bianchi_III", {(0, 2): {0: 1}})
+
+    def b4() -> LieAlgebra:
+        """Bianchi IV: [e1, e3] = e1, [e2, e3] = e1 + e2."""
+        return _bianchi("bianchi_IV", {(0, 2): {0: 1}, (1, 2): {0: 1, 1: 1}})
+
+    def b5() -> LieAlgebra:
+        """Bianchi V: [e1, e3] = e1, [e2, e3] = e2."""
+        return _bianchi("bianchi_V", {(0, 2): {0: 1}, (1, 2): {1: 1}})
+
+    def b6(h: Any = -1) -> LieAlgebra:
+        """Bianchi VI_h: [e1, e3] = e1, [e2, e3] = h e2 (h != 0, 1)."""
+        hh = to_exact(h, "h")
+        if hh in (0, 1):
+            raise ValueError(f"Bianchi VI_h needs h not in {{0, 1}}, got {h}")
+        return _bianchi(f"bianchi_VI({hh})", {(0, 2): {0: 1}, (1, 2): {1: hh}})
+
+    def b7(h: Any = 0) -> LieAlgebra:
+        """Bianchi VII_h: [e1, e3] = e2, [e2, e3] = -e1 + h e2 (h >= 0)."""
+        hh = to_exact(h, "h")
+        if hh.is_number and hh < 0:
+            raise ValueError(f"Bianchi VII_h needs h >= 0, got {h}")
+        return _bianchi(f"bianchi_VII({hh})", {(0, 2): {1: 1}, (1, 2): {0: -1, 1: hh}})
+
+    def b8() -> LieAlgebra:
+        """Bianchi VIII: sl(2,R), [e1,e2] = -e3, [e2,e3] = e1, [e3,e1] = e2."""
+        return _bianchi("bianchi_VIII", {(0, 1): {2: -1}, (1, 2): {0: 1}, (0, 2): {1: -1}})
+
+    def b9() -> LieAlgebra:
+        """Bianchi IX: so(3), [e_i, e_j] = eps_ijk e_k."""
+        return _bianchi("bianchi_IX", {(0, 1): {2: 1}, (1, 2): {0: 1}, (0, 2): {1: -1}})
+
+    return {"bianchi_I": b1, "bianchi_II": b2, "bianchi_III": b3, "bianchi_IV": b4,
+            "bianchi_V": b5, "bianchi_VI": b6, "bianchi_VII": b7, "bianchi_VIII": b8,
+            "bianchi_IX": b9}
+
+
+for _name, _factory in {"so3": so3, "su2": su2, "so": so_n, "sl2": sl2, "heisenberg": heisenberg,
+                        "e2": e2, "heavy_top": heavy_top, "se3": se3,
+                        **_bianchi_factories()}.items():
+    register(_name, _factory)

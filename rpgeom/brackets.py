@@ -1,0 +1,199 @@
+r"""4-brackets and the metriplectic 2-bracket derived from them.
+
+* :class:`FourBracket`: :math:`(F,K;G,N) = R^{ijkl}\,F_i K_j G_k N_l` from a curvature
+  (convention of :mod:`rpgeom.curvature`).
+* :class:`KulkarniNomizuBracket`: :math:`(F,K;G,N) = \sigma(dF,dG)\mu(dK,dN) - \sigma(dF,dN)\mu(dK,dG)
+  + \mu(dF,dG)\sigma(dK,dN) - \mu(dF,dN)\sigma(dK,dG)` (Morrison & Updike 2024).
+* :class:`MetriplecticBracket`: :math:`(F,G) = (F,H;G,H)`, i.e. the symmetric matrix
+  :math:`M^{ik} = R^{ijkl}\,\partial_j H\,\partial_l H` with :math:`(F,G) = M^{ik}F_iG_k`.
+  Symmetric by pair symmetry; :math:`M\,\nabla H = 0` by antisymmetry, so :math:`(F,H) = 0`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, final
+
+import numpy as np
+import sympy
+
+from .checks import CheckResult
+from .curvature import Curvature
+from .exact import is_zero
+
+__all__ = ["AbstractFourBracket", "FourBracket", "KulkarniNomizuBracket", "MetriplecticBracket"]
+
+
+class AbstractFourBracket(ABC):
+    """A 4-bracket given by its contravariant components :math:`T^{ijkl}(z)`."""
+
+    coords: tuple[sympy.Symbol, ...]
+
+    @abstractmethod
+    def components(self) -> dict[tuple[int, int, int, int], Any]:
+        """Nonzero :math:`T^{ijkl}` as ``{(i, j, k, l): expression}``."""
+
+    def __call__(self, f: Any, k: Any, g: Any, n: Any) -> sympy.Expr:
+        """:math:`(F,K;G,N) = T^{ijkl}\\,F_i K_j G_k N_l`."""
+        grads = [[sympy.diff(sympy.sympify(h), z) for z in self.coords] for h in (f, k, g, n)]
+        total = sympy.Integer(0)
+        for (i, j, kk, l), v in self.components().items():
+            total += v * grads[0][i] * grads[1][j] * grads[2][kk] * grads[3][l]
+        return sympy.expand(total)
+
+    def tensor(self) -> sympy.Array:
+        """Dense rank-4 sympy Array of the components."""
+        n = len(self.coords)
+        arr = np.full((n,) * 4, sympy.Integer(0), dtype=object)
+        for idx, v in self.components().items():
+            arr[idx] = v
+        return sympy.Array(arr.tolist())
+
+
+@final
+@dataclass(frozen=True, eq=False)
+class FourBracket(AbstractFourBracket):
+    """The curvature 4-bracket :math:`(F,K;G,N) = R^{ijkl}F_iK_jG_kN_l` of ``curvature``."""
+
+    curvature: Curvature
+
+    @property
+    def coords(self) -> tuple[sympy.Symbol, ...]:  # type: ignore[override]
+        return self.curvature.coords
+
+    def components(self) -> dict[tuple[int, int, int, int], Any]:
+        return self.curvature.components()
+
+
+@final
+@dataclass(frozen=True, eq=False)
+class KulkarniNomizuBracket(AbstractFourBracket):
+    r"""Kulkarni–Nomizu 4-bracket of two symmetric contravariant tensors :math:`\sigma, \mu`:
+
+    :math:`T^{ijkl} = \sigma^{ik}\mu^{jl} - \sigma^{il}\mu^{jk} + \mu^{ik}\sigma^{jl} - \mu^{il}\sigma^{jk}`.
+    """
+
+    sigma: Any
+    mu: Any
+    coords: tuple[sympy.Symbol, ...] = ()
+
+    def __post_init__(self) -> None:
+        s, m = sympy.Matrix(self.sigma), sympy.Matrix(self.mu)
+        n = len(self.coords)
+        for name, x in (("sigma", s), ("mu", m)):
+            if x.shape != (n, n):
+                raise ValueError(f"{name} must be {n}x{n} (one row per coordinate), got {x.shape}")
+            if not all(is_zero(x[i, j] - x[j, i]) for i in range(n) for j in range(n)):
+                raise ValueError(f"{name} is not symmetric")
+        object.__setattr__(self, "sigma", s)
+        object.__setattr__(self, "mu", m)
+
+    def components(self) -> dict[tuple[int, int, int, int], Any]:
+        s, m = self.sigma, self.mu
+        n = len(self.coords)
+        out = {}
+        for i in range(n):
+            for j in range(n):
+                for k in range(n):
+                    for l in range(n):
+                        v = sympy.expand(s[i, k] * m[j, l] - s[i, l] * m[j, k]
+                                         + m[i, k] * s[j, l] - m[i, l] * s[j, k])
+                        if v != 0:
+                            out[(i, j, k, l)] = v
+        return out
+
+
+@final
+@dataclass(frozen=True, eq=False)
+class MetriplecticBracket:
+    """The metriplectic bracket :math:`(F,G) = (F,H;G,H)` of a 4-bracket and a Hamiltonian.
+
+    Parameters
+    ----------
+    bracket : Curvature or AbstractFourBracket
+        A curvature is wrapped in :class:`FourBracket`.
+    hamiltonian : sympy expression in the coordinates (may contain parameters).
+    """
+
+    bracket: Any
+    hamiltonian: Any
+
+    def __post_init__(self) -> None:
+        b = FourBracket(self.bracket) if isinstance(self.bracket, Curvature) else self.bracket
+        if not isinstance(b, AbstractFourBracket):
+            raise TypeError("MetriplecticBracket needs a Curvature or a 4-bracket")
+        object.__setattr__(self, "bracket", b)
+        object.__setattr__(self, "hamiltonian", sympy.sympify(self.hamiltonian))
+
+    @property
+    def coords(self) -> tuple[sympy.Symbol, ...]:
+        return self.bracket.coords  # type: ignore[no-any-return]
+
+    def matrix(self) -> sympy.Matrix:
+        """:math:`M^{ik} = R^{ijkl}\\,\\partial_jH\\,\\partial_lH`, so :math:`(F,G) = M^{ik}F_iG_k`."""
+        z = self.coords
+        n = len(z)
+        dh = [sympy.diff(self.hamiltonian, x) for x in z]
+        m = sympy.zeros(n, n)
+        for (i, j, k, l), v in self.bracket.components().items():
+            if dh[j] != 0 and dh[l] != 0:
+                m[i, k] += v * dh[j] * dh[l]
+        return m.applyfunc(lambda e: sympy.factor(sympy.cancel(sympy.expand(e))))
+
+    def __call__(self, f: Any, g: Any) -> sympy.Expr:
+        m = self.matrix()
+        z = self.coords
+        df = [sympy.diff(sympy.sympify(f), x) for x in z]
+        dg = [sympy.diff(sympy.sympify(g), x) for x in z]
+        n = len(z)
+        return sympy.expand(sum((df[i] * m[i, k] * dg[k] for i in range(n) for k in range(n)),
+                                sympy.Integer(0)))
+
+    def check_symmetric(self) -> CheckResult:
+        """Residual :math:`M^{ik} - M^{ki}`."""
+        m = self.matrix()
+        n = m.shape[0]
+        res = {(i, k): sympy.simplify(m[i, k] - m[k, i]) for i in range(n) for k in range(n)
+               if not is_zero(m[i, k] - m[k, i])}
+        return CheckResult("symmetric", res, "M^{ik} - M^{ki}")
+
+    def check_kernel(self) -> CheckResult:
+        """Residual :math:`M^{ik}\\partial_k H` (zero means :math:`(F, H) = 0` for every F)."""
+        m = self.matrix()
+        dh = [sympy.diff(self.hamiltonian, x) for x in self.coords]
+        res = {}
+        for i in range(m.shape[0]):
+            r = sum((m[i, k] * dh[k] for k in range(m.shape[0])), sympy.Integer(0))
+            if not is_zero(r):
+                res[(i,)] = sympy.simplify(r)
+        return CheckResult("H in the kernel", res, "M^{ik} d_k H")
+
+    def signature(self, point: Sequence[float], parameters: dict[Any, float] | None = None,
+                  tol: float = 1e-10) -> tuple[int, int, int]:
+        """(positive, negative, zero) eigenvalue counts of :math:`M` at a numeric point."""
+        subs = dict(zip(self.coords, point, strict=True))
+        subs.update(parameters or {})
+        mn = np.array(self.matrix().subs(subs).evalf(), dtype=float)
+        ev = np.linalg.eigvalsh((mn + mn.T) / 2)
+        scale = max(1.0, float(np.abs(ev).max()))
+        return (int((ev > tol * scale).sum()), int((ev < -tol * scale).sum()),
+                int((np.abs(ev) <= tol * scale).sum()))
+
+    def check_positive_semidefinite(self, points: Sequence[Sequence[float]],
+                                    parameters: dict[Any, float] | None = None,
+                                    tol: float = 1e-10) -> CheckResult:
+        """Numerically: no negative eigenvalue of :math:`M` (below ``-tol * max|eig|``) at ``points``.
+
+        Residual: ``{(point number,): smallest eigenvalue}`` where it is negative.
+        """
+        res = {}
+        for p, point in enumerate(points):
+            subs = dict(zip(self.coords, point, strict=True))
+            subs.update(parameters or {})
+            mn = np.array(self.matrix().subs(subs).evalf(), dtype=float)
+            ev = np.linalg.eigvalsh((mn + mn.T) / 2)
+            if ev.min() < -tol * max(1.0, float(np.abs(ev).max())):
+                res[(p,)] = float(ev.min())
+        return CheckResult("positive semi-definite", res, "min eigenvalue of M", tolerance=tol)
