@@ -1,0 +1,157 @@
+r"""Relaxed equilibria and linear stability of metriplectic systems.
+
+``relax`` finds the equilibrium that the trajectory from a given state actually
+reaches: it integrates until the vector field is small, then polishes with
+Gauss–Newton on :math:`f(z) = 0` together with the conserved invariants
+:math:`I_k(z) = I_k(z_0)` (the equilibria of a metriplectic flow come in families
+parametrised by the invariants, so :math:`f = 0` alone is rank-deficient).
+
+``linearize`` returns :math:`M = \partial f/\partial z` at an equilibrium and its
+eigenvalues. Each independent conserved invariant whose level sets foliate the
+equilibrium family contributes one zero eigenvalue; the classification is
+
+* ``"asymptotically stable on the invariant level set"``: the only eigenvalues with
+  :math:`|\mathrm{Re}\,\lambda| \le` tol are the expected zeros and all others have
+  :math:`\mathrm{Re}\,\lambda < 0`;
+* ``"unstable"``: some :math:`\mathrm{Re}\,\lambda >` tol;
+* ``"marginal"``: otherwise (extra eigenvalues on the imaginary axis).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, final
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import least_squares
+
+if TYPE_CHECKING:
+    from .system import MetriplecticSystem
+
+__all__ = ["Equilibrium", "Linearization", "relax", "linearize", "STABLE", "UNSTABLE", "MARGINAL"]
+
+STABLE = "asymptotically stable on the invariant level set"
+UNSTABLE = "unstable"
+MARGINAL = "marginal"
+
+
+@final
+@dataclass(frozen=True, eq=False)
+class Equilibrium:
+    """Result of :func:`relax`.
+
+    ``converged`` is False (and ``message`` says why) when no equilibrium was reached;
+    ``z`` is then the last state computed, not an equilibrium.
+    """
+
+    z: np.ndarray
+    converged: bool
+    t_reached: float
+    residual: float
+    invariant_error: float
+    message: str = ""
+
+
+@final
+@dataclass(frozen=True, eq=False)
+class Linearization:
+    """:math:`\\delta\\dot z = M\\,\\delta z` at ``z``: ``matrix``, ``eigenvalues``, ``classification``."""
+
+    z: np.ndarray
+    matrix: np.ndarray
+    eigenvalues: np.ndarray
+    classification: str
+    expected_zeros: int
+    tolerance: float
+
+
+def _conserved_function(system: MetriplecticSystem) -> ca.Function:
+    z, p, table = system._sx
+    from .casadi_bridge import to_casadi
+
+    vals = [to_casadi(e, table) for e in system.conserved.values()]
+    return ca.Function("conserved", [z, p], [ca.vertcat(*vals)])
+
+
+def relax(system: MetriplecticSystem, z0: Sequence[float], *, t_max: float = 5000.0,
+          chunk: float = 50.0, field_tol: float = 1e-6, polish_tol: float = 1e-11,
+          rtol: float = 1e-10, atol: float = 1e-12) -> Equilibrium:
+    """Integrate from ``z0`` until :math:`|f| <` ``field_tol`` (or ``t_max``), then polish.
+
+    Returns an :class:`Equilibrium`; ``converged`` is False if the trajectory failed,
+    never came near an equilibrium by ``t_max``, or the polished point does not satisfy
+    :math:`|f| <` ``polish_tol`` with the invariants of ``z0``.
+    """
+    z = system.check_state(z0)
+    p = system.parameter_vector
+    cons = _conserved_function(system)
+    target = np.asarray(cons(z, p)).reshape(-1)
+    t = 0.0
+    while True:
+        f_norm = float(np.linalg.norm(np.asarray(system.rhs(z, p)).reshape(-1)))
+        if f_norm < field_tol:
+            break
+        if t >= t_max:
+            return Equilibrium(z, False, t, f_norm, float("nan"),
+                               f"no equilibrium reached by t = {t:g} (|f| = {f_norm:.3g})")
+        traj = system.simulate(z, chunk, rtol=rtol, atol=atol, n_out=10)
+        if not traj.ok:
+            return Equilibrium(traj.final, False, t + float(traj.t[-1]), float("nan"),
+                               float("nan"), f"trajectory stopped: {traj.message}")
+        z = traj.final
+        t += chunk
+    jf = system.jac
+    jc = ca.Function("jc", [system._sx[0], system._sx[1]],
+                     [ca.jacobian(cons(system._sx[0], system._sx[1]), system._sx[0])])
+    scale = np.maximum(1.0, np.abs(target))
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.asarray(system.rhs(x, p)).reshape(-1),
+                               (np.asarray(cons(x, p)).reshape(-1) - target) / scale])
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        return np.vstack([np.asarray(jf(x, p)), np.asarray(jc(x, p)) / scale[:, None]])
+
+    sol = least_squares(residual, z, jac=jacobian, method="lm", xtol=1e-15, ftol=1e-15,
+                        gtol=1e-15, max_nfev=200)
+    zeq = sol.x
+    res = float(np.linalg.norm(np.asarray(system.rhs(zeq, p)).reshape(-1)))
+    inv_err = float(np.max(np.abs(np.asarray(cons(zeq, p)).reshape(-1) - target)))
+    ok = bool(np.all(np.isfinite(zeq)) and res < polish_tol and inv_err < 1e-8 * scale.max()
+              and np.linalg.norm(zeq - z) < 1e-2 * max(1.0, float(np.linalg.norm(z))))
+    msg = "" if ok else (f"polishing did not converge (|f| = {res:.3g}, invariant error "
+                         f"{inv_err:.3g})")
+    return Equilibrium(zeq if ok else z, ok, t, res, inv_err, msg)
+
+
+def linearize(system: MetriplecticSystem, z_eq: Sequence[float], *, tol: float = 1e-8,
+              require_equilibrium: bool = True) -> Linearization:
+    """Jacobian of the vector field at ``z_eq``, its eigenvalues and a classification.
+
+    ``tol`` is relative to the largest eigenvalue modulus (at least 1). The number of
+    expected zero eigenvalues is the rank of the gradients of the conserved invariants.
+    """
+    z = system.check_state(z_eq)
+    p = system.parameter_vector
+    f = np.asarray(system.rhs(z, p)).reshape(-1)
+    if require_equilibrium and np.linalg.norm(f) > 1e-6 * max(1.0, float(np.linalg.norm(z))):
+        raise ValueError(f"z is not an equilibrium: |f(z)| = {np.linalg.norm(f):.3g}")
+    m = np.asarray(system.jac(z, p))
+    ev = np.linalg.eigvals(m)
+    order = np.lexsort((ev.imag, ev.real))
+    ev = ev[order]
+    cons = _conserved_function(system)
+    zs, ps = system._sx[0], system._sx[1]
+    grads = np.asarray(ca.Function("g", [zs, ps], [ca.jacobian(cons(zs, ps), zs)])(z, p))
+    expected = int(np.linalg.matrix_rank(grads, tol=1e-9 * max(1.0, np.abs(grads).max())))
+    scale = max(1.0, float(np.abs(ev).max()))
+    thr = tol * scale
+    if np.any(ev.real > thr):
+        cls = UNSTABLE
+    elif int(np.sum(np.abs(ev.real) <= thr)) == expected and int(np.sum(np.abs(ev) <= thr)) == expected:
+        cls = STABLE
+    else:
+        cls = MARGINAL
+    return Linearization(z, m, ev, cls, expected, thr)

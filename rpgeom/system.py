@@ -1,0 +1,391 @@
+r"""Metriplectic systems: :math:`\dot z^i = \{z^i, H\} + s\,(z^i, S)` with :math:`(F,G) = (F,H;G,H)`.
+
+A :class:`MetriplecticSystem` composes a Poisson structure, a metric, a Hamiltonian
+:math:`H`, an entropy :math:`S` (a Casimir or a function of one), named parameters
+and a dissipation scale :math:`s`. From these it derives, exactly (sympy):
+
+* the Hamiltonian part :math:`J^{ij}\partial_j H` and the dissipative part
+  :math:`s\,M^{ik}\partial_k S` with :math:`M^{ik} = R^{ijkl}\partial_jH\,\partial_lH`;
+* the invariants: :math:`H` (since :math:`M\nabla H = 0`) and every Casimir :math:`C` with
+  :math:`(C, S) = 0` identically (decided exactly, not assumed);
+* the entropy production :math:`\dot S = s\,(S,S) \ge 0` where :math:`M` is semi-definite;
+
+and, numerically (CasADi SX), ``rhs(z, p)``, ``jac(z, p)``, both parts, the invariants.
+Simulation, relaxation and linearization are in :mod:`rpgeom.integrate` and
+:mod:`rpgeom.stability`; C export in :mod:`rpgeom.codegen`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from typing import TYPE_CHECKING, Any, final
+
+import casadi as ca
+import numpy as np
+import sympy
+
+from .brackets import MetriplecticBracket
+from .casadi_bridge import to_casadi
+from .connection import ContravariantLeviCivita
+from .exact import is_zero
+from .metric import Metric
+from .poisson import PoissonStructure
+
+if TYPE_CHECKING:
+    from .integrate import Trajectory
+    from .stability import Equilibrium, Linearization
+
+__all__ = ["MetriplecticSystem", "Constraint", "parameter_symbols"]
+
+
+def parameter_symbols(names: Sequence[str]) -> tuple[sympy.Symbol, ...]:
+    """The sympy symbols rpgeom uses for parameters (real), by name."""
+    return tuple(sympy.Symbol(n, real=True) for n in names)
+
+
+@final
+@dataclass(frozen=True)
+class Constraint:
+    """A strict inequality ``expression > 0`` that states (or parameters) must satisfy."""
+
+    expression: Any
+    description: str
+
+
+@final
+@dataclass(frozen=True, eq=False)
+class MetriplecticSystem:
+    """A metriplectic system built from geometry (see the module docstring).
+
+    Parameters
+    ----------
+    name : str
+        Identifier (also the prefix of generated C functions).
+    poisson : PoissonStructure
+    metric : Metric
+    hamiltonian : sympy expression in ``poisson.coords`` and the parameters.
+    entropy : sympy expression or None
+        :math:`S`; ``None`` gives a purely Hamiltonian system.
+    parameters : mapping name -> default value
+        Order defines the CasADi parameter vector ``p``.
+    dissipation_scale : number or expression
+        :math:`s` multiplying :math:`(z^i, S)` (e.g. 4 for the heavy top to match the
+        source paper, which drops the 1/4 of the curvature).
+    casimirs : mapping name -> expression, optional
+        Casimirs to monitor; default: a basis of the polynomial Casimirs up to degree 2.
+        Those with :math:`(C,S)\\ne 0` are reported as driven, not conserved.
+    state_constraints, parameter_constraints : sequences of Constraint
+        Domains, e.g. :math:`\\Gamma\\cdot L > 0` for a logarithmic entropy, :math:`I_1 > 0`.
+    """
+
+    name: str
+    poisson: PoissonStructure
+    metric: Metric
+    hamiltonian: Any
+    entropy: Any = None
+    parameters: Mapping[str, float] = field(default_factory=dict)
+    dissipation_scale: Any = 1
+    casimirs: Mapping[str, Any] | None = None
+    state_constraints: tuple[Constraint, ...] = ()
+    parameter_constraints: tuple[Constraint, ...] = ()
+    description: str = ""
+    state_labels: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        params = {str(k): float(v) for k, v in dict(self.parameters).items()}
+        object.__setattr__(self, "parameters", params)
+        names = {str(z) for z in self.poisson.coords}
+        clash = names & set(params)
+        if clash:
+            raise ValueError(f"parameter names clash with state names: {sorted(clash)}")
+        canon = {**{str(z): z for z in self.poisson.coords},
+                 **dict(zip(params, parameter_symbols(list(params)), strict=True))}
+
+        def fix(e: Any, what: str) -> sympy.Expr:
+            e = sympy.sympify(e)
+            unknown = sorted(str(s) for s in e.free_symbols if str(s) not in canon)
+            if unknown:
+                raise ValueError(f"{what} of system {self.name!r} uses undeclared symbol(s) "
+                                 f"{', '.join(unknown)} (states: {', '.join(sorted(names))}; "
+                                 f"parameters: {', '.join(params) or 'none'})")
+            return e.xreplace({s: canon[str(s)] for s in e.free_symbols})
+
+        object.__setattr__(self, "hamiltonian", fix(self.hamiltonian, "the Hamiltonian"))
+        if self.entropy is not None:
+            object.__setattr__(self, "entropy", fix(self.entropy, "the entropy"))
+        object.__setattr__(self, "dissipation_scale", fix(self.dissipation_scale, "the scale"))
+        cas = self.casimirs
+        if cas is None:
+            cas = {f"C{i + 1}": c for i, c in enumerate(self.poisson.casimirs(2))}
+        object.__setattr__(self, "casimirs", {k: fix(v, f"Casimir {k}") for k, v in cas.items()})
+        object.__setattr__(self, "state_constraints", tuple(
+            Constraint(fix(c.expression, c.description), c.description)
+            for c in self.state_constraints))
+        object.__setattr__(self, "parameter_constraints", tuple(
+            Constraint(fix(c.expression, c.description), c.description)
+            for c in self.parameter_constraints))
+        if self.metric.dim != self.poisson.dim:
+            raise ValueError(f"metric dimension {self.metric.dim} != state dimension "
+                             f"{self.poisson.dim}")
+        self.check_parameters(params)
+
+    # -- names and parameters --------------------------------------------------------
+    @property
+    def coords(self) -> tuple[sympy.Symbol, ...]:
+        return self.poisson.coords
+
+    @property
+    def dim(self) -> int:
+        return self.poisson.dim
+
+    @property
+    def state_names(self) -> list[str]:
+        return [str(z) for z in self.coords]
+
+    @property
+    def parameter_names(self) -> list[str]:
+        """Order of the CasADi parameter vector ``p``."""
+        return list(self.parameters)
+
+    @property
+    def parameter_vector(self) -> np.ndarray:
+        return np.array([self.parameters[n] for n in self.parameter_names], dtype=float)
+
+    @cached_property
+    def parameter_symbols(self) -> tuple[sympy.Symbol, ...]:
+        return parameter_symbols(self.parameter_names)
+
+    def with_parameters(self, **values: float) -> MetriplecticSystem:
+        """A copy with other parameter values (unknown names are refused)."""
+        unknown = [k for k in values if k not in self.parameters]
+        if unknown:
+            raise KeyError(f"system {self.name!r} has no parameter {unknown[0]!r} "
+                           f"(parameters: {', '.join(self.parameter_names)})")
+        new = dict(self.parameters)
+        new.update({k: float(v) for k, v in values.items()})
+        return replace(self, parameters=new, casimirs=self.casimirs)
+
+    def check_parameters(self, values: Mapping[str, float]) -> None:
+        """Refuse non-finite values and values violating the parameter constraints."""
+        for k, v in values.items():
+            if not math.isfinite(v):
+                raise ValueError(f"parameter {k} = {v} is not a finite number")
+        subs = dict(zip(self.parameter_symbols, [values[n] for n in self.parameter_names],
+                        strict=True))
+        for c in self.parameter_constraints:
+            val = float(c.expression.subs(subs))
+            if not val > 0:
+                raise ValueError(f"invalid parameters for {self.name}: {c.description} "
+                                 f"(got {c.expression} = {val:g})")
+
+    def check_state(self, z: Sequence[float]) -> np.ndarray:
+        """Validate a state: length, finiteness, domain constraints. Returns it as an array."""
+        arr = np.asarray(z, dtype=float).reshape(-1)
+        if arr.size != self.dim:
+            raise ValueError(f"state of {self.name} has {self.dim} entries "
+                             f"({', '.join(self.state_names)}), got {arr.size}")
+        bad = [n for n, v in zip(self.state_names, arr, strict=True) if not math.isfinite(v)]
+        if bad:
+            raise ValueError(f"state entry {bad[0]} is not finite")
+        for c, f in zip(self.state_constraints, self._constraint_functions, strict=True):
+            val = float(f(arr, self.parameter_vector))
+            if not val > 0:
+                raise ValueError(f"state outside the domain of {self.name}: {c.description} "
+                                 f"(got {val:g})")
+        return arr
+
+    # -- exact derivation --------------------------------------------------------------
+    @cached_property
+    def connection(self) -> ContravariantLeviCivita:
+        return ContravariantLeviCivita(self.poisson, self.metric)
+
+    @cached_property
+    def bracket(self) -> MetriplecticBracket:
+        """The metriplectic bracket :math:`(F,G) = (F,H;G,H)` (without the scale)."""
+        return MetriplecticBracket(self.connection.curvature(), self.hamiltonian)
+
+    @cached_property
+    def dissipation_matrix(self) -> sympy.Matrix:
+        """:math:`s\\,M^{ik}` (symmetric), so the dissipative part is :math:`s M \\nabla S`."""
+        return (self.dissipation_scale * self.bracket.matrix()).applyfunc(sympy.factor)
+
+    def _grad(self, f: sympy.Expr) -> list[sympy.Expr]:
+        return [sympy.diff(f, z) for z in self.coords]
+
+    @cached_property
+    def hamiltonian_field(self) -> list[sympy.Expr]:
+        """:math:`J^{ij}\\partial_j H`."""
+        return self.poisson.hamiltonian_vector_field(self.hamiltonian)
+
+    @cached_property
+    def dissipative_field(self) -> list[sympy.Expr]:
+        """:math:`s\\,M^{ik}\\partial_k S` (zero without an entropy)."""
+        if self.entropy is None:
+            return [sympy.Integer(0)] * self.dim
+        m = self.dissipation_matrix
+        ds = self._grad(self.entropy)
+        return [sympy.factor(sympy.cancel(sum((m[i, k] * ds[k] for k in range(self.dim)),
+                                              sympy.Integer(0)))) for i in range(self.dim)]
+
+    @cached_property
+    def equations(self) -> list[sympy.Expr]:
+        """Right-hand sides :math:`\\dot z^i`, exact."""
+        return [sympy.expand(a) + b for a, b in
+                zip(self.hamiltonian_field, self.dissipative_field, strict=True)]
+
+    @cached_property
+    def entropy_production(self) -> sympy.Expr:
+        """:math:`\\dot S = s\\,(S, S) = s\\,M^{ik}\\partial_iS\\,\\partial_kS`."""
+        if self.entropy is None:
+            return sympy.Integer(0)
+        ds = self._grad(self.entropy)
+        return sympy.factor(sum((ds[i] * f for i, f in enumerate(self.dissipative_field)),
+                                sympy.Integer(0)))
+
+    @cached_property
+    def conserved(self) -> dict[str, sympy.Expr]:
+        """Invariants the flow keeps: H and every Casimir with :math:`(C, S) = 0` exactly."""
+        out = {"H": self.hamiltonian}
+        for name, c in (self.casimirs or {}).items():
+            dc = self._grad(c)
+            rate = sum((dc[i] * f for i, f in enumerate(self.dissipative_field)), sympy.Integer(0))
+            if is_zero(rate):
+                out[name] = c
+        return out
+
+    @cached_property
+    def driven(self) -> dict[str, sympy.Expr]:
+        """Casimirs the dissipation changes (e.g. the entropy's argument)."""
+        return {k: v for k, v in (self.casimirs or {}).items() if k not in self.conserved}
+
+    def latex(self) -> str:
+        """The equations of motion as a LaTeX ``align`` environment."""
+        lines = []
+        for z, rhs in zip(self.coords, self.equations, strict=True):
+            lines.append(rf"\dot{{{sympy.latex(z)}}} &= {sympy.latex(sympy.collect(rhs, self.parameter_symbols))}")
+        return "\\begin{align}\n" + " \\\\\n".join(lines) + "\n\\end{align}"
+
+    @cached_property
+    def source_hash(self) -> str:
+        """sha256 of the exact symbolic system (J, g, H, S, scale, parameter names)."""
+        parts = [sympy.srepr(self.poisson.tensor()), sympy.srepr(self.metric.matrix()),
+                 sympy.srepr(self.hamiltonian), sympy.srepr(self.entropy),
+                 sympy.srepr(self.dissipation_scale), ",".join(self.parameter_names),
+                 ",".join(self.state_names)]
+        return hashlib.sha256("\n".join(parts).encode()).hexdigest()
+
+    # -- CasADi ------------------------------------------------------------------------------
+    @cached_property
+    def _sx(self) -> tuple[ca.SX, ca.SX, dict[sympy.Symbol, ca.SX]]:
+        z = ca.SX.sym("z", self.dim)
+        p = ca.SX.sym("p", len(self.parameters))
+        table = {s: z[i] for i, s in enumerate(self.coords)}
+        table.update({s: p[i] for i, s in enumerate(self.parameter_symbols)})
+        return z, p, table
+
+    def _function(self, fname: str, exprs: Sequence[Any], out_name: str) -> ca.Function:
+        z, p, table = self._sx
+        out = ca.vertcat(*[to_casadi(e, table) for e in exprs])
+        return ca.Function(fname, [z, p], [out], ["z", "p"], [out_name])
+
+    @cached_property
+    def rhs(self) -> ca.Function:
+        """``rhs(z, p) -> zdot``."""
+        return self._function("rhs", self.equations, "zdot")
+
+    @cached_property
+    def jac(self) -> ca.Function:
+        """``jac(z, p) -> d zdot / d z`` (dense)."""
+        z, p, _ = self._sx
+        zdot = self.rhs(z, p)
+        return ca.Function("rhs_jacobian", [z, p], [ca.densify(ca.jacobian(zdot, z))], ["z", "p"],
+                           ["dzdot_dz"])
+
+    @cached_property
+    def hamiltonian_part(self) -> ca.Function:
+        return self._function("hamiltonian_part", self.hamiltonian_field, "zdot_H")
+
+    @cached_property
+    def dissipative_part(self) -> ca.Function:
+        return self._function("dissipative_part", self.dissipative_field, "zdot_D")
+
+    @cached_property
+    def invariant_names(self) -> list[str]:
+        """Names of the outputs of :attr:`invariants`: H, S, then every monitored Casimir."""
+        return ["H", "S", *(k for k in (self.casimirs or {}))]
+
+    @cached_property
+    def invariants(self) -> ca.Function:
+        """``invariants(z, p) -> (H, S, C_1, ...)`` (S = 0 without an entropy)."""
+        z, p, table = self._sx
+        exprs = [self.hamiltonian, self.entropy if self.entropy is not None else 0,
+                 *(self.casimirs or {}).values()]
+        outs = [to_casadi(sympy.sympify(e), table) for e in exprs]
+        return ca.Function("invariants", [z, p], outs, ["z", "p"], self.invariant_names)
+
+    @cached_property
+    def _constraint_functions(self) -> list[ca.Function]:
+        return [self._function(f"constraint{i}", [c.expression], "value")
+                for i, c in enumerate(self.state_constraints)]
+
+    def vector_field(self, z: Sequence[float], params: Mapping[str, float] | None = None
+                     ) -> np.ndarray:
+        """Numeric :math:`\\dot z` at the current (or given) parameters."""
+        arr = self.check_state(z)
+        return np.asarray(self.rhs(arr, self._pvec(params))).reshape(-1)
+
+    def _pvec(self, params: Mapping[str, float] | None) -> np.ndarray:
+        if not params:
+            return self.parameter_vector
+        return self.with_parameters(**params).parameter_vector
+
+    def evaluate_invariants(self, z: Sequence[float]) -> dict[str, float]:
+        vals = self.invariants(np.asarray(z, float), self.parameter_vector)
+        return {n: float(v) for n, v in zip(self.invariant_names, vals, strict=True)}
+
+    # -- dynamics (delegated) -------------------------------------------------------------
+    def simulate(self, z0: Sequence[float], t_final: float, **options: Any) -> Trajectory:
+        """Integrate from ``z0``; see :func:`rpgeom.integrate.simulate`."""
+        from .integrate import simulate
+
+        return simulate(self, z0, t_final, **options)
+
+    def relax(self, z0: Sequence[float], **options: Any) -> Equilibrium:
+        """The equilibrium the trajectory from ``z0`` reaches; see :func:`rpgeom.stability.relax`."""
+        from .stability import relax
+
+        return relax(self, z0, **options)
+
+    def linearize(self, z_eq: Sequence[float], **options: Any) -> Linearization:
+        """Linearization at an equilibrium; see :func:`rpgeom.stability.linearize`."""
+        from .stability import linearize
+
+        return linearize(self, z_eq, **options)
+
+    def step_functions(self, newton_iterations: int = 4) -> dict[str, ca.Function]:
+        """Fixed-step integrator steps ``(z, p, dt) -> z_next``: RK4 and implicit midpoint."""
+        from .steps import midpoint_step, rk4_step
+
+        return {"step_rk4": rk4_step(self.rhs),
+                "step_midpoint": midpoint_step(self.rhs, self.jac, newton_iterations)}
+
+    def export_functions(self, newton_iterations: int = 4) -> dict[str, ca.Function]:
+        """Every function exported to C, keyed by suffix."""
+        return {"rhs": self.rhs, "jac": self.jac, "hamiltonian_part": self.hamiltonian_part,
+                "dissipative_part": self.dissipative_part, "invariants": self.invariants,
+                **self.step_functions(newton_iterations)}
+
+    def codegen(self, out_dir: Any, *, precision: str = "double", force: bool = False,
+                newton_iterations: int = 4) -> list[Any]:
+        """Write ``<name>.c``, ``<name>.h``, ``manifest.json``; see :func:`rpgeom.codegen.export_c`."""
+        from .codegen import export_c
+
+        meta = {"state": self.state_names, "parameters": self.parameter_names,
+                "parameter_values": dict(self.parameters), "source_hash": self.source_hash,
+                "invariants": self.invariant_names, "newton_iterations": newton_iterations}
+        return export_c(self.name, self.export_functions(newton_iterations), out_dir,
+                        metadata=meta, precision=precision, force=force)
