@@ -88,7 +88,8 @@ _CASADI_API = (
 )
 _RESERVED_SUFFIXES = frozenset({"max", "casadi_version", "casadi_int_size", "casadi_real_size"})
 _RESERVED_METADATA = frozenset(
-    {"functions", "generator", "casadi_version", "precision", "files", "c_name"}
+    {"functions", "function_order", "generator", "casadi_version", "precision", "files",
+     "c_name"}
 )
 _C_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 # CasADi's own rule for Function names: a letter, then letters, digits and
@@ -144,13 +145,17 @@ def _check_suffixes(suffixes: list[str]) -> None:
                 f"starting with a letter, not one of {sorted(_RESERVED_SUFFIXES)}"
             )
         if s.upper() in upper:
-            raise ValueError(f"function suffixes {upper[s.upper()]!r} and {s!r} differ only by case")
+            raise ValueError(
+                f"function suffixes {upper[s.upper()]!r} and {s!r} differ only by case"
+            )
         upper[s.upper()] = s
     for s in suffixes:
         for t in suffixes:
             for api in _CASADI_API:
                 if s == f"{t}_{api}":
-                    raise ValueError(f"function suffix {s!r} clashes with CasADi's {t}_{api} symbol")
+                    raise ValueError(
+                        f"function suffix {s!r} clashes with CasADi's {t}_{api} symbol"
+                    )
 
 
 def _prepare(full_name: str, fun: ca.Function) -> ca.Function:
@@ -222,9 +227,22 @@ def _void_unused_parameters(text: str) -> str:
     return "".join(pieces)
 
 
+def _float_literal(m: re.Match) -> str:
+    if not m.group("num"):
+        return m.group(0)
+    value = float(m.group("num"))
+    as_float = float(np.float32(value)) if abs(value) < 3.5e38 else float("inf")
+    if value != 0.0 and (as_float == 0.0 or not np.isfinite(as_float)):
+        raise ValueError(
+            f"constant {m.group('num')} is not representable in single precision "
+            f"(it would become {as_float}); export in double precision or rescale"
+        )
+    return m.group("num") + "f"
+
+
 def _single_precision(text: str) -> str:
     """Make floating literals float and math calls type-generic (``sqrt`` -> ``sqrtf``)."""
-    text = _FLOAT_TOKEN.sub(lambda m: m.group(0) + "f" if m.group("num") else m.group(0), text)
+    text = _FLOAT_TOKEN.sub(_float_literal, text)
     if "#include <math.h>" not in text:
         raise RuntimeError("unexpected CasADi output: no #include <math.h>")
     return text.replace("#include <math.h>", "#include <tgmath.h>", 1)
@@ -249,7 +267,26 @@ def _postprocess_c(text: str, cname: str, precision: str) -> str:
     return _marker(precision) + text
 
 
-def _size_macros(cname: str, funs: list[tuple[str, ca.Function]], metadata: Mapping) -> str:
+def _c_work_sizes(c_text: str, full_name: str) -> dict[str, int]:
+    """Work sizes as the generated ``<full_name>_work`` reports them.
+
+    These are what a C caller must supply; they can differ from
+    ``Function.sz_w()`` etc., which size CasADi's virtual machine, whereas the
+    generated code keeps SX temporaries in local variables.
+    """
+    m = re.search(rf"\bint {full_name}_work\([^)]*\)\s*\{{", c_text)
+    if m is None:
+        raise RuntimeError(f"unexpected CasADi output: no {full_name}_work definition")
+    body = c_text[m.end() : _matching_brace(c_text, m.end() - 1)]
+    sizes = {k: int(v) for k, v in re.findall(r"\*sz_(arg|res|iw|w) = (\d+);", body)}
+    if set(sizes) != {"arg", "res", "iw", "w"}:
+        raise RuntimeError(f"unexpected CasADi output in {full_name}_work: {body!r}")
+    return {f"sz_{k}": sizes[k] for k in ("arg", "res", "iw", "w")}
+
+
+def _size_macros(
+    cname: str, funs: list[tuple[str, ca.Function]], work: dict, metadata: Mapping
+) -> str:
     up = cname.upper()
     lines = [
         "",
@@ -266,7 +303,7 @@ def _size_macros(cname: str, funs: list[tuple[str, ca.Function]], metadata: Mapp
     maxima = {"SZ_ARG": 1, "SZ_RES": 1, "SZ_IW": 1, "SZ_W": 1}
     for suffix, f in funs:
         pre = f"{up}_{suffix.upper()}"
-        sizes = {"SZ_ARG": f.sz_arg(), "SZ_RES": f.sz_res(), "SZ_IW": f.sz_iw(), "SZ_W": f.sz_w()}
+        sizes = {k.upper(): v for k, v in work[f.name()].items()}
         lines.append(f"#define {pre}_N_IN {f.n_in()}")
         lines.append(f"#define {pre}_N_OUT {f.n_out()}")
         lines += [f"#define {pre}_{k} {v}" for k, v in sizes.items()]
@@ -304,7 +341,7 @@ def _io(f: ca.Function, which: str) -> list[dict]:
     return [{"name": name(i), "shape": list(size(i))} for i in range(n)]
 
 
-def _manifest(name, cname, funs, metadata, precision, files) -> str:
+def _manifest(name, cname, funs, work, metadata, precision, files) -> str:
     doc = {
         "system": name,
         "state": None,
@@ -320,15 +357,14 @@ def _manifest(name, cname, funs, metadata, precision, files) -> str:
             "generator": GENERATOR,
             "precision": precision,
             "files": {fname: hashlib.sha256(text.encode()).hexdigest() for fname, text in files},
+            # "functions" is keyed (and so sorted) by name; this keeps the export order.
+            "function_order": [f.name() for _, f in funs],
             "functions": {
                 f.name(): {
                     "suffix": suffix,
                     "inputs": _io(f, "in"),
                     "outputs": _io(f, "out"),
-                    "sz_arg": f.sz_arg(),
-                    "sz_res": f.sz_res(),
-                    "sz_iw": f.sz_iw(),
-                    "sz_w": f.sz_w(),
+                    **work[f.name()],
                 }
                 for suffix, f in funs
             },
@@ -447,11 +483,15 @@ def export_c(
     internal = set(re.findall(r"^#define casadi_(\w+) CASADI_PREFIX\(\1\)", c_raw, re.M))
     for s in suffixes:
         if s in internal or any(f"{s}_{api}" in internal for api in _CASADI_API):
-            raise ValueError(f"function suffix {s!r} clashes with CasADi's internal symbol {cname}_{s}")
+            raise ValueError(
+                f"function suffix {s!r} clashes with CasADi's internal symbol {cname}_{s}"
+            )
+    work = {f.name(): _c_work_sizes(c_raw, f.name()) for _, f in funs}
     c_text = _postprocess_c(c_raw, cname, precision)
-    h_text = _postprocess_h(h_raw, cname, precision, _size_macros(cname, funs, metadata))
+    h_text = _postprocess_h(h_raw, cname, precision, _size_macros(cname, funs, work, metadata))
     sources = [(f"{cname}.c", c_text), (f"{cname}.h", h_text)]
-    files = sources + [("manifest.json", _manifest(name, cname, funs, metadata, precision, sources))]
+    manifest = _manifest(name, cname, funs, work, metadata, precision, sources)
+    files = sources + [("manifest.json", manifest)]
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -159,7 +159,7 @@ def test_midpoint_conserves_quadratic_invariants_per_step(dt):
     step = midpoint_step(f["rhs"], f["jac"], newton_iterations=4)
     zs, ps = random_points(system, 50, seed=1)
     worst = {"H": 0.0, "C1": 0.0}
-    for z, p in zip(zs, ps):
+    for z, p in zip(zs, ps, strict=True):
         before = _invariants(system, z, p)
         after = _invariants(system, step(z, p, dt), p)
         for k in worst:
