@@ -1,0 +1,253 @@
+r"""Compiled ODE integration on the desktop, with an on-disk cache of the compiled code.
+
+:func:`compiled_integrator` builds a CasADi integrator for
+:math:`\dot z = f(z, p)` with the ``erk`` plugin (CasADi >= 3.8): the adaptive
+Runge–Kutta pair of order 5(4), or the classical RK4 with fixed steps.  It
+generates C for the *whole* integrator (step-size control included), compiles
+it with ``gcc -O3 -fno-semantic-interposition`` and loads it back with
+:func:`casadi.external`, so one call integrates the full output grid in C.
+
+Why not CasADi's own ``"jit": True``?  It gives the same machine code, but it
+recompiles on every construction (measured with CasADi 3.8.2: ~0.7 s for the
+heavy top each time, even with ``jit_options={"temp_suffix": False, "name":
+...}``, which only fixes the file name).  Here the library is stored in a cache
+directory under the SHA-256 of the generated C source and the compiler flags,
+so a second construction of the same integrator (same expressions, options,
+grid and CasADi version) loads it in about a millisecond.  ``backend="jit"``
+still selects CasADi's JIT, for comparison.
+
+The cache directory is ``$RPGEOM_CACHE_DIR`` if set, else ``~/.cache/rpgeom``.
+Libraries are written to a temporary file and renamed, so concurrent processes
+never load a half-written file.  Floating-point semantics are kept: flags that
+relax IEEE arithmetic (``-ffast-math``, ``-Ofast``, ...) are refused.
+
+This module depends only on casadi, numpy and the standard library.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["CompiledIntegrator", "compiled_integrator", "cache_directory", "DEFAULT_FLAGS"]
+
+DEFAULT_FLAGS = ("-O3", "-fno-semantic-interposition")
+_UNSAFE_FLAGS = ("-ffast-math", "-Ofast", "-funsafe-math-optimizations", "-ffinite-math-only",
+                 "-fassociative-math", "-freciprocal-math")
+_FUNCTION_PREFIX = "rpgeom_integrator"
+
+
+def cache_directory() -> Path:
+    """The cache directory: ``$RPGEOM_CACHE_DIR``, else ``~/.cache/rpgeom``."""
+    env = os.environ.get("RPGEOM_CACHE_DIR")
+    return Path(env).expanduser() if env else Path.home() / ".cache" / "rpgeom"
+
+
+@dataclass(frozen=True)
+class CompiledIntegrator:
+    """An integrator over a fixed output grid.
+
+    Attributes
+    ----------
+    function : casadi.Function
+        The CasADi integrator, ``(x0, p, ...) -> (xf, ...)``; ``xf`` has one
+        column per grid point.
+    grid : numpy.ndarray
+        Output times.
+    compiled : bool
+        Whether ``function`` runs compiled C (False after the no-compiler
+        fallback or with ``compile=False``).
+    cache_hit : bool
+        Whether the compiled library came from the cache (nothing compiled).
+    library : pathlib.Path or None
+        The cached shared library, if any.
+    """
+
+    function: ca.Function
+    grid: np.ndarray
+    compiled: bool
+    cache_hit: bool
+    library: Path | None
+
+    def __call__(self, z0: Sequence[float], p: Sequence[float]) -> np.ndarray:
+        """Integrate from ``z0`` at ``grid[0]``; row ``k`` is the state at ``grid[k]``."""
+        xf = self.function(x0=ca.DM(np.asarray(z0, dtype=float)),
+                           p=ca.DM(np.asarray(p, dtype=float)))["xf"]
+        return np.array(xf).T
+
+
+def _integrator(name: str, rhs: ca.Function, grid: np.ndarray, t0: float, opts: dict):
+    sym = rhs.sx_in() if rhs.is_a("SXFunction") else rhs.mx_in()
+    dae = {"x": sym[0], "p": sym[1], "ode": rhs.call(sym)[0]}
+    return ca.integrator(name, "erk", dae, t0, list(map(float, grid)), opts)
+
+
+def _options(method, rtol, atol, step_size, max_num_steps) -> dict:
+    if method == "erk":
+        opts = {"method": "rk45", "reltol": float(rtol), "abstol": float(atol),
+                "max_num_steps": int(max_num_steps)}
+        if step_size is not None:
+            opts["step_size"] = float(step_size)
+        return opts
+    if method == "rk4":
+        if step_size is None or step_size <= 0:
+            raise ValueError("method='rk4' takes fixed steps: give step_size > 0")
+        return {"method": "rk4", "step_size": float(step_size)}
+    raise ValueError(f"method must be 'erk' (adaptive RK 5(4)) or 'rk4', got {method!r}")
+
+
+def _find_compiler(compiler: str | None) -> str | None:
+    for cc in ([compiler] if compiler else ["gcc", "cc"]):
+        path = shutil.which(cc)
+        if path:
+            return path
+    return None
+
+
+def _c_source(integrator: ca.Function) -> str:
+    gen = ca.CodeGenerator(integrator.name(), {"with_header": False})
+    gen.add(integrator)
+    return gen.dump()
+
+
+def _compile(source: str, library: Path, cc: str, flags: Sequence[str]) -> None:
+    library.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-") as tmp:
+        src = Path(tmp, library.stem + ".c")
+        src.write_text(source)
+        out = Path(tmp, library.name)
+        cmd = [cc, *flags, "-fPIC", "-shared", str(src), "-o", str(out), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"compilation failed: {' '.join(cmd)}\n{proc.stderr}")
+        os.replace(out, library)
+
+
+def compiled_integrator(
+    rhs: ca.Function,
+    *,
+    grid: Sequence[float],
+    method: str = "erk",
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    step_size: float | None = None,
+    t0: float | None = None,
+    max_num_steps: int = 1_000_000,
+    compile: bool = True,
+    backend: str = "cache",
+    cache_dir: str | os.PathLike | None = None,
+    compiler: str | None = None,
+    flags: Sequence[str] = DEFAULT_FLAGS,
+) -> CompiledIntegrator:
+    r"""Build a (compiled) CasADi ``erk`` integrator of :math:`\dot z = f(z, p)`.
+
+    Parameters
+    ----------
+    rhs : casadi.Function
+        ``rhs(z, p) -> zdot``.
+    grid : sequence of float
+        Output times (increasing); the integration starts at ``t0``.
+    method : {"erk", "rk4"}
+        ``"erk"``: adaptive Runge–Kutta 5(4) with error control
+        ``|err_i| <= atol + rtol |z_i|``; ``"rk4"``: classical RK4 with fixed
+        steps of at most ``step_size`` per output interval.
+    rtol, atol : float
+        Tolerances of ``"erk"``.
+    step_size : float, optional
+        Required for ``"rk4"``; for ``"erk"`` it switches to fixed steps.
+    t0 : float, optional
+        Initial time, default ``grid[0]``.
+    max_num_steps : int
+        ``"erk"``: maximum steps per output interval.
+    compile : bool
+        False: return the uncompiled CasADi integrator (the reference).
+    backend : {"cache", "jit"}
+        ``"cache"``: generate C, compile into the cache, load with
+        :func:`casadi.external`.  ``"jit"``: CasADi's JIT (``"jit": True,
+        "compiler": "shell"``), which recompiles every time.
+    cache_dir : path-like, optional
+        Default :func:`cache_directory`.
+    compiler : str, optional
+        Compiler command, default ``gcc`` (else ``cc``) on PATH.
+    flags : sequence of str
+        Compiler flags, default ``("-O3", "-fno-semantic-interposition")``.
+
+    Returns
+    -------
+    CompiledIntegrator
+
+    Warns
+    -----
+    RuntimeWarning
+        If no C compiler is found (and the library is not cached): the
+        uncompiled integrator is returned instead, which gives the same
+        results more slowly.
+    """
+    if not isinstance(rhs, ca.Function) or rhs.n_in() != 2:
+        raise TypeError("rhs must be a casadi.Function rhs(z, p) -> zdot")
+    if backend not in ("cache", "jit"):
+        raise ValueError(f"backend must be 'cache' or 'jit', got {backend!r}")
+    unsafe = [f for f in flags if f in _UNSAFE_FLAGS]
+    if unsafe:
+        raise ValueError(f"flags {unsafe} relax IEEE arithmetic and are refused")
+    grid = np.asarray(grid, dtype=float).ravel()
+    if grid.size == 0 or np.any(np.diff(grid) <= 0):
+        raise ValueError("grid must be a non-empty increasing sequence of times")
+    start = float(grid[0] if t0 is None else t0)
+    opts = _options(method, rtol, atol, step_size, max_num_steps)
+
+    def uncompiled() -> CompiledIntegrator:
+        return CompiledIntegrator(_integrator(_FUNCTION_PREFIX, rhs, grid, start, opts), grid,
+                                  compiled=False, cache_hit=False, library=None)
+
+    if not compile:
+        return uncompiled()
+    cc = _find_compiler(compiler)
+    if backend == "jit":
+        if cc is None:
+            return _fallback(uncompiled, compiler)
+        jit = {"jit": True, "compiler": "shell",
+               "jit_options": {"compiler": cc, "flags": list(flags), "verbose": False}}
+        return CompiledIntegrator(_integrator(_FUNCTION_PREFIX, rhs, grid, start, {**opts, **jit}),
+                                  grid, compiled=True, cache_hit=False, library=None)
+
+    # The key covers everything that determines the machine code: the C text
+    # (expressions, options, grid, CasADi version) and the flags.
+    probe = _c_source(_integrator(_FUNCTION_PREFIX, rhs, grid, start, opts))
+    key = hashlib.sha256("\0".join([probe, *flags]).encode()).hexdigest()[:32]
+    name = f"{_FUNCTION_PREFIX}_{key}"
+    library = Path(cache_dir).expanduser() if cache_dir else cache_directory()
+    library = library / f"{name}.so"
+    if library.is_file():
+        try:
+            return CompiledIntegrator(ca.external(name, str(library)), grid, compiled=True,
+                                      cache_hit=True, library=library)
+        except RuntimeError:
+            pass  # unreadable or foreign library: rebuild it below
+    if cc is None:
+        return _fallback(uncompiled, compiler)
+    # A distinct function name per key keeps symbols of different cached
+    # libraries apart when several are loaded in one process.
+    _compile(_c_source(_integrator(name, rhs, grid, start, opts)), library, cc, flags)
+    return CompiledIntegrator(ca.external(name, str(library)), grid, compiled=True,
+                              cache_hit=False, library=library)
+
+
+def _fallback(uncompiled, compiler: str | None) -> CompiledIntegrator:
+    warnings.warn(
+        f"no C compiler ({compiler or 'gcc/cc'}) on PATH: using the uncompiled CasADi "
+        "integrator (same results, slower)",
+        RuntimeWarning,
+        stacklevel=3,
+    )
+    return uncompiled()
