@@ -229,7 +229,8 @@ def midpoint_solver(system: MetriplecticSystem, newton_tol: float = 1e-15) -> ca
     res = d - h * system.rhs(z0 + d / 2, p)
     g = ca.Function("g", [d, ca.vertcat(z0, p, h)], [res])
     rf = ca.rootfinder("midpoint_newton", "newton", g,
-                       {"abstol": newton_tol, "max_iter": 50, "error_on_fail": True})
+                       {"abstol": newton_tol, "abstolStep": 1e-17, "max_iter": 50,
+                        "error_on_fail": True})
     guess = h * system.rhs(z0, p)
     return ca.Function("midpoint", [z0, p, h], [z0 + rf(guess, ca.vertcat(z0, p, h))],
                        ["z", "p", "dt"], ["z_next"])

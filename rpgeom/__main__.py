@@ -1,0 +1,7 @@
+"""``python -m rpgeom``: the rpgeom command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())
