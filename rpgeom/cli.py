@@ -92,6 +92,7 @@ def cmd_systems(args: argparse.Namespace) -> None:
     for e in systems.entries():
         s = systems.get(e.name)
         rows.append({"name": e.name, "dim": s.dim, "state": s.state_names,
+                     "parameter_names": s.parameter_names,
                      "parameters": s.parameters, "options": e.parameters,
                      "description": s.description})
     _emit(args, {"systems": rows},

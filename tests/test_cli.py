@@ -1,0 +1,161 @@
+"""The `rpgeom` command through the real console script (subprocess)."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+RPGEOM = shutil.which("rpgeom")
+
+
+def run(*args: str, cwd=None) -> subprocess.CompletedProcess:
+    cmd = [RPGEOM, *args] if RPGEOM else [sys.executable, "-m", "rpgeom", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def run_json(*args: str) -> dict:
+    r = run(*args, "--json")
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def test_console_script_is_installed():
+    assert RPGEOM is not None, "pip install -e . must install the rpgeom console script"
+
+
+def test_python_m_rpgeom_help():
+    r = subprocess.run([sys.executable, "-m", "rpgeom", "--help"], capture_output=True,
+                       text=True)
+    assert r.returncode == 0 and "curvature" in r.stdout and "reproduce" in r.stdout
+
+
+@pytest.mark.parametrize("sub", ["algebras", "systems", "curvature", "bracket", "simulate",
+                                 "stability", "codegen", "reproduce", "check"])
+def test_every_subcommand_has_help(sub):
+    r = run(sub, "--help")
+    assert r.returncode == 0 and "usage" in r.stdout
+
+
+def test_algebras_and_systems_listing():
+    algs = {a["name"]: a for a in run_json("algebras")["algebras"]}
+    assert algs["heavy_top"]["dim"] == 6 and algs["so3"]["dim"] == 3
+    assert "n" in algs["so"]["parameters"]
+    syss = {s["name"]: s for s in run_json("systems")["systems"]}
+    assert syss["heavy_top"]["state"] == ["L1", "L2", "L3", "Gamma1", "Gamma2", "Gamma3"]
+    assert syss["heavy_top"]["parameter_names"] == ["I1", "I3", "xi", "lam"]
+
+
+def test_curvature_so3_json_matches_paper_values():
+    d = run_json("curvature", "so3")
+    assert {"algebra", "dim", "metric", "convention", "components", "independent_components",
+            "checks"} <= set(d)
+    comps = {tuple(c["index"]): c["value"] for c in d["components"]}
+    # the thesis: R^{ijkl} = 1/4 (d^ik d^jl - d^il d^jk), 1-based
+    expected = {}
+    for i in range(1, 4):
+        for j in range(1, 4):
+            for k in range(1, 4):
+                for l in range(1, 4):
+                    v = ((i == k) * (j == l) - (i == l) * (j == k))
+                    if v:
+                        expected[(i, j, k, l)] = "1/4" if v > 0 else "-1/4"
+    assert comps == expected
+    assert d["independent_components"] == 3
+    assert all(c["holds"] and c["residual_norm"] == 0 for c in d["checks"].values())
+
+
+def test_curvature_parametrised_algebra_and_metrics():
+    d = run_json("curvature", "so:n=4", "--metric", "diag:1,2,3,4,5,6")
+    assert d["dim"] == 6 and all(c["holds"] for c in d["checks"].values())
+    k = run_json("curvature", "so3", "--metric", "killing")
+    # Killing form of so3 is -2 delta: the 4-tensor scales by -2 (the connection does not change)
+    comps = {tuple(c["index"]): c["value"] for c in k["components"]}
+    assert comps[(1, 2, 1, 2)] == "-1/2"
+
+
+def test_simulate_json_conserves_and_reports():
+    d = run_json("simulate", "heavy_top", "--entropy", "linear", "--z0", "1,0,4.2,1,0,2.8",
+                 "--t-final", "20")
+    assert d["status"] == "ok" and len(d["final"]) == 6
+    assert d["invariants"]["H"]["max_abs_drift"] < 1e-7
+    assert d["invariants"]["Gamma^2"]["max_abs_drift"] < 1e-7
+    assert d["entropy"]["monotone"] and d["entropy"]["final"] > d["entropy"]["initial"]
+    h0 = 0.5 * (1 + 0 + 4.2**2 / 2) + 2.8
+    assert math.isclose(d["invariants"]["H"]["initial"], h0, rel_tol=1e-12)
+
+
+def test_simulate_writes_csv_and_plot(tmp_path):
+    csv, png = tmp_path / "t.csv", tmp_path / "t.png"
+    r = run("simulate", "rigid_body", "--z0", "1,0.5,0.2", "--t-final", "5", "--out", str(csv),
+            "--plot", str(png), "--n-out", "50")
+    assert r.returncode == 0, r.stderr
+    data = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert data.shape[0] == 51 and data[0, 1:4].tolist() == [1.0, 0.5, 0.2]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_stability_json():
+    d = run_json("stability", "heavy_top", "--entropy", "linear", "--set", "lam=1",
+                 "--z0", ".5,0,5.2,.3,0,3")
+    assert {"equilibrium", "eigenvalues", "classification"} <= set(d)
+    assert d["classification"].startswith("asymptotically stable")
+    eq = d["equilibrium"]
+    # relaxed upright state: |Gamma| = Gamma3*, H(z0) = L3*^2/(2 I3) + xi Gamma3*
+    g = math.sqrt(.3**2 + 3**2)
+    h0 = 0.5 * (.25 + 5.2**2 / 2) + 3
+    assert math.isclose(eq[5], g, rel_tol=1e-9)
+    assert math.isclose(eq[2] ** 2 / 4 + eq[5], h0, rel_tol=1e-9)
+    d2 = run_json("stability", "heavy_top", "--equilibrium", "0,0,5,0,0,3")
+    assert len(d2["eigenvalues"]) == 6
+
+
+def test_bracket_latex():
+    r = run("bracket", "heavy_top", "--latex")
+    assert r.returncode == 0 and r.stdout.count("\\begin{align}") == 2
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (("simulate", "nosuch", "--z0", "1", "--t-final", "1"), "unknown system"),
+    (("simulate", "heavy_topp", "--z0", "1", "--t-final", "1"), "did you mean"),
+    (("simulate", "heavy_top", "--z0", "1,2", "--t-final", "1"), "has 6 entries"),
+    (("simulate", "heavy_top", "--z0", "1,0,x,1,0,2", "--t-final", "1"), "numbers"),
+    (("simulate", "heavy_top", "--set", "foo=1", "--z0", "1,0,4,1,0,2", "--t-final", "1"),
+     "no parameter 'foo'"),
+    (("simulate", "heavy_top", "--set", "I1=-1", "--z0", "1,0,4,1,0,2", "--t-final", "1"),
+     "I1 > 0"),
+    (("simulate", "heavy_top", "--entropy", "log", "--z0", "1,0,-4,1,0,2", "--t-final", "1"),
+     "Gamma.L > 0"),
+    (("curvature", "so:n=1"), "n >= 2"),
+    (("curvature", "so3", "--metric", "diag:1,0,1"), "singular"),
+    (("curvature", "heisenberg", "--metric", "killing"), "not semisimple"),
+])
+def test_bad_arguments_exit_2_with_one_line(args, fragment):
+    r = run(*args)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    lines = [x for x in r.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and fragment in lines[0], r.stderr
+
+
+def test_reproduce_short_run_has_every_claim(tmp_path):
+    out = tmp_path / "res"
+    r = run("reproduce", "--out", str(out), "--t-final", "20", "--n-out", "200", "--json")
+    assert r.returncode == 0, r.stderr
+    rep = json.loads((out / "report.json").read_text())
+    figs = {f["figure"]: f for f in rep["figures"]}
+    assert sorted(figs) == [1, 2, 3, 4, 5, 6, 7]
+    for n, f in figs.items():
+        assert (out / f"figure{n}.png").exists() and (out / f"figure{n}_invariants.png").exists()
+        assert f["verdict"]
+        if f["printed_eigenvalues"] is not None and f["relaxed"]["converged"]:
+            assert len(f["printed_vs_relaxed"]) == 6
+    assert rep["curvature"]["heavy_top"]["nonzero"] == 12
+    assert {e["topic"] for e in rep["errata"]} >= {"Hamiltonians", "curvature sign"}
+    md = (out / "report.md").read_text()
+    assert "Errata" in md and "figure" in md.lower()
