@@ -1,0 +1,296 @@
+"""Benchmark of heavy-top right-hand sides and of the figure-1 trajectory.
+
+Run ``python benchmarks/bench_rhs.py`` (with rpgeom importable, e.g.
+``PYTHONPATH=.``).  Everything in the printed tables is measured in the same
+run; times are the best of several repetitions.
+
+Part 1, ns per call of the metriplectic heavy-top vector field
+    (a) plain numpy (``np.cross``, as one would write it), (b) the CasADi SX
+    Function from Python, both ``f(z, p)`` and the preallocated
+    ``f.buffer()`` call, (c) the C exported by :func:`rpgeom.codegen.export_c`
+    called in a C loop, (d) a hand-written C RHS in the same driver.  The
+    driver is compiled with ``gcc -O2``, the RHS in its own translation unit
+    so that neither variant can be inlined and hoisted out of the loop, and
+    cycles through 64 states.
+
+Part 2, the figure-1 trajectory
+    z0 = L(1, 0, 4.2), Gamma(1, 0, 2.8), I1 = 1, I3 = 2, xi = 1, lam = 0.1,
+    t in [0, 200] with 201 output times, rtol 1e-10, atol 1e-12.  Errors are
+    the max-norm of the final state against scipy DOP853 at rtol 1e-13,
+    atol 1e-15.  Integrator construction is excluded from the timings (the
+    compiled path's construction time is printed separately).
+
+The heavy top is built directly in CasADi here, so the benchmark depends only
+on rpgeom.codegen and rpgeom.compiled.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import timeit
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from rpgeom.codegen import export_c  # noqa: E402
+from rpgeom.compiled import compiled_integrator  # noqa: E402
+
+Z0 = np.array([1.0, 0.0, 4.2, 1.0, 0.0, 2.8])
+P = np.array([1.0, 2.0, 1.0, 0.1])  # I1, I3, xi, lam
+T_END, RTOL, ATOL = 200.0, 1e-10, 1e-12
+GRID = np.linspace(0.0, T_END, 201)
+
+
+def casadi_rhs() -> ca.Function:
+    z, p = ca.SX.sym("z", 6), ca.SX.sym("p", 4)
+    L, G = z[:3], z[3:]
+    w = ca.vertcat(L[0] / p[0], L[1] / p[0], L[2] / p[1])
+    dl = (ca.cross(L, w) + p[2] * ca.vertcat(G[1], -G[0], 0)
+          + p[3] * (ca.dot(w, w) * G - ca.dot(w, G) * w))
+    return ca.Function("rhs", [z, p], [ca.vertcat(dl, ca.cross(G, w))], ["z", "p"], ["zdot"])
+
+
+def numpy_rhs(t, z, p=P):
+    L, G = z[:3], z[3:]
+    w = np.array([L[0] / p[0], L[1] / p[0], L[2] / p[1]])
+    dl = np.cross(L, w) + p[2] * np.array([G[1], -G[0], 0.0]) + p[3] * ((w @ w) * G - (w @ G) * w)
+    return np.concatenate([dl, np.cross(G, w)])
+
+
+def numpy_components_rhs(t, z, p=P):
+    L, G = z[:3], z[3:]
+    w = L / np.array([p[0], p[0], p[1]])
+    lw = np.array([L[1] * w[2] - L[2] * w[1], L[2] * w[0] - L[0] * w[2], L[0] * w[1] - L[1] * w[0]])
+    gw = np.array([G[1] * w[2] - G[2] * w[1], G[2] * w[0] - G[0] * w[2], G[0] * w[1] - G[1] * w[0]])
+    dl = lw + p[2] * np.array([G[1], -G[0], 0.0]) + p[3] * ((w @ w) * G - (w @ G) * w)
+    return np.concatenate([dl, gw])
+
+
+def scalar_rhs(t, z, i1=1.0, i3=2.0, xi=1.0, lam=0.1):
+    l1, l2, l3, g1, g2, g3 = z
+    w1, w2, w3 = l1 / i1, l2 / i1, l3 / i3
+    ww = w1 * w1 + w2 * w2 + w3 * w3
+    wg = w1 * g1 + w2 * g2 + w3 * g3
+    return [
+        l2 * w3 - l3 * w2 + xi * g2 + lam * (ww * g1 - wg * w1),
+        l3 * w1 - l1 * w3 - xi * g1 + lam * (ww * g2 - wg * w2),
+        l1 * w2 - l2 * w1 + lam * (ww * g3 - wg * w3),
+        g2 * w3 - g3 * w2,
+        g3 * w1 - g1 * w3,
+        g1 * w2 - g2 * w1,
+    ]
+
+
+def best_ns(fn, number, repeat=5):
+    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e9
+
+
+def best_s(fn, repeat):
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return min(times), out
+
+
+HAND_C = r"""
+/* Hand-written metriplectic heavy-top RHS: z = (L, G), p = (I1, I3, xi, lam). */
+void hand_rhs(const double *z, const double *p, double *out)
+{
+    const double w1 = z[0] / p[0], w2 = z[1] / p[0], w3 = z[2] / p[1];
+    const double ww = w1 * w1 + w2 * w2 + w3 * w3;
+    const double wg = w1 * z[3] + w2 * z[4] + w3 * z[5];
+    out[0] = z[1] * w3 - z[2] * w2 + p[2] * z[4] + p[3] * (ww * z[3] - wg * w1);
+    out[1] = z[2] * w1 - z[0] * w3 - p[2] * z[3] + p[3] * (ww * z[4] - wg * w2);
+    out[2] = z[0] * w2 - z[1] * w1 + p[3] * (ww * z[5] - wg * w3);
+    out[3] = z[4] * w3 - z[5] * w2;
+    out[4] = z[5] * w1 - z[3] * w3;
+    out[5] = z[3] * w2 - z[4] * w1;
+}
+"""
+
+DRIVER_C = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "heavy_top.h"
+
+void hand_rhs(const double *z, const double *p, double *out);
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double zs[64][6];
+static const double p[4] = {1.0, 2.0, 1.0, 0.1};
+static double out[6];
+static const casadi_real *arg[HEAVY_TOP_MAX_SZ_ARG];
+static casadi_real *res[HEAVY_TOP_MAX_SZ_RES];
+static casadi_int iw[HEAVY_TOP_MAX_SZ_IW];
+static casadi_real w[HEAVY_TOP_MAX_SZ_W];
+
+int main(int argc, char **argv)
+{
+    long n = argc > 1 ? atol(argv[1]) : 10000000L, i;
+    int r, k, j;
+    double best_gen = 1e30, best_hand = 1e30, sum = 0.0, t0, t1;
+    unsigned long s = 12345u;
+    for (k = 0; k < 64; ++k)
+        for (j = 0; j < 6; ++j) {
+            s = s * 1103515245u + 12345u;
+            zs[k][j] = (double)(s % 2000u) / 500.0 - 2.0;
+        }
+    arg[1] = p;
+    res[0] = out;
+    for (r = 0; r < 7; ++r) {  /* alternate the variants so drift affects both */
+        t0 = now();
+        for (i = 0; i < n; ++i) {
+            arg[0] = zs[i & 63];
+            heavy_top_rhs(arg, res, iw, w, 0);
+            sum += out[0];
+        }
+        t1 = now();
+        if (t1 - t0 < best_gen) best_gen = t1 - t0;
+        t0 = now();
+        for (i = 0; i < n; ++i) {
+            hand_rhs(zs[i & 63], p, out);
+            sum += out[0];
+        }
+        t1 = now();
+        if (t1 - t0 < best_hand) best_hand = t1 - t0;
+    }
+    printf("generated %.4f\nhand %.4f\nchecksum %.6g\n", 1e9 * best_gen / (double)n,
+           1e9 * best_hand / (double)n, sum);
+    return 0;
+}
+"""
+
+
+def c_loop_ns(rhs: ca.Function, calls: int) -> tuple[float, float]:
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        raise RuntimeError("gcc not on PATH")
+    with tempfile.TemporaryDirectory(prefix="rpgeom-bench-") as tmp:
+        d = Path(tmp)
+        export_c("heavy_top", {"rhs": rhs}, d, metadata={
+            "state": ["L1", "L2", "L3", "G1", "G2", "G3"], "parameters": ["I1", "I3", "xi", "lam"]})
+        (d / "hand.c").write_text(HAND_C)
+        (d / "driver.c").write_text(DRIVER_C)
+        exe = d / "driver"
+        subprocess.run([gcc, "-std=c99", "-O2", f"-I{d}", str(d / "driver.c"), str(d / "hand.c"),
+                        str(d / "heavy_top.c"), "-lm", "-o", str(exe)], check=True)
+        out = subprocess.run([str(exe), str(calls)], check=True, capture_output=True,
+                             text=True).stdout
+    values = dict(line.split() for line in out.strip().splitlines())
+    return float(values["generated"]), float(values["hand"])
+
+
+def part1(rhs: ca.Function) -> None:
+    z, p = Z0.copy(), P.copy()
+    out = np.zeros(6)
+    assert np.allclose(numpy_rhs(0, z), scalar_rhs(0, z))
+    assert np.allclose(numpy_components_rhs(0, z), scalar_rhs(0, z))
+    assert np.allclose(np.array(rhs(z, p)).ravel(), scalar_rhs(0, z))
+    buf, evaluate = rhs.buffer()
+    buf.set_arg(0, memoryview(z))
+    buf.set_arg(1, memoryview(p))
+    buf.set_res(0, memoryview(out))
+    evaluate()
+    assert np.allclose(out, scalar_rhs(0, z))
+
+    rows = [
+        ("(a) numpy RHS (np.cross)", best_ns(lambda: numpy_rhs(0, z), 20000)),
+        ("    numpy RHS, cross products by hand", best_ns(lambda: numpy_components_rhs(0, z),
+                                                           20000)),
+        ("    scalar-float Python RHS", best_ns(lambda: scalar_rhs(0, z), 100000)),
+        ("(b) CasADi SX Function, f(z, p)", best_ns(lambda: rhs(z, p), 5000)),
+        ("(b) CasADi SX Function, f.buffer()", best_ns(evaluate, 200000)),
+    ]
+    gen, hand = c_loop_ns(rhs, calls=5_000_000)
+    rows += [("(c) generated C RHS, C loop", gen), ("(d) hand-written C RHS, C loop", hand)]
+    print("Heavy-top RHS, ns per call")
+    print(f"  {'variant':<40}{'ns/call':>12}")
+    for label, ns in rows:
+        print(f"  {label:<40}{ns:>12.1f}")
+    print(f"  ratio (c)/(d) = {gen / hand:.2f}   (target <= 1.5)")
+
+
+def part2(rhs: ca.Function) -> None:
+    t_ref, ref = best_s(lambda: solve_ivp(scalar_rhs, (0, T_END), Z0, method="DOP853",
+                                          rtol=1e-13, atol=1e-15, t_eval=GRID), 1)
+    z_ref = ref.y.T  # (201, 6)
+
+    def err(zs_grid):
+        """(final-state error, max error over the output grid), max-norms."""
+        d = np.abs(np.asarray(zs_grid) - z_ref)
+        return float(d[-1].max()), float(d.max())
+
+    results = []
+    for label, fn in (("scipy DOP853, numpy RHS", numpy_rhs), ("scipy DOP853, scalar RHS",
+                                                               scalar_rhs)):
+        t, sol = best_s(lambda fn=fn: solve_ivp(fn, (0, T_END), Z0, method="DOP853", rtol=RTOL,
+                                                atol=ATOL, t_eval=GRID), 3)
+        results.append((label, t, err(sol.y.T)))
+
+    zs, ps = ca.SX.sym("z", 6), ca.SX.sym("p", 4)
+    dae = {"x": zs, "p": ps, "ode": rhs(zs, ps)}
+    cvodes = ca.integrator("cvodes", "cvodes", dae, 0.0, list(GRID), {
+        "reltol": RTOL, "abstol": ATOL, "linear_multistep_method": "adams",
+        "max_num_steps": 1_000_000})
+    t, out = best_s(lambda: cvodes(x0=Z0, p=P)["xf"], 5)
+    results.append(("CasADi CVODES (Adams), uncompiled", t, err(np.array(out).T)))
+
+    builds = {}
+    for r_tol in (RTOL, RTOL / 10):
+        t0 = time.perf_counter()
+        integ = compiled_integrator(rhs, grid=GRID, rtol=r_tol, atol=r_tol * 1e-2)
+        builds[r_tol] = (time.perf_counter() - t0, integ.cache_hit)
+        integ(Z0, P)
+        t, out = best_s(lambda integ=integ: integ(Z0, P), 20)
+        results.append((f"compiled erk RK5(4), rtol {r_tol:.0e}", t, err(out)))
+
+    print()
+    print("Figure-1 trajectory, t in [0, 200], 201 outputs, rtol 1e-10 / atol 1e-12 unless noted")
+    print(f"  reference: scipy DOP853 rtol 1e-13 atol 1e-15, scalar RHS ({t_ref:.2f} s)")
+    print(f"  {'integrator':<40}{'time [ms]':>12}{'final error':>14}{'max on grid':>14}")
+    for label, t, (e, e_grid) in results:
+        print(f"  {label:<40}{t * 1e3:>12.3f}{e:>14.2e}{e_grid:>14.2e}")
+    for r_tol, (t, hit) in builds.items():
+        print(f"  compiled erk rtol {r_tol:.0e}: construction {t * 1e3:.0f} ms "
+              f"({'cache hit' if hit else 'compiled now'})")
+
+    (t_np, (e_np, _)), (t_sc, (e_sc, _)) = results[0][1:], results[1][1:]
+    (t_c, (e_c, _)), (t_m, (e_m, _)) = results[3][1:], results[4][1:]
+    print()
+    print("Speed-ups of the compiled path")
+    print(f"  same tolerances (rtol 1e-10):    {t_np / t_c:7.0f}x vs DOP853+numpy, "
+          f"{t_sc / t_c:5.0f}x vs DOP853+scalar (error {e_c:.1e} vs {e_sc:.1e})")
+    better = e_m <= max(e_np, e_sc) * 1.05
+    print(f"  erk rtol 1e-11 (error {e_m:.1e}, {'<=' if better else '>'} DOP853's):"
+          f" {t_np / t_m:5.0f}x vs DOP853+numpy, {t_sc / t_m:5.0f}x vs DOP853+scalar")
+    print("  targets: >= 100x vs DOP853+numpy, >= 20x vs DOP853+scalar at equal or better "
+          "accuracy")
+
+
+def main() -> None:
+    t0 = time.perf_counter()
+    rhs = casadi_rhs()
+    part1(rhs)
+    part2(rhs)
+    print(f"\n(total benchmark time {time.perf_counter() - t0:.1f} s)")
+
+
+if __name__ == "__main__":
+    main()
