@@ -18,12 +18,20 @@ import os
 import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
-from test_steps import HEAVY_TOP_P, HEAVY_TOP_Z0, heavy_top, random_points, rigid_body
+from test_steps import (
+    HEAVY_TOP_P,
+    HEAVY_TOP_Z0,
+    RIGID_BODY_P,
+    heavy_top,
+    random_points,
+    rigid_body,
+)
 
 from rpgeom import codegen
 from rpgeom.codegen import c_identifier, compile_shared, export_c, load
@@ -245,6 +253,24 @@ def test_writes_exactly_three_files_deterministically(tmp_path):
         assert p.read_text().startswith(codegen.MARKER) or p.suffix == ".json"
 
 
+def test_byte_identical_across_processes(tmp_path):
+    system = rigid_body()
+    here = export_c("rigid_body", full_functions(system), tmp_path / "here",
+                    metadata=metadata_of(system, RIGID_BODY_P))
+    script = (
+        "import sys; from pathlib import Path;"
+        "from test_codegen import export_c, full_functions, metadata_of, rigid_body, RIGID_BODY_P;"
+        "s = rigid_body();"
+        "export_c('rigid_body', full_functions(s), Path(sys.argv[1]),"
+        " metadata=metadata_of(s, RIGID_BODY_P))"
+    )
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).parent), *sys.path])
+    subprocess.run([sys.executable, "-c", script, str(tmp_path / "there")], check=True, env=env)
+    for path in here:
+        assert (tmp_path / "there" / path.name).read_bytes() == path.read_bytes(), path.name
+
+
 def test_foreign_files_are_not_overwritten(tmp_path):
     system = rigid_body()
     meta = metadata_of(system)
@@ -339,6 +365,14 @@ def test_header_macros_match_manifest(exported, case, precision):
 
 
 # ---------------------------------------------------------------- compiled
+
+
+@pytest.mark.parametrize("precision", ["double", "single"])
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_no_dynamic_memory(exported, case, precision):
+    _, _, (c_file, header, _) = exported[case, precision]
+    for path in (c_file, header):
+        assert not re.search(r"\b(malloc|calloc|realloc|free|alloca)\s*\(", path.read_text())
 
 
 @needs_gcc
