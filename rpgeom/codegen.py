@@ -327,10 +327,12 @@ def _jsonable(obj):
         return obj.tolist()
     if isinstance(obj, np.generic):
         return obj.item()
-    if isinstance(obj, (ca.DM,)):
+    if isinstance(obj, ca.DM):
         return np.array(obj).tolist()
-    if isinstance(obj, (Path, tuple, set, frozenset)):
-        return str(obj) if isinstance(obj, Path) else list(obj)
+    if isinstance(obj, Path):
+        return str(obj)
+    if isinstance(obj, (set, frozenset)):
+        return sorted(obj)  # sorted: set order is not deterministic
     raise TypeError(f"metadata value of type {type(obj).__name__} is not JSON serializable")
 
 
