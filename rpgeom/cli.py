@@ -302,7 +302,7 @@ def build_parser() -> argparse.ArgumentParser:
     _system_args(p)
     p.add_argument("--z0", required=True, help="initial state a,b,c,...")
     p.add_argument("--t-final", type=float, required=True)
-    p.add_argument("--method", default="cvodes", choices=["cvodes", "midpoint"])
+    p.add_argument("--method", default="cvodes", choices=["cvodes", "erk", "midpoint"])
     p.add_argument("--rtol", type=float, default=1e-10)
     p.add_argument("--atol", type=float, default=1e-12)
     p.add_argument("--n-out", type=int, default=1000)

@@ -5,6 +5,11 @@ Methods
 ``"cvodes"`` (default)
     SUNDIALS CVODES through CasADi, Adams–Moulton multistep (the heavy top is not
     stiff; BDF is slower and less accurate there), adaptive to ``rtol``/``atol``.
+``"erk"``
+    CasADi's adaptive Runge–Kutta 5(4) integrator, generated as C for the whole
+    integration loop and compiled (cached by source hash; see :mod:`rpgeom.compiled`).
+    Falls back, with a warning, to the same integrator uncompiled when no C compiler is
+    found.
 ``"midpoint"``
     Implicit midpoint rule :math:`z_1 = z_0 + h f(\tfrac{z_0+z_1}{2})` with a fixed step
     ``dt``, solved by CasADi's Newton rootfinder to ``newton_tol``. It conserves every
@@ -32,7 +37,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Trajectory", "simulate", "METHODS"]
 
-METHODS = ("cvodes", "midpoint")
+METHODS = ("cvodes", "erk", "midpoint")
 
 
 @final
@@ -122,7 +127,7 @@ def simulate(system: MetriplecticSystem, z0: Sequence[float], t_final: float, *,
 
     Parameters
     ----------
-    method : {"cvodes", "midpoint"}
+    method : {"cvodes", "erk", "midpoint"}
     rtol, atol : tolerances of CVODES.
     n_out : number of output intervals (``n_out + 1`` samples including t = 0).
     dt : step of the midpoint rule (default ``t_final / n_out / 10``).
@@ -144,9 +149,9 @@ def simulate(system: MetriplecticSystem, z0: Sequence[float], t_final: float, *,
     z = system.check_state(z0)
     p = system.parameter_vector
     grid = _grid(float(t_final), int(n_out))
-    if method == "cvodes":
-        ts, zs, status, msg, stats = _run_cvodes(system, z, p, grid, rtol, atol, segments,
-                                                 max_norm)
+    if method in ("cvodes", "erk"):
+        run = _run_cvodes if method == "cvodes" else _run_erk
+        ts, zs, status, msg, stats = run(system, z, p, grid, rtol, atol, segments, max_norm)
     else:
         h = float(dt) if dt is not None else float(t_final) / n_out / 10
         if not (h > 0 and math.isfinite(h)):
@@ -174,39 +179,31 @@ def _check_rows(system: MetriplecticSystem, ts: np.ndarray, zs: np.ndarray, p: n
     return zs.shape[0], "ok", ""
 
 
-def _run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
-                rtol: float, atol: float, segments: int, max_norm: float
-                ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
-    zs_sym = ca.SX.sym("z", system.dim)
-    ps_sym = ca.SX.sym("p", len(p))
-    dae = {"x": zs_sym, "p": ps_sym, "ode": system.rhs(zs_sym, ps_sym)}
+def _run_segments(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+                  segments: int, max_norm: float, make: Any, stats: dict[str, Any]
+                  ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
+    """Run an integrator segment by segment; ``make(local_grid)`` gives ``f(z, p) -> (m, n)``.
+
+    Segments keep what was computed when the integrator fails, and let every sample be
+    checked (finite, bounded, inside the domain) before it is accepted.
+    """
     n = len(grid) - 1
     per = max(1, math.ceil(n / max(1, segments)))
-    opts = {"abstol": atol, "reltol": rtol, "linear_multistep_method": "adams",
-            "max_num_steps": 1_000_000}
     ts, zs = [float(grid[0])], [z0.copy()]
-    stats: dict[str, Any] = {"method": "cvodes", "rtol": rtol, "atol": atol, "n_steps": 0}
-    cache: dict[int, ca.Function] = {}
+    cache: dict[int, Any] = {}
     k = 0
     z = z0
     while k < n:
         m = min(per, n - k)
-        local = grid[k + 1:k + m + 1] - grid[k]
         # the grid is uniform, so segments of equal length share one integrator
         if m not in cache:
-            cache[m] = ca.integrator("F", "cvodes", dae, 0.0, list(local), opts)
-        f = cache[m]
+            cache[m] = make(grid[k + 1:k + m + 1] - grid[k])
         try:
-            out = np.asarray(f(x0=z, p=p)["xf"]).T
+            out = cache[m](z, p)
         except RuntimeError as err:
             first = str(err).strip().splitlines()[-1] if str(err).strip() else "integrator error"
-            return ts, zs, "failed", (f"CVODES failed between t = {grid[k]:.6g} and "
+            return ts, zs, "failed", (f"{stats['method']} failed between t = {grid[k]:.6g} and "
                                       f"t = {grid[k + m]:.6g}: {first}"), stats
-        try:
-            st = f.stats()
-            stats["n_steps"] += int(st.get("nsteps", 0))
-        except Exception:  # statistics are informative only
-            pass
         seg_t = grid[k + 1:k + m + 1]
         bad, status, msg = _check_rows(system, seg_t, out, p, max_norm)
         ts.extend(float(t) for t in seg_t[:bad])
@@ -216,6 +213,40 @@ def _run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid:
         z = out[-1]
         k += m
     return ts, zs, "ok", "", stats
+
+
+def _run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+                rtol: float, atol: float, segments: int, max_norm: float
+                ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
+    zs_sym = ca.SX.sym("z", system.dim)
+    ps_sym = ca.SX.sym("p", len(p))
+    dae = {"x": zs_sym, "p": ps_sym, "ode": system.rhs(zs_sym, ps_sym)}
+    opts = {"abstol": atol, "reltol": rtol, "linear_multistep_method": "adams",
+            "max_num_steps": 1_000_000}
+    stats: dict[str, Any] = {"method": "cvodes", "rtol": rtol, "atol": atol}
+
+    def make(local: np.ndarray) -> Any:
+        f = ca.integrator("F", "cvodes", dae, 0.0, list(local), opts)
+        return lambda z, pp: np.asarray(f(x0=z, p=pp)["xf"]).T
+
+    return _run_segments(system, z0, p, grid, segments, max_norm, make, stats)
+
+
+def _run_erk(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+             rtol: float, atol: float, segments: int, max_norm: float
+             ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
+    from .compiled import compiled_integrator
+
+    stats: dict[str, Any] = {"method": "erk", "rtol": rtol, "atol": atol}
+
+    def make(local: np.ndarray) -> Any:
+        ci = compiled_integrator(system.rhs, grid=list(local), t0=0.0, method="erk",
+                                 rtol=rtol, atol=atol)
+        stats["compiled"] = ci.compiled
+        stats["cache_hit"] = ci.cache_hit
+        return lambda z, pp: np.asarray(ci.function(x0=z, p=pp)["xf"]).T
+
+    return _run_segments(system, z0, p, grid, segments, max_norm, make, stats)
 
 
 def midpoint_solver(system: MetriplecticSystem, newton_tol: float = 1e-15) -> ca.Function:
