@@ -1,0 +1,124 @@
+"""C export of every registered system: -Werror clean, and equal to the sympy equations.
+
+The generated C is compiled with the strict flags the export promises, loaded back, and
+each function is compared with an independent evaluation: the exact sympy equations of
+motion (lambdified with numpy), not the CasADi graph the C was generated from.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+import sympy
+
+import rpgeom.systems as systems
+from rpgeom.codegen import compile_shared, load
+
+GCC = shutil.which("gcc")
+pytestmark = pytest.mark.skipif(GCC is None, reason="no C compiler (gcc) on PATH")
+STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+
+
+def _states(system, rng, n=50):
+    """Random states inside the system's domain."""
+    out = []
+    while len(out) < n:
+        z = rng.uniform(-2, 2, system.dim)
+        try:
+            system.check_state(z)
+        except ValueError:
+            continue
+        out.append(z)
+    return out
+
+
+@pytest.fixture(scope="module", params=sorted(systems.names()))
+def exported(request, tmp_path_factory):
+    system = systems.get(request.param)
+    d = tmp_path_factory.mktemp(request.param)
+    paths = system.codegen(d)
+    c_file = next(p for p in paths if p.suffix == ".c")
+    for precision in ("double",):
+        r = subprocess.run([GCC, *STRICT, "-c", str(c_file), "-o", str(d / "obj.o")],
+                           capture_output=True, text=True)
+        assert r.returncode == 0, f"{precision}: {r.stderr}"
+    so = compile_shared(paths)
+    return system, so
+
+
+def test_single_precision_export_is_werror_clean(tmp_path):
+    system = systems.get("heavy_top")
+    paths = system.codegen(tmp_path, precision="single")
+    c_file = next(p for p in paths if p.suffix == ".c")
+    r = subprocess.run([GCC, *STRICT, "-c", str(c_file), "-o", str(tmp_path / "o.o")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+
+
+def test_rhs_in_c_equals_sympy_equations(exported):
+    system, so = exported
+    f_c = load(so, f"{system.name}_rhs")
+    syms = list(system.coords) + list(system.parameter_symbols)
+    f_sym = sympy.lambdify(syms, system.equations, "numpy")
+    rng = np.random.default_rng(1)
+    p = system.parameter_vector
+    for z in _states(system, rng):
+        ref = np.array(f_sym(*z, *p), dtype=float)
+        got = np.asarray(f_c(z, p)).reshape(-1)
+        # 1e-12 relative to the largest term of the vector field (cancellation-safe)
+        assert np.allclose(got, ref, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(ref).max()))
+
+
+def test_jacobian_in_c_against_finite_differences(exported):
+    system, so = exported
+    j_c = load(so, f"{system.name}_jac")
+    f_c = load(so, f"{system.name}_rhs")
+    p = system.parameter_vector
+    rng = np.random.default_rng(2)
+    for z in _states(system, rng, 10):
+        jac = np.asarray(j_c(z, p))
+        h = 1e-6
+        fd = np.column_stack([
+            (np.asarray(f_c(z + h * e, p)).ravel() - np.asarray(f_c(z - h * e, p)).ravel()) / (2 * h)
+            for e in np.eye(system.dim)])
+        # central differences: truncation O(h^2 |f'''|), rounding O(eps |f| / h) ~ 1e-9
+        assert np.allclose(jac, fd, rtol=1e-6, atol=1e-7)
+
+
+def test_invariants_and_parts_in_c(exported):
+    system, so = exported
+    inv_c = load(so, f"{system.name}_invariants")
+    ham_c = load(so, f"{system.name}_hamiltonian_part")
+    dis_c = load(so, f"{system.name}_dissipative_part")
+    p = system.parameter_vector
+    syms = list(system.coords) + list(system.parameter_symbols)
+    inv_exprs = [system.hamiltonian, system.entropy if system.entropy is not None else 0,
+                 *system.casimirs.values()]
+    inv_sym = sympy.lambdify(syms, inv_exprs, "numpy")
+    ham_sym = sympy.lambdify(syms, system.hamiltonian_field, "numpy")
+    rng = np.random.default_rng(3)
+    for z in _states(system, rng, 20):
+        got = np.array([float(v) for v in inv_c(z, p)])
+        assert np.allclose(got, np.array(inv_sym(*z, *p), float), rtol=1e-12, atol=1e-12)
+        h = np.asarray(ham_c(z, p)).ravel()
+        d = np.asarray(dis_c(z, p)).ravel()
+        assert np.allclose(h, np.array(ham_sym(*z, *p), float), rtol=1e-12, atol=1e-12)
+        # the two parts add up to the full vector field
+        full = np.asarray(load(so, f"{system.name}_rhs")(z, p)).ravel()
+        assert np.allclose(h + d, full, rtol=1e-13, atol=1e-13)
+
+
+def test_steps_in_c_reproduce_python_steps(exported):
+    system, so = exported
+    steps = system.step_functions()
+    p = system.parameter_vector
+    rng = np.random.default_rng(4)
+    for name in ("step_rk4", "step_midpoint"):
+        c = load(so, f"{system.name}_{name}")
+        for z in _states(system, rng, 10):
+            a = np.asarray(c(z, p, 0.01)).ravel()
+            b = np.asarray(steps[name](z, p, 0.01)).ravel()
+            assert np.allclose(a, b, rtol=1e-13, atol=1e-13)
