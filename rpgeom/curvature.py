@@ -211,7 +211,7 @@ class Curvature:
     def check_bianchi_first(self) -> CheckResult:
         r"""Residual :math:`R^{ijk}_l + R^{jki}_l + R^{kij}_l` (first Bianchi identity).
 
-        For a torsion-free connection it equals :math:`-\partial_l \mathrm{Jac}^{ijk}` of
+        For a torsion-free connection it equals :math:`+\partial_l \mathrm{Jac}^{ijk}` of
         the Jacobiator, so it vanishes for Poisson tensors (and for almost-Poisson
         ones with a constant Jacobiator).
         """
