@@ -61,7 +61,7 @@ def algebra_params(max_dim: int | None = None):
     return out
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def algebra(k: tuple):
     name, params = k
     return get(name, **dict(params))
@@ -79,15 +79,18 @@ def indefinite_matrix(n: int) -> sympy.Matrix:
     Leading minors: D_k = D_{k-1} - D_{k-2}/9 > 0 for k < n, and
     D_n = -D_{n-1} - D_{n-2}/9 < 0, so (Sylvester/Jacobi) exactly one negative eigenvalue.
     """
-    return sympy.Matrix(n, n, lambda i, j: (-1 if i == n - 1 else 1) if i == j
-                        else (THIRD if abs(i - j) == 1 else 0))
+    return sympy.Matrix(
+        n,
+        n,
+        lambda i, j: (-1 if i == n - 1 else 1) if i == j else (THIRD if abs(i - j) == 1 else 0),
+    )
 
 
 def leading_minors_tridiagonal(diag, off) -> list:
     """D_0 = 1, D_1 = a_1, D_k = a_k D_{k-1} - off^2 D_{k-2} (continuant recurrence)."""
     d = [sympy.Integer(1), sympy.sympify(diag[0])]
     for a in diag[1:]:
-        d.append(a * d[-1] - off ** 2 * d[-2])
+        d.append(a * d[-1] - off**2 * d[-2])
     return d[1:]
 
 
@@ -104,7 +107,7 @@ def make_metric(kind: str, n: int):
     raise ValueError(kind)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def connection(k: tuple, metric_kind: str = "euclidean", fast: bool = True):
     """Cached ContravariantLeviCivita of LiePoisson(algebra) (sign -1) and a metric."""
     alg = algebra(k)
@@ -141,14 +144,16 @@ def hand_christoffel_euclidean(coeffs: dict, n: int) -> dict:
 
 
 def hand_endomorphism_constant(coeffs: dict, gamma: dict, n: int) -> dict:
-    """R^{ijk}_l = Γ^{jk}_a Γ^{ia}_l − Γ^{ik}_a Γ^{ja}_l − c^{ij}_a Γ^{ak}_l (constant case), by loops."""
+    """R^{ijk}_l = Γ^{jk}_a Γ^{ia}_l − Γ^{ik}_a Γ^{ja}_l − c^{ij}_a Γ^{ak}_l (constant Γ), loops."""
     out = {}
     for i, j, k, l in itertools.product(range(n), repeat=4):
         v = sympy.Integer(0)
         for a in range(n):
-            v += (gamma.get((j, k, a), 0) * gamma.get((i, a, l), 0)
-                  - gamma.get((i, k, a), 0) * gamma.get((j, a, l), 0)
-                  - coeffs.get((i, j, a), 0) * gamma.get((a, k, l), 0))
+            v += (
+                gamma.get((j, k, a), 0) * gamma.get((i, a, l), 0)
+                - gamma.get((i, k, a), 0) * gamma.get((j, a, l), 0)
+                - coeffs.get((i, j, a), 0) * gamma.get((a, k, l), 0)
+            )
         v = sympy.expand(v)
         if v != 0:
             out[(i, j, k, l)] = v
@@ -160,9 +165,13 @@ def as_array(t) -> np.ndarray:
     return np.array(t.tolist() if hasattr(t, "tolist") else t, dtype=object)
 
 
-def transform(t: np.ndarray, p: np.ndarray, axes_inverse: tuple[int, ...] = (),
-              p_inv: np.ndarray | None = None) -> np.ndarray:
-    """Apply ``p`` (``T'[..i..] = P[i, a] T[..a..]``) on every axis, ``p_inv^T`` on ``axes_inverse``.
+def transform(
+    t: np.ndarray,
+    p: np.ndarray,
+    axes_inverse: tuple[int, ...] = (),
+    p_inv: np.ndarray | None = None,
+) -> np.ndarray:
+    """Apply ``p`` (``T'[..i..] = P[i, a] T[..a..]``) on every axis but ``axes_inverse``.
 
     For a lower index, ``T'[..k..] = T[..c..] Pinv[c, k]``.
     """
@@ -180,7 +189,7 @@ def polynomial_span_equal(a: list, b: list, coords) -> bool:
     polys = [sympy.Poly(sympy.expand(p), *coords) for p in list(a) + list(b)]
     monos = sorted({m for p in polys for m in p.monoms()})
     rows = [[p.coeff_monomial(m) for m in monos] for p in polys]
-    ma = sympy.Matrix(rows[:len(a)]) if a else sympy.zeros(0, len(monos))
-    mb = sympy.Matrix(rows[len(a):]) if b else sympy.zeros(0, len(monos))
+    ma = sympy.Matrix(rows[: len(a)]) if a else sympy.zeros(0, len(monos))
+    mb = sympy.Matrix(rows[len(a) :]) if b else sympy.zeros(0, len(monos))
     ra, rb = ma.rank(), mb.rank()
     return ra == rb == sympy.Matrix.vstack(ma, mb).rank()

@@ -15,8 +15,16 @@ import pytest
 import sympy
 from conftest import delta
 
-from rpgeom import (AbstractFourBracket, ContravariantLeviCivita, EuclideanMetric, FourBracket,
-                    KillingMetric, KulkarniNomizuBracket, LiePoisson, MetriplecticBracket)
+from rpgeom import (
+    AbstractFourBracket,
+    ContravariantLeviCivita,
+    EuclideanMetric,
+    FourBracket,
+    KillingMetric,
+    KulkarniNomizuBracket,
+    LiePoisson,
+    MetriplecticBracket,
+)
 from rpgeom.algebras import get
 from rpgeom.testing import assert_metriplectic
 
@@ -42,7 +50,9 @@ def test_four_bracket_on_coordinates_is_the_tensor():
     fb = FourBracket(curv)
     l = fb.coords
     for i, j, k, m in itertools.product(range(3), repeat=4):
-        assert fb(l[i], l[j], l[k], l[m]) == Q * (delta(i, k) * delta(j, m) - delta(i, m) * delta(j, k))
+        assert fb(l[i], l[j], l[k], l[m]) == Q * (
+            delta(i, k) * delta(j, m) - delta(i, m) * delta(j, k)
+        )
 
 
 def test_so3_four_bracket_generic_functions():
@@ -53,7 +63,7 @@ def test_so3_four_bracket_generic_functions():
     df, dk, dg, dn = (_grad(h, l) for h in (f, k, g, n))
 
     def dot(a, b):
-        return sum(x * y for x, y in zip(a, b))
+        return sum(x * y for x, y in zip(a, b, strict=True))
 
     expected = Q * (dot(df, dg) * dot(dk, dn) - dot(df, dn) * dot(dk, dg))
     assert sympy.expand(fb(f, k, g, n) - expected) == 0
@@ -106,8 +116,12 @@ def test_kulkarni_nomizu_is_an_algebraic_curvature_tensor():
     for i, j, k, l in itertools.product(range(n), repeat=4):
         v = t.get((i, j, k, l), 0)
         # definition by hand
-        assert v == (sigma[i, k] * mu[j, l] - sigma[i, l] * mu[j, k]
-                     + mu[i, k] * sigma[j, l] - mu[i, l] * sigma[j, k])
+        assert v == (
+            sigma[i, k] * mu[j, l]
+            - sigma[i, l] * mu[j, k]
+            + mu[i, k] * sigma[j, l]
+            - mu[i, l] * sigma[j, k]
+        )
         assert v == -t.get((j, i, k, l), 0) == -t.get((i, j, l, k), 0) == t.get((k, l, i, j), 0)
         assert v + t.get((j, k, i, l), 0) + t.get((k, i, j, l), 0) == 0  # algebraic Bianchi
 
@@ -116,7 +130,9 @@ def test_bianchi_V_curvature_is_minus_half_delta_kulkarni_nomizu():
     """Constant curvature −1: R = −½ δ ⊙ δ."""
     curv = _curvature("bianchi_V")
     kn = KulkarniNomizuBracket(sympy.eye(3), sympy.eye(3), curv.coords)
-    assert curv.components() == {idx: -sympy.Rational(1, 2) * v for idx, v in kn.components().items()}
+    assert curv.components() == {
+        idx: -sympy.Rational(1, 2) * v for idx, v in kn.components().items()
+    }
 
 
 def test_kulkarni_nomizu_errors():
@@ -139,7 +155,7 @@ def _heavy_top_metriplectic():
 
 
 def _rigid_body_matrix(omega, n_total):
-    w2 = sum(w ** 2 for w in omega)
+    w2 = sum(w**2 for w in omega)
     m = sympy.zeros(n_total, n_total)
     for i, j in itertools.product(range(3), repeat=2):
         m[i, j] = Q * (w2 * delta(i, j) - omega[i] * omega[j])
@@ -187,15 +203,15 @@ def test_entropy_production_is_nonnegative():
     """S = C(Γ·L): Ṡ = (S,S) = ¼ C'(Γ·L)² (|ω|²|Γ|² − (ω·Γ)²) ≥ 0 (paper, with the ¼)."""
     mb, z = _heavy_top_metriplectic()
     big_l, gam = z[:3], z[3:]
-    x = sum(a * b for a, b in zip(big_l, gam))
+    x = sum(a * b for a, b in zip(big_l, gam, strict=True))
     c = sympy.Function("C")
     s = c(x)
     omega = [z[0] / I1, z[1] / I1, z[2] / I3]
-    w2 = sum(w ** 2 for w in omega)
-    g2 = sum(g ** 2 for g in gam)
-    wg = sum(w * g for w, g in zip(omega, gam))
+    w2 = sum(w**2 for w in omega)
+    g2 = sum(g**2 for g in gam)
+    wg = sum(w * g for w, g in zip(omega, gam, strict=True))
     cprime = sympy.diff(s, z[0]) / gam[0]  # chain rule: ∂S/∂L1 = C'(Γ·L) Γ1
-    expected = Q * cprime ** 2 * (w2 * g2 - wg ** 2)
+    expected = Q * cprime**2 * (w2 * g2 - wg**2)
     assert sympy.cancel(sympy.expand(mb(s, s) - expected)) == 0
 
 
@@ -205,13 +221,15 @@ def test_killing_metric_bracket_is_negative_and_fails_the_psd_check():
     alg = get("so3")
     curv = ContravariantLeviCivita(LiePoisson(alg), KillingMetric(alg)).curvature()
     l = curv.coords
-    mb = MetriplecticBracket(curv, sum(x ** 2 for x in l) / 2)
+    mb = MetriplecticBracket(curv, sum(x**2 for x in l) / 2)
     res = mb.check_positive_semidefinite([[1, 2, 3]])
     assert not res.holds
     assert res.residuals[(0,)] == pytest.approx(-7.0)
     with pytest.raises(AssertionError, match=r"positive semi-definite: fails at index \(0,\)"):
         assert_metriplectic(mb, points=[[1, 2, 3]])
-    assert mb.check_symmetric().holds and mb.check_kernel().holds  # still symmetric with H in the kernel
+    assert (
+        mb.check_symmetric().holds and mb.check_kernel().holds
+    )  # still symmetric with H in the kernel
 
 
 class _Lopsided(AbstractFourBracket):
@@ -227,13 +245,15 @@ class _Lopsided(AbstractFourBracket):
 def test_asymmetric_four_bracket_fails_with_first_residual():
     """M^{ik} = T^{ijkl}H_jH_l: only M^{01} = H_0², so M − M^T has first residual (0,1) = H_0²."""
     x, y = sympy.symbols("x y", real=True)
-    h = x ** 2 + y
+    h = x**2 + y
     mb = MetriplecticBracket(_Lopsided((x, y)), h)
-    assert mb.matrix() == sympy.Matrix([[0, 4 * x ** 2], [0, 0]])
+    assert mb.matrix() == sympy.Matrix([[0, 4 * x**2], [0, 0]])
     sym = mb.check_symmetric()
-    assert sym.residuals == {(0, 1): 4 * x ** 2, (1, 0): -4 * x ** 2}
-    assert mb.check_kernel().residuals == {(0,): 4 * x ** 2}
-    with pytest.raises(AssertionError, match=r"symmetric: fails at index \(0, 1\) .*residual 4\*x\*\*2"):
+    assert sym.residuals == {(0, 1): 4 * x**2, (1, 0): -4 * x**2}
+    assert mb.check_kernel().residuals == {(0,): 4 * x**2}
+    with pytest.raises(
+        AssertionError, match=r"symmetric: fails at index \(0, 1\) .*residual 4\*x\*\*2"
+    ):
         assert_metriplectic(mb)
 
 

@@ -17,11 +17,25 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 import sympy
-from conftest import (METRIC_KINDS, algebra, algebra_params, connection, eps,
-                      hand_christoffel_euclidean)
+from conftest import (
+    METRIC_KINDS,
+    algebra,
+    algebra_params,
+    connection,
+    eps,
+    hand_christoffel_euclidean,
+)
 
-from rpgeom import (ConstantMetric, ContravariantConnection, ContravariantLeviCivita,
-                    EuclideanMetric, KillingMetric, LiePoisson, MetricField, PoissonTensor)
+from rpgeom import (
+    ConstantMetric,
+    ContravariantConnection,
+    ContravariantLeviCivita,
+    EuclideanMetric,
+    KillingMetric,
+    LiePoisson,
+    MetricField,
+    PoissonTensor,
+)
 from rpgeom.algebras import get
 from rpgeom.metric import Metric
 from rpgeom.poisson import PoissonStructure
@@ -52,13 +66,23 @@ def test_euclidean_christoffel_matches_hand_loop(k, sign):
     lp = LiePoisson(alg, sign=sign)
     conn = ContravariantLeviCivita(lp, EuclideanMetric(alg.dim))
     assert conn.uses_fast_path
-    assert _nonzero(conn.christoffel_array()) == hand_christoffel_euclidean(lp.coefficients(), alg.dim)
+    assert _nonzero(conn.christoffel_array()) == hand_christoffel_euclidean(
+        lp.coefficients(), alg.dim
+    )
 
 
-@pytest.mark.parametrize("name,metric", [
-    ("so3", "killing"), ("sl2", "killing"), ("bianchi_VIII", "killing"), ("su2", "killing"),
-    ("so4", "killing"), ("so4", "euclidean"), ("so5", "euclidean"),
-])
+@pytest.mark.parametrize(
+    "name,metric",
+    [
+        ("so3", "killing"),
+        ("sl2", "killing"),
+        ("bianchi_VIII", "killing"),
+        ("su2", "killing"),
+        ("so4", "killing"),
+        ("so4", "euclidean"),
+        ("so5", "euclidean"),
+    ],
+)
 def test_ad_invariant_metric_gives_half_the_structure_constants(name, metric):
     """For an ad-invariant metric (the paper: Killing metric) Γ^{ij}_k = ½ c^{ij}_k."""
     alg = get("so", n=int(name[2])) if name in ("so4", "so5") else get(name)
@@ -81,13 +105,15 @@ def test_christoffel_is_invariant_under_metric_scaling(name):
 
 def test_sign_flips_christoffel():
     alg = get("heavy_top")
-    g = ConstantMetric(sympy.Matrix(6, 6, lambda i, j: 1 if i == j else (HALF if abs(i - j) == 1 else 0)))
+    g = ConstantMetric(
+        sympy.Matrix(6, 6, lambda i, j: 1 if i == j else (HALF if abs(i - j) == 1 else 0))
+    )
     a = ContravariantLeviCivita(LiePoisson(alg), g).christoffel_array()
     b = ContravariantLeviCivita(LiePoisson(alg, sign=1), g).christoffel_array()
     assert (a == -b).all()
 
 
-# -- defining identities, every algebra, three metrics ----------------------------------------------
+# -- defining identities, every algebra, three metrics ---------------------------------------------
 @pytest.mark.parametrize("metric_kind", METRIC_KINDS)
 @pytest.mark.parametrize("k", algebra_params())
 def test_torsion_free_and_metric_compatible_fast(k, metric_kind):
@@ -116,8 +142,12 @@ def test_uses_fast_path_only_where_it_applies():
     assert ContravariantLeviCivita(lp, EuclideanMetric(3)).uses_fast_path
     assert ContravariantLeviCivita(lp, KillingMetric(get("so3"))).uses_fast_path
     assert not ContravariantLeviCivita(lp, EuclideanMetric(3), fast=False).uses_fast_path
-    assert not ContravariantLeviCivita(lp, MetricField(sympy.diag(1 + l1 ** 2, 1, 1), lp.coords)).uses_fast_path
-    assert not ContravariantLeviCivita(PoissonTensor(lp.tensor(), lp.coords), EuclideanMetric(3)).uses_fast_path
+    assert not ContravariantLeviCivita(
+        lp, MetricField(sympy.diag(1 + l1**2, 1, 1), lp.coords)
+    ).uses_fast_path
+    assert not ContravariantLeviCivita(
+        PoissonTensor(lp.tensor(), lp.coords), EuclideanMetric(3)
+    ).uses_fast_path
     symbolic = LiePoisson(get("bianchi_VI", h=sympy.Symbol("h")))
     assert not ContravariantLeviCivita(symbolic, EuclideanMetric(3)).uses_fast_path
     a = sympy.Symbol("a", positive=True)
@@ -136,7 +166,7 @@ def test_symbolic_algebra_and_symbolic_metric():
     assert conn2.check_torsion_free().holds and conn2.check_metric_compatibility().holds
 
 
-# -- non-constant metrics and non-linear Poisson tensors ---------------------------------------------
+# -- non-constant metrics and non-linear Poisson tensors -------------------------------------------
 def _koszul(poisson: PoissonStructure, alpha, beta):
     """[α, β] = L_{J♯α}β − L_{J♯β}α − d(J(α, β)), with (L_X β)_k = X^b ∂_b β_k + β_b ∂_k X^b."""
     z = poisson.coords
@@ -147,8 +177,10 @@ def _koszul(poisson: PoissonStructure, alpha, beta):
         return [sum(a[i] * jm[i, b] for i in range(n)) for b in range(n)]
 
     def lie(xv, b):
-        return [sum(xv[c] * sympy.diff(b[k], z[c]) + b[c] * sympy.diff(xv[c], z[k]) for c in range(n))
-                for k in range(n)]
+        return [
+            sum(xv[c] * sympy.diff(b[k], z[c]) + b[c] * sympy.diff(xv[c], z[k]) for c in range(n))
+            for k in range(n)
+        ]
 
     jab = sum(alpha[i] * jm[i, j] * beta[j] for i in range(n) for j in range(n))
     la, lb = lie(sharp(alpha), beta), lie(sharp(beta), alpha)
@@ -174,7 +206,7 @@ def _invariant_identities(conn: ContravariantConnection, forms):
 def _so3_field():
     lp = LiePoisson(get("so3"))
     l1, l2, l3 = lp.coords
-    return lp, MetricField([[1 + l1 ** 2, l2, 0], [l2, 2, 0], [0, 0, 1 + l3 ** 2]], lp.coords)
+    return lp, MetricField([[1 + l1**2, l2, 0], [l2, 2, 0], [0, 0, 1 + l3**2]], lp.coords)
 
 
 def test_so3_with_metric_field():
@@ -184,7 +216,7 @@ def test_so3_with_metric_field():
     assert_metric_compatible(conn)
     assert any(not sympy.sympify(v).is_number for v in conn.christoffel_array().flat)
     l1, l2, l3 = lp.coords
-    forms = ([l2, 1, l1 * l3], [l3 ** 2, l1, -1], [1, l1 * l2, l2])
+    forms = ([l2, 1, l1 * l3], [l3**2, l1, -1], [1, l1 * l2, l2])
     _invariant_identities(conn, forms)
 
 
@@ -202,11 +234,12 @@ def test_heavy_top_with_metric_field():
 
 def test_nonlinear_poisson_tensor_with_metric_field():
     x, y, zz = sympy.symbols("x y z", real=True)
-    c = x ** 2 + y ** 2 * zz
+    c = x**2 + y**2 * zz
     grad = [sympy.diff(c, v) for v in (x, y, zz)]
-    p = PoissonTensor(sympy.Matrix(3, 3, lambda i, j: sum(eps(i, j, k) * grad[k] for k in range(3))),
-                      (x, y, zz))
-    g = MetricField(sympy.diag(1 + y ** 2, 1, 2 + x ** 2), (x, y, zz))
+    p = PoissonTensor(
+        sympy.Matrix(3, 3, lambda i, j: sum(eps(i, j, k) * grad[k] for k in range(3))), (x, y, zz)
+    )
+    g = MetricField(sympy.diag(1 + y**2, 1, 2 + x**2), (x, y, zz))
     conn = ContravariantLeviCivita(p, g)
     assert_torsion_free(conn)
     assert_metric_compatible(conn)
@@ -217,8 +250,9 @@ def test_almost_poisson_connection_is_still_torsion_free_and_compatible():
     """Torsion-freeness and compatibility do not need the Jacobi identity."""
     x, y, zz = sympy.symbols("x y z", real=True)
     v = [-y, x, zz]
-    p = PoissonTensor(sympy.Matrix(3, 3, lambda i, j: sum(eps(i, j, k) * v[k] for k in range(3))),
-                      (x, y, zz))
+    p = PoissonTensor(
+        sympy.Matrix(3, 3, lambda i, j: sum(eps(i, j, k) * v[k] for k in range(3))), (x, y, zz)
+    )
     conn = ContravariantLeviCivita(p, EuclideanMetric(3))
     assert conn.check_torsion_free().holds and conn.check_metric_compatibility().holds
 
@@ -232,18 +266,20 @@ def test_covariant_derivative_rules():
     for i, j in itertools.product(range(3), repeat=2):
         ei = [1 if a == i else 0 for a in range(3)]
         ej = [1 if a == j else 0 for a in range(3)]
-        assert all(sympy.cancel(a - b) == 0
-                   for a, b in zip(conn.covariant_derivative(ei, ej), gam[i, j, :]))
+        assert all(
+            sympy.cancel(a - b) == 0
+            for a, b in zip(conn.covariant_derivative(ei, ej), gam[i, j, :], strict=True)
+        )
     alpha, beta, f = [z[1], 1, 0], [0, z[2], z[0]], z[0] * z[1] + 3
     d = conn.covariant_derivative(alpha, beta)
     d_fa = conn.covariant_derivative([f * a for a in alpha], beta)
-    assert all(sympy.cancel(a - f * b) == 0 for a, b in zip(d_fa, d))
+    assert all(sympy.cancel(a - f * b) == 0 for a, b in zip(d_fa, d, strict=True))
     d_fb = conn.covariant_derivative(alpha, [f * b for b in beta])
-    jf = sum(s * sympy.diff(f, zb) for s, zb in zip(lp.anchor(alpha), z))
-    assert all(sympy.cancel(a - f * b - jf * c) == 0 for a, b, c in zip(d_fb, d, beta))
+    jf = sum(s * sympy.diff(f, zb) for s, zb in zip(lp.anchor(alpha), z, strict=True))
+    assert all(sympy.cancel(a - f * b - jf * c) == 0 for a, b, c in zip(d_fb, d, beta, strict=True))
 
 
-# -- failing checks and the assertion helpers -------------------------------------------------------
+# -- failing checks and the assertion helpers ------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class _GivenConnection(ContravariantConnection):
     """A connection with prescribed (possibly wrong) symbols, to make the checks fail."""
@@ -261,14 +297,16 @@ class _GivenConnection(ContravariantConnection):
 
 
 def test_zero_connection_has_torsion():
-    """Γ = 0 on so3: T^{ij}_k = −∂_k J^{ij} = −c^{ij}_k, first residual T^{01}_2 = −c^{01}_2 = +1."""
+    """Γ = 0 on so3: T^{ij}_k = −∂_k J^{ij} = −c^{ij}_k; first residual T^{01}_2 = −c^{01}_2 = 1."""
     lp = LiePoisson(get("so3"))
     conn = _GivenConnection(lp, EuclideanMetric(3), {})
     res = conn.check_torsion_free()
     expected = {(i, j, k): -lp.coefficients()[(i, j, k)] for (i, j, k) in lp.coefficients()}
     assert res.residuals == expected
     assert res.first() == ((0, 1, 2), 1)
-    with pytest.raises(AssertionError, match=r"torsion-free: fails at index \(0, 1, 2\).* residual 1"):
+    with pytest.raises(
+        AssertionError, match=r"torsion-free: fails at index \(0, 1, 2\).* residual 1"
+    ):
         assert_torsion_free(conn)
     assert_metric_compatible(conn)  # Γ = 0 is compatible with a constant metric
 
@@ -289,7 +327,9 @@ def test_symmetric_perturbation_breaks_only_compatibility():
         if v:
             expected[(i, j, k)] = v
     assert res.residuals == expected
-    with pytest.raises(AssertionError, match=r"metric compatibility: fails at index \(0, 0, 0\).*-2"):
+    with pytest.raises(
+        AssertionError, match=r"metric compatibility: fails at index \(0, 0, 0\).*-2"
+    ):
         assert_metric_compatible(conn)
     # the describe() line names the residual's formula
     assert "J^{ia} d_a g^{jk}" in res.describe()

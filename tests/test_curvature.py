@@ -21,11 +21,27 @@ from math import comb
 import numpy as np
 import pytest
 import sympy
-from conftest import (METRIC_KINDS, algebra, algebra_params, as_array, connection, delta, eps,
-                      hand_christoffel_euclidean, hand_endomorphism_constant)
+from conftest import (
+    METRIC_KINDS,
+    algebra,
+    algebra_params,
+    as_array,
+    connection,
+    delta,
+    eps,
+    hand_christoffel_euclidean,
+    hand_endomorphism_constant,
+)
 
-from rpgeom import (ConstantMetric, ContravariantLeviCivita, EuclideanMetric, KillingMetric,
-                    LiePoisson, MetricField, PoissonTensor)
+from rpgeom import (
+    ConstantMetric,
+    ContravariantLeviCivita,
+    EuclideanMetric,
+    KillingMetric,
+    LiePoisson,
+    MetricField,
+    PoissonTensor,
+)
 from rpgeom.algebras import get
 from rpgeom.curvature import canonical_index, generic_independent_components
 from rpgeom.testing import assert_bianchi, assert_holds
@@ -42,7 +58,7 @@ def _so3_expected() -> dict:
     return out
 
 
-# -- the paper's exact values and the sign convention ------------------------------------------------
+# -- the paper's exact values and the sign convention ----------------------------------------------
 def test_so3_euclidean_four_tensor():
     curv = ContravariantLeviCivita(LiePoisson(get("so3")), EuclideanMetric(3)).curvature()
     assert curv.components() == _so3_expected()
@@ -65,7 +81,9 @@ def test_four_tensor_is_endomorphism_lowered_on_its_last_index(name):
     """R^{ijkl} = R^{ijl}_a g^{ak} for a non-diagonal constant metric."""
     alg = get(name)
     n = alg.dim
-    g = sympy.Matrix(n, n, lambda i, j: 2 if i == j else (sympy.Rational(1, 2) if abs(i - j) == 1 else 0))
+    g = sympy.Matrix(
+        n, n, lambda i, j: 2 if i == j else (sympy.Rational(1, 2) if abs(i - j) == 1 else 0)
+    )
     curv = ContravariantLeviCivita(LiePoisson(alg), ConstantMetric(g)).curvature()
     endo, t = curv.endomorphism_array(), curv.tensor_array()
     gn = as_array(g)
@@ -79,14 +97,14 @@ def _koszul_exact(poisson, i, j):
 
 
 def _endomorphism_by_composition(conn, i, j, k):
-    """R(dz^i,dz^j)dz^k = D_i D_j dz^k − D_j D_i dz^k − D_{[dz^i,dz^j]} dz^k (covariant_derivative)."""
+    """R(dz^i,dz^j)dz^k = D_i D_j dz^k − D_j D_i dz^k − D_{[dz^i,dz^j]} dz^k, composed."""
     n = conn.dim
     e = [[1 if a == b else 0 for a in range(n)] for b in range(n)]
     d = conn.covariant_derivative
     t1 = d(e[i], d(e[j], e[k]))
     t2 = d(e[j], d(e[i], e[k]))
     t3 = d(_koszul_exact(conn.poisson, i, j), e[k])
-    return [sympy.cancel(a - b - c) for a, b, c in zip(t1, t2, t3)]
+    return [sympy.cancel(a - b - c) for a, b, c in zip(t1, t2, t3, strict=True)]
 
 
 def test_endomorphism_is_the_standard_definition_so3():
@@ -101,7 +119,7 @@ def test_endomorphism_is_the_standard_definition_so3():
 def test_endomorphism_is_the_standard_definition_metric_field():
     lp = LiePoisson(get("so3"))
     l1, l2, l3 = lp.coords
-    conn = ContravariantLeviCivita(lp, MetricField(sympy.diag(1 + l1 ** 2, 1, 2), lp.coords))
+    conn = ContravariantLeviCivita(lp, MetricField(sympy.diag(1 + l1**2, 1, 2), lp.coords))
     endo = conn.curvature().endomorphism_array()
     for i, j, k in [(0, 1, 0), (0, 1, 2), (1, 2, 1), (0, 2, 2)]:
         comp = _endomorphism_by_composition(conn, i, j, k)
@@ -117,7 +135,9 @@ def test_heavy_top_has_the_papers_twelve_components():
     # the paper's list, one-based: 1/4 = R^{1212} = ... = −R^{2112} = ...
     plus = [(1, 2, 1, 2), (1, 3, 1, 3), (2, 1, 2, 1), (2, 3, 2, 3), (3, 1, 3, 1), (3, 2, 3, 2)]
     minus = [(2, 1, 1, 2), (3, 1, 1, 3), (1, 2, 2, 1), (3, 2, 2, 3), (1, 3, 3, 1), (2, 3, 3, 2)]
-    assert {tuple(i - 1 for i in p): Q for p in plus} | {tuple(i - 1 for i in m): -Q for m in minus} == comp
+    assert {tuple(i - 1 for i in p): Q for p in plus} | {
+        tuple(i - 1 for i in m): -Q for m in minus
+    } == comp
     assert curv.independent_components() == 3
     se3 = ContravariantLeviCivita(LiePoisson(get("se3")), EuclideanMetric(6)).curvature()
     assert se3.components() == comp
@@ -125,15 +145,22 @@ def test_heavy_top_has_the_papers_twelve_components():
 
 def _paper_euclidean_endomorphism(c: dict, n: int) -> dict:
     """The paper's R^{ijk}_l for Lie–Poisson + Euclidean metric, written out with C = c."""
+
     def cc(i, j, k):
         return c.get((i, j, k), 0)
 
     out = {}
     for i, j, k, l in itertools.product(range(n), repeat=4):
-        v = sum(Q * (cc(j, k, a) - cc(k, a, j) + cc(a, j, k)) * (cc(i, a, l) - cc(a, l, i) + cc(l, i, a))
-                - Q * (cc(i, k, a) - cc(k, a, i) + cc(a, i, k)) * (cc(j, a, l) - cc(a, l, j) + cc(l, j, a))
-                - sympy.Rational(1, 2) * cc(i, j, a) * (cc(a, k, l) - cc(k, l, a) + cc(l, a, k))
-                for a in range(n))
+        v = sum(
+            Q
+            * (cc(j, k, a) - cc(k, a, j) + cc(a, j, k))
+            * (cc(i, a, l) - cc(a, l, i) + cc(l, i, a))
+            - Q
+            * (cc(i, k, a) - cc(k, a, i) + cc(a, i, k))
+            * (cc(j, a, l) - cc(a, l, j) + cc(l, j, a))
+            - sympy.Rational(1, 2) * cc(i, j, a) * (cc(a, k, l) - cc(k, l, a) + cc(l, a, k))
+            for a in range(n)
+        )
         if v != 0:
             out[(i, j, k, l)] = v
     return out
@@ -158,13 +185,20 @@ def test_endomorphism_from_christoffel_by_hand_loop(name, metric_kind):
     k = (name, ())
     conn = connection(k, metric_kind)
     n = conn.dim
-    gam = {tuple(int(i) for i in idx): v for idx, v in np.ndenumerate(conn.christoffel_array()) if v != 0}
-    got = {tuple(int(i) for i in idx): v
-           for idx, v in np.ndenumerate(conn.curvature().endomorphism_array()) if v != 0}
+    gam = {
+        tuple(int(i) for i in idx): v
+        for idx, v in np.ndenumerate(conn.christoffel_array())
+        if v != 0
+    }
+    got = {
+        tuple(int(i) for i in idx): v
+        for idx, v in np.ndenumerate(conn.curvature().endomorphism_array())
+        if v != 0
+    }
     assert got == hand_endomorphism_constant(conn.poisson.coefficients(), gam, n)
 
 
-# -- Milnor: left-invariant metrics on 3-dimensional groups -------------------------------------------
+# -- Milnor: left-invariant metrics on 3-dimensional groups ----------------------------------------
 def _milnor_components(lam) -> dict:
     """Unimodular, [e2,e3] = λ1 e1, [e3,e1] = λ2 e2, [e1,e2] = λ3 e3 orthonormal (Milnor 1976 §4):
     μ_i = ½(λ1+λ2+λ3) − λ_i, sectional K(e_j,e_k) = λ_iμ_i − μ_jμ_k, curvature operator diagonal."""
@@ -181,16 +215,33 @@ def _milnor_components(lam) -> dict:
 def _lambdas(alg):
     c = alg.constants
     lam = (c.get((1, 2, 0), 0), c.get((2, 0, 1), 0), c.get((0, 1, 2), 0))
-    diagonal = {(1, 2, 0): lam[0], (2, 1, 0): -lam[0], (2, 0, 1): lam[1], (0, 2, 1): -lam[1],
-                (0, 1, 2): lam[2], (1, 0, 2): -lam[2]}
+    diagonal = {
+        (1, 2, 0): lam[0],
+        (2, 1, 0): -lam[0],
+        (2, 0, 1): lam[1],
+        (0, 2, 1): -lam[1],
+        (0, 1, 2): lam[2],
+        (1, 0, 2): -lam[2],
+    }
     assert c == {kk: v for kk, v in diagonal.items() if v}, "not in Milnor's diagonal form"
     return lam
 
 
-@pytest.mark.parametrize("name,params", [
-    ("bianchi_I", {}), ("bianchi_II", {}), ("bianchi_VII", {}), ("bianchi_VIII", {}),
-    ("bianchi_IX", {}), ("so3", {}), ("su2", {}), ("heisenberg", {}), ("e2", {}), ("so", {"n": 3}),
-])
+@pytest.mark.parametrize(
+    "name,params",
+    [
+        ("bianchi_I", {}),
+        ("bianchi_II", {}),
+        ("bianchi_VII", {}),
+        ("bianchi_VIII", {}),
+        ("bianchi_IX", {}),
+        ("so3", {}),
+        ("su2", {}),
+        ("heisenberg", {}),
+        ("e2", {}),
+        ("so", {"n": 3}),
+    ],
+)
 def test_milnor_unimodular(name, params):
     alg = get(name, **params)
     curv = ContravariantLeviCivita(LiePoisson(alg), EuclideanMetric(3)).curvature()
@@ -200,13 +251,25 @@ def test_milnor_unimodular(name, params):
 def test_milnor_values_spelled_out():
     """Heisenberg: K(x,y) = −3/4, K(x,z) = K(y,z) = 1/4; sl(2,R) (Bianchi VIII): −7/4, 1/4, 1/4."""
     for name, kxy, kxz, kyz in [("heisenberg", -3 * Q, Q, Q), ("bianchi_VIII", -7 * Q, Q, Q)]:
-        comp = ContravariantLeviCivita(LiePoisson(get(name)), EuclideanMetric(3)).curvature().components()
-        assert (comp[(0, 1, 0, 1)], comp.get((0, 2, 0, 2)), comp.get((1, 2, 1, 2))) == (kxy, kxz, kyz)
+        comp = (
+            ContravariantLeviCivita(LiePoisson(get(name)), EuclideanMetric(3))
+            .curvature()
+            .components()
+        )
+        assert (comp[(0, 1, 0, 1)], comp.get((0, 2, 0, 2)), comp.get((1, 2, 1, 2))) == (
+            kxy,
+            kxz,
+            kyz,
+        )
 
 
 def test_bianchi_V_is_hyperbolic_space():
     """[e1,e3] = e1, [e2,e3] = e2 with the Euclidean metric: constant curvature −1."""
-    comp = ContravariantLeviCivita(LiePoisson(get("bianchi_V")), EuclideanMetric(3)).curvature().components()
+    comp = (
+        ContravariantLeviCivita(LiePoisson(get("bianchi_V")), EuclideanMetric(3))
+        .curvature()
+        .components()
+    )
     expected = {}
     for i, j, k, l in itertools.product(range(3), repeat=4):
         v = -(delta(i, k) * delta(j, l) - delta(i, l) * delta(j, k))
@@ -216,20 +279,33 @@ def test_bianchi_V_is_hyperbolic_space():
 
 
 def test_bianchi_III_is_hyperbolic_plane_times_line():
-    comp = ContravariantLeviCivita(LiePoisson(get("bianchi_III")), EuclideanMetric(3)).curvature().components()
+    comp = (
+        ContravariantLeviCivita(LiePoisson(get("bianchi_III")), EuclideanMetric(3))
+        .curvature()
+        .components()
+    )
     assert comp == {(0, 2, 0, 2): -1, (2, 0, 2, 0): -1, (0, 2, 2, 0): 1, (2, 0, 0, 2): 1}
 
 
-# -- ad-invariant metrics ---------------------------------------------------------------------------
+# -- ad-invariant metrics --------------------------------------------------------------------------
 def _ad_invariant_cases():
-    return [("so3", "killing"), ("su2", "killing"), ("sl2", "killing"), ("bianchi_VIII", "killing"),
-            ("so4", "killing"), ("so4", "euclidean"), ("so5", "euclidean"), ("bianchi_IX", "euclidean")]
+    return [
+        ("so3", "killing"),
+        ("su2", "killing"),
+        ("sl2", "killing"),
+        ("bianchi_VIII", "killing"),
+        ("so4", "killing"),
+        ("so4", "euclidean"),
+        ("so5", "euclidean"),
+        ("bianchi_IX", "euclidean"),
+    ]
 
 
 @pytest.mark.parametrize("name,metric", _ad_invariant_cases())
 def test_bi_invariant_curvature(name, metric):
-    """For an ad-invariant g: R^{ijk}_l = −¼ c^{ij}_a c^{ak}_l (Jacobi), so R^{ijkl} = −¼ c^{ij}_a c^{al}_b g^{bk};
-    the endomorphism is also the paper's ¼C^{jk}_aC^{ia}_l − ¼C^{ik}_aC^{ja}_l + ½C^{ij}_aC^{ka}_l."""
+    """For an ad-invariant g: R^{ijk}_l = −¼ c^{ij}_a c^{ak}_l (by Jacobi), so
+    R^{ijkl} = −¼ c^{ij}_a c^{al}_b g^{bk}; the endomorphism is also the paper's
+    ¼C^{jk}_aC^{ia}_l − ¼C^{ik}_aC^{ja}_l + ½C^{ij}_aC^{ka}_l."""
     alg = get("so", n=int(name[2])) if name in ("so4", "so5") else get(name)
     n = alg.dim
     lp = LiePoisson(alg)
@@ -252,15 +328,25 @@ def test_bi_invariant_curvature(name, metric):
                     expected_e[(i, j, l, b)] = expected_e.get((i, j, l, b), 0) - Q * v * w
                     for kk in range(n):
                         if gm[b, kk]:
-                            expected_t[(i, j, kk, l)] = expected_t.get((i, j, kk, l), 0) - Q * v * w * gm[b, kk]
+                            expected_t[(i, j, kk, l)] = (
+                                expected_t.get((i, j, kk, l), 0) - Q * v * w * gm[b, kk]
+                            )
     assert curv.components() == {kk: v for kk, v in expected_t.items() if v != 0}
-    endo = {tuple(int(x) for x in idx): v for idx, v in np.ndenumerate(curv.endomorphism_array()) if v != 0}
+    endo = {
+        tuple(int(x) for x in idx): v
+        for idx, v in np.ndenumerate(curv.endomorphism_array())
+        if v != 0
+    }
     assert endo == {kk: v for kk, v in expected_e.items() if v != 0}
     if n <= 6:
         paper = {}
         for i, j, k, l in itertools.product(range(n), repeat=4):
-            v = sum(Q * c.get((j, k, a), 0) * c.get((i, a, l), 0) - Q * c.get((i, k, a), 0) * c.get((j, a, l), 0)
-                    + sympy.Rational(1, 2) * c.get((i, j, a), 0) * c.get((k, a, l), 0) for a in range(n))
+            v = sum(
+                Q * c.get((j, k, a), 0) * c.get((i, a, l), 0)
+                - Q * c.get((i, k, a), 0) * c.get((j, a, l), 0)
+                + sympy.Rational(1, 2) * c.get((i, j, a), 0) * c.get((k, a, l), 0)
+                for a in range(n)
+            )
             if v:
                 paper[(i, j, k, l)] = v
         assert endo == paper
@@ -278,7 +364,9 @@ def test_killing_metric_four_tensor_is_minus_two_euclidean():
 def test_scaling_the_metric_scales_the_four_tensor(name):
     alg = get(name)
     n = alg.dim
-    g = sympy.Matrix(n, n, lambda i, j: 1 if i == j else (sympy.Rational(1, 2) if abs(i - j) == 1 else 0))
+    g = sympy.Matrix(
+        n, n, lambda i, j: 1 if i == j else (sympy.Rational(1, 2) if abs(i - j) == 1 else 0)
+    )
     a = ContravariantLeviCivita(LiePoisson(alg), ConstantMetric(g)).curvature()
     b = ContravariantLeviCivita(LiePoisson(alg), ConstantMetric(3 * g)).curvature()
     assert b.components() == {idx: 3 * v for idx, v in a.components().items()}
@@ -289,11 +377,12 @@ def test_scaling_the_metric_scales_the_four_tensor(name):
 def test_curvature_does_not_see_the_poisson_sign(k, metric_kind):
     alg = algebra(k)
     from conftest import make_metric
+
     plus = ContravariantLeviCivita(LiePoisson(alg, sign=1), make_metric(metric_kind, alg.dim))
     assert plus.curvature().components() == connection(k, metric_kind).curvature().components()
 
 
-# -- identities on every algebra and three metrics -----------------------------------------------------
+# -- identities on every algebra and three metrics -------------------------------------------------
 @pytest.mark.parametrize("metric_kind", METRIC_KINDS)
 @pytest.mark.parametrize("k", algebra_params())
 def test_algebraic_identities(k, metric_kind):
@@ -335,15 +424,17 @@ def test_assert_bianchi_passes_on_lie_poisson():
     assert_bianchi(connection(("heavy_top", ()), "tridiagonal").curvature())
 
 
-# -- symbolic, non-constant and non-linear cases ----------------------------------------------------------
+# -- symbolic, non-constant and non-linear cases ---------------------------------------------------
 @pytest.mark.parametrize("hval", [2, sympy.Rational(-1, 2)])
 def test_symbolic_bianchi_VI(hval):
     h = sympy.Symbol("h")
-    curv = ContravariantLeviCivita(LiePoisson(get("bianchi_VI", h=h)), EuclideanMetric(3)).curvature()
+    curv = ContravariantLeviCivita(
+        LiePoisson(get("bianchi_VI", h=h)), EuclideanMetric(3)
+    ).curvature()
     assert_bianchi(curv)
-    # sectional curvatures −h, −1, −h² (from the symbolic path), and the exact path agrees at h = hval
+    # sectional curvatures −h, −1, −h² (symbolic path); the exact path agrees at h = hval
     comp = curv.components()
-    assert (comp[(0, 1, 0, 1)], comp[(0, 2, 0, 2)], comp[(1, 2, 1, 2)]) == (-h, -1, -h ** 2)
+    assert (comp[(0, 1, 0, 1)], comp[(0, 2, 0, 2)], comp[(1, 2, 1, 2)]) == (-h, -1, -(h**2))
     fast = connection(("bianchi_VI", (("h", hval),)), "euclidean").curvature().components()
     assert {idx: v.subs(h, hval) for idx, v in comp.items()} == fast
 
@@ -351,7 +442,7 @@ def test_symbolic_bianchi_VI(hval):
 def test_so3_with_metric_field_all_identities():
     lp = LiePoisson(get("so3"))
     l1, l2, l3 = lp.coords
-    conn = ContravariantLeviCivita(lp, MetricField(sympy.diag(1 + l1 ** 2, 1, 1), lp.coords))
+    conn = ContravariantLeviCivita(lp, MetricField(sympy.diag(1 + l1**2, 1, 1), lp.coords))
     curv = conn.curvature()
     assert curv.sparse_tensor() is None
     assert conn.check_torsion_free().holds and conn.check_metric_compatibility().holds
@@ -363,7 +454,7 @@ def test_so3_with_non_diagonal_metric_field_algebraic_identities():
     """Bianchi II is left out here: on this field the dense symbolic check takes ~20 s."""
     lp = LiePoisson(get("so3"))
     l1, l2, l3 = lp.coords
-    g = MetricField([[1 + l1 ** 2, l2, 0], [l2, 2, 0], [0, 0, 1]], lp.coords)
+    g = MetricField([[1 + l1**2, l2, 0], [l2, 2, 0], [0, 0, 1]], lp.coords)
     conn = ContravariantLeviCivita(lp, g)
     assert conn.check_torsion_free().holds and conn.check_metric_compatibility().holds
     assert_bianchi(conn.curvature(), second=False)
@@ -373,26 +464,31 @@ def test_heavy_top_with_metric_field_algebraic_identities():
     """Bianchi II for this case is timed in benchmarks/bench_curvature.py (several seconds)."""
     lp = LiePoisson(get("heavy_top"))
     z = lp.coords
-    curv = ContravariantLeviCivita(lp, MetricField(sympy.diag(1 + z[0] ** 2, 1, 1, 1, 1, 1), z)).curvature()
+    curv = ContravariantLeviCivita(
+        lp, MetricField(sympy.diag(1 + z[0] ** 2, 1, 1, 1, 1, 1), z)
+    ).curvature()
     assert_bianchi(curv, second=False)
     assert any(max(idx) >= 3 for idx in curv.components())  # Γ indices no longer decouple
 
 
 def test_nonlinear_poisson_tensor_with_metric_field_all_identities():
     x, y, zz = sympy.symbols("x y z", real=True)
-    c = x ** 2 + y ** 2 * zz
+    c = x**2 + y**2 * zz
     grad = [sympy.diff(c, v) for v in (x, y, zz)]
-    p = PoissonTensor(sympy.Matrix(3, 3, lambda i, j: sum(eps(i, j, k) * grad[k] for k in range(3))),
-                      (x, y, zz))
+    p = PoissonTensor(
+        sympy.Matrix(3, 3, lambda i, j: sum(eps(i, j, k) * grad[k] for k in range(3))), (x, y, zz)
+    )
     assert p.check_jacobi().holds
-    conn = ContravariantLeviCivita(p, MetricField(sympy.diag(1 + y ** 2, 1, 1), (x, y, zz)))
+    conn = ContravariantLeviCivita(p, MetricField(sympy.diag(1 + y**2, 1, 1), (x, y, zz)))
     assert conn.check_torsion_free().holds and conn.check_metric_compatibility().holds
     assert_bianchi(conn.curvature())
 
 
-# -- almost-Poisson tensors: Bianchi I measures the Jacobiator -------------------------------------------
+# -- almost-Poisson tensors: Bianchi I measures the Jacobiator -------------------------------------
 def _eps_poisson(v, coords):
-    return PoissonTensor(sympy.Matrix(3, 3, lambda i, j: sum(eps(i, j, k) * v[k] for k in range(3))), coords)
+    return PoissonTensor(
+        sympy.Matrix(3, 3, lambda i, j: sum(eps(i, j, k) * v[k] for k in range(3))), coords
+    )
 
 
 def test_almost_poisson_bianchi_first_is_the_derivative_of_the_jacobiator():
@@ -418,10 +514,14 @@ def test_almost_poisson_bianchi_first_is_the_derivative_of_the_jacobiator():
                 expected[perm + (l,)] = v
     assert res.residuals == expected
     assert res.residuals[(0, 1, 2, 2)] == -2
-    with pytest.raises(AssertionError, match=r"Bianchi I: fails at index \(0, 1, 2, 2\) .*residual -2"):
+    with pytest.raises(
+        AssertionError, match=r"Bianchi I: fails at index \(0, 1, 2, 2\) .*residual -2"
+    ):
         assert_holds(res)
     # the same residual with a non-Euclidean metric (the identity does not involve g)
-    curv2 = ContravariantLeviCivita(p, ConstantMetric([[2, 1, 0], [1, 2, 0], [0, 0, 1]])).curvature()
+    curv2 = ContravariantLeviCivita(
+        p, ConstantMetric([[2, 1, 0], [1, 2, 0], [0, 0, 1]])
+    ).curvature()
     assert curv2.check_bianchi_first().residuals == expected
 
 
@@ -435,7 +535,9 @@ def test_almost_poisson_with_constant_jacobiator_satisfies_bianchi_first():
 
 def test_assert_bianchi_fails_with_first_residual():
     x, y, zz = sympy.symbols("x y z", real=True)
-    curv = ContravariantLeviCivita(_eps_poisson([-y, x, zz], (x, y, zz)), EuclideanMetric(3)).curvature()
+    curv = ContravariantLeviCivita(
+        _eps_poisson([-y, x, zz], (x, y, zz)), EuclideanMetric(3)
+    ).curvature()
     pair = curv.check_pair_symmetry()
     assert not pair.holds
     key, value = min(pair.residuals.items())

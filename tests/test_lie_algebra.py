@@ -15,8 +15,14 @@ import pytest
 import sympy
 from conftest import algebra, algebra_params, eps, transform
 
-from rpgeom import (ConstantMetric, ContravariantLeviCivita, EuclideanMetric, LieAlgebra,
-                    LieAlgebraError, LiePoisson)
+from rpgeom import (
+    ConstantMetric,
+    ContravariantLeviCivita,
+    EuclideanMetric,
+    LieAlgebra,
+    LieAlgebraError,
+    LiePoisson,
+)
 from rpgeom.algebras import get
 
 R = sympy.Rational
@@ -40,8 +46,9 @@ def _so_matrices(n):
 # -- tables ---------------------------------------------------------------------------------------
 def test_so3_constants_are_epsilon():
     so3 = get("so3")
-    expected = {(i, j, k): eps(i, j, k) for i, j, k in itertools.product(range(3), repeat=3)
-                if eps(i, j, k)}
+    expected = {
+        (i, j, k): eps(i, j, k) for i, j, k in itertools.product(range(3), repeat=3) if eps(i, j, k)
+    }
     assert so3.constants == expected
     assert so3.dim == 3 and so3.basis == ("L1", "L2", "L3")
 
@@ -50,7 +57,11 @@ def test_so3_bracket_is_cross_product():
     x = sympy.symbols("x0:3")
     y = sympy.symbols("y0:3")
     cross = sympy.Matrix(x).cross(sympy.Matrix(y))
-    assert [sympy.expand(a - b) for a, b in zip(get("so3").bracket(x, y), cross)] == [0, 0, 0]
+    assert [sympy.expand(a - b) for a, b in zip(get("so3").bracket(x, y), cross, strict=True)] == [
+        0,
+        0,
+        0,
+    ]
 
 
 def test_structure_tensor_and_adjoint_agree_with_constants():
@@ -69,7 +80,7 @@ def test_structure_tensor_and_adjoint_agree_with_constants():
 
 
 def test_heavy_top_table_by_hand():
-    """[L_i, L_j] = ε_ijk L_k, [L_i, Γ_j] = ε_ijk Γ_k, [Γ_i, Γ_j] = 0 (zero-based L = 0..2, Γ = 3..5)."""
+    """[L_i, L_j] = ε_ijk L_k, [L_i, Γ_j] = ε_ijk Γ_k, [Γ_i, Γ_j] = 0 (L = 0..2, Γ = 3..5)."""
     expected = {}
     for i, j, k in itertools.product(range(3), repeat=3):
         e = eps(i, j, k)
@@ -86,8 +97,14 @@ def test_e2_and_sl2_tables_by_hand():
     # e(2): [J, P1] = P2, [J, P2] = −P1
     assert get("e2").constants == {(0, 1, 2): 1, (1, 0, 2): -1, (0, 2, 1): -1, (2, 0, 1): 1}
     # sl2 in (H, E, F): [H,E] = 2E, [H,F] = −2F, [E,F] = H
-    assert get("sl2").constants == {(0, 1, 1): 2, (1, 0, 1): -2, (0, 2, 2): -2, (2, 0, 2): 2,
-                                    (1, 2, 0): 1, (2, 1, 0): -1}
+    assert get("sl2").constants == {
+        (0, 1, 1): 2,
+        (1, 0, 1): -2,
+        (0, 2, 2): -2,
+        (2, 0, 2): 2,
+        (1, 2, 0): 1,
+        (2, 1, 0): -1,
+    }
 
 
 def test_dense_and_sparse_tables_agree():
@@ -106,12 +123,15 @@ def test_every_registered_algebra_is_antisymmetric_and_satisfies_jacobi(k):
     n = alg.dim
     for i, j, kk in itertools.combinations(range(n), 3):
         for l in range(n):
-            s = sum(c.get((x, y, a), 0) * c.get((a, z, l), 0)
-                    for x, y, z in ((i, j, kk), (j, kk, i), (kk, i, j)) for a in range(n))
+            s = sum(
+                c.get((x, y, a), 0) * c.get((a, z, l), 0)
+                for x, y, z in ((i, j, kk), (j, kk, i), (kk, i, j))
+                for a in range(n)
+            )
             assert sympy.expand(s) == 0
 
 
-# -- Killing form and semisimplicity -------------------------------------------------------------------
+# -- Killing form and semisimplicity ---------------------------------------------------------------
 def test_killing_form_so3():
     assert get("so3").killing_form() == -2 * sympy.eye(3)
 
@@ -276,7 +296,7 @@ def test_change_basis_errors():
         get("so3").change_basis(sympy.eye(2))
 
 
-# -- invalid input --------------------------------------------------------------------------------------
+# -- invalid input ---------------------------------------------------------------------------------
 def test_non_antisymmetric_table_names_the_triple():
     with pytest.raises(LieAlgebraError, match=r"antisymmetry fails for \(i, j, k\) = \(0, 1, 2\)"):
         LieAlgebra({(0, 1, 2): 1}, dim=3)
@@ -287,9 +307,11 @@ def test_non_antisymmetric_table_names_the_triple():
 def test_failing_jacobi_names_the_triple_and_residual():
     """[e0,e1] = e2, [e1,e2] = e1: [[e0,e1],e2] + [[e1,e2],e0] + [[e2,e0],e1] = 0 − e2 + 0."""
     table = {(0, 1, 2): 1, (1, 0, 2): -1, (1, 2, 1): 1, (2, 1, 1): -1}
-    with pytest.raises(LieAlgebraError,
-                       match=r"Jacobi identity fails for the triple \(i, j, k\) = \(0, 1, 2\).*"
-                             r"component 2 .* is -1"):
+    with pytest.raises(
+        LieAlgebraError,
+        match=r"Jacobi identity fails for the triple \(i, j, k\) = \(0, 1, 2\).*"
+        r"component 2 .* is -1",
+    ):
         LieAlgebra(table, dim=3)
 
 

@@ -6,8 +6,14 @@ import pytest
 import sympy
 from conftest import indefinite_matrix, leading_minors_tridiagonal, tridiagonal_matrix
 
-from rpgeom import (ConstantMetric, ContravariantLeviCivita, EuclideanMetric, KillingMetric,
-                    LiePoisson, MetricField)
+from rpgeom import (
+    ConstantMetric,
+    ContravariantLeviCivita,
+    EuclideanMetric,
+    KillingMetric,
+    LiePoisson,
+    MetricField,
+)
 from rpgeom.algebras import get
 
 HALF, THIRD = sympy.Rational(1, 2), sympy.Rational(1, 3)
@@ -31,7 +37,7 @@ def test_tridiagonal_metric_is_positive_definite(n):
     """Leading minors D_k = (k + 1)/2^k (continuant recurrence D_k = D_{k−1} − D_{k−2}/4)."""
     m = tridiagonal_matrix(n)
     minors = leading_minors_tridiagonal([1] * n, HALF)
-    assert minors == [sympy.Rational(k + 1, 2 ** k) for k in range(1, n + 1)]
+    assert minors == [sympy.Rational(k + 1, 2**k) for k in range(1, n + 1)]
     assert [m[:k, :k].det() for k in range(1, n + 1)] == minors
     g = ConstantMetric(m)
     assert g.signature() == (n, 0)
@@ -109,14 +115,14 @@ def test_float_metric_entries_refused():
 def test_metric_field():
     lp = LiePoisson(get("so3"))
     l1, l2, _ = lp.coords
-    g = MetricField(sympy.diag(1 + l1 ** 2, 1, 1), lp.coords)
+    g = MetricField(sympy.diag(1 + l1**2, 1, 1), lp.coords)
     assert not g.is_constant()
     assert not g.is_constant(lp.coords) and g.is_constant((l2,))
-    assert g.inverse() == sympy.diag(1 / (1 + l1 ** 2), 1, 1)
+    assert g.inverse() == sympy.diag(1 / (1 + l1**2), 1, 1)
     with pytest.raises(ValueError, match="depends on the point"):
         g.signature()
     # a non-diagonal field: inverse checked by multiplication
-    g2 = MetricField([[1 + l1 ** 2, l2, 0], [l2, 2, 0], [0, 0, 1]], lp.coords)
+    g2 = MetricField([[1 + l1**2, l2, 0], [l2, 2, 0], [0, 0, 1]], lp.coords)
     assert (g2.matrix() * g2.inverse()).applyfunc(sympy.cancel) == sympy.eye(3)
 
 

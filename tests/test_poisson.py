@@ -56,7 +56,9 @@ def test_rigid_body_bracket_generic_functions():
     f, g = _generic("F", l), _generic("G", l)
     df = [sympy.diff(f, x) for x in l]
     dg = [sympy.diff(g, x) for x in l]
-    paper = -sum(eps(i, j, k) * l[i] * df[j] * dg[k] for i, j, k in itertools.product(range(3), repeat=3))
+    paper = -sum(
+        eps(i, j, k) * l[i] * df[j] * dg[k] for i, j, k in itertools.product(range(3), repeat=3)
+    )
     assert sympy.expand(lp.bracket(f, g) - paper) == 0
 
 
@@ -89,9 +91,12 @@ def test_heavy_top_bracket_random_polynomials():
     for i, j, k in itertools.product(range(3), repeat=3):
         e = eps(i, j, k)
         if e:
-            paper += (-e * big_l[i] * sympy.diff(f, big_l[j]) * sympy.diff(g, big_l[k])
-                      - e * gam[i] * (sympy.diff(f, big_l[j]) * sympy.diff(g, gam[k])
-                                      - sympy.diff(g, big_l[j]) * sympy.diff(f, gam[k])))
+            paper += -e * big_l[i] * sympy.diff(f, big_l[j]) * sympy.diff(g, big_l[k]) - e * gam[
+                i
+            ] * (
+                sympy.diff(f, big_l[j]) * sympy.diff(g, gam[k])
+                - sympy.diff(g, big_l[j]) * sympy.diff(f, gam[k])
+            )
     assert sympy.expand(lp.bracket(f, g) - paper) == 0
 
 
@@ -102,7 +107,9 @@ def test_rigid_body_equations_are_l_cross_omega():
     h = sum(l[i] ** 2 / inertia[i] for i in range(3)) / 2
     omega = sympy.Matrix([l[i] / inertia[i] for i in range(3)])
     expected = l.cross(omega)
-    assert [sympy.simplify(a - b) for a, b in zip(lp.hamiltonian_vector_field(h), expected)] == [0] * 3
+    assert [
+        sympy.simplify(a - b) for a, b in zip(lp.hamiltonian_vector_field(h), expected, strict=True)
+    ] == [0] * 3
 
 
 def test_heavy_top_equations():
@@ -113,9 +120,11 @@ def test_heavy_top_equations():
     h = (z[0] ** 2 / i1 + z[1] ** 2 / i1 + z[2] ** 2 / i3) / 2 + xi * z[5]
     big_l, gam = sympy.Matrix(z[:3]), sympy.Matrix(z[3:])
     omega = sympy.Matrix([z[0] / i1, z[1] / i1, z[2] / i3])
-    expected = list(big_l.cross(omega) + xi * gam.cross(sympy.Matrix([0, 0, 1]))) + list(gam.cross(omega))
+    expected = list(big_l.cross(omega) + xi * gam.cross(sympy.Matrix([0, 0, 1]))) + list(
+        gam.cross(omega)
+    )
     got = lp.hamiltonian_vector_field(h)
-    assert [sympy.simplify(a - b) for a, b in zip(got, expected)] == [0] * 6
+    assert [sympy.simplify(a - b) for a, b in zip(got, expected, strict=True)] == [0] * 6
     # the paper's first equation written out
     l1dot = -z[1] * z[2] * (1 / i1 - 1 / i3) + xi * z[4]
     assert sympy.simplify(got[0] - l1dot) == 0
@@ -135,7 +144,10 @@ def test_anchor_convention():
     z = lp.coords
     h = z[0] ** 2 + z[1] * z[5] + z[3] ** 3
     dh = lp.gradient(h)
-    assert [sympy.expand(a + b) for a, b in zip(lp.anchor(dh), lp.hamiltonian_vector_field(h))] == [0] * n
+    assert [
+        sympy.expand(a + b)
+        for a, b in zip(lp.anchor(dh), lp.hamiltonian_vector_field(h), strict=True)
+    ] == [0] * n
     with pytest.raises(ValueError, match="components"):
         lp.anchor([1, 2])
 
@@ -171,15 +183,18 @@ def _hand_jacobiator(jm, coords):
     n = len(coords)
     out = {}
     for i, j, k in itertools.combinations(range(n), 3):
-        r = sum(jm[a, l] * sympy.diff(jm[b, c], coords[l])
-                for a, b, c in ((i, j, k), (j, k, i), (k, i, j)) for l in range(n))
+        r = sum(
+            jm[a, l] * sympy.diff(jm[b, c], coords[l])
+            for a, b, c in ((i, j, k), (j, k, i), (k, i, j))
+            for l in range(n)
+        )
         r = sympy.simplify(r)
         if r != 0:
             out[(i, j, k)] = r
     return out
 
 
-@pytest.mark.parametrize("c", [x ** 2 + y ** 2 * z, x * y * z + z ** 3 - x, sympy.exp(x) * y + z ** 2])
+@pytest.mark.parametrize("c", [x**2 + y**2 * z, x * y * z + z**3 - x, sympy.exp(x) * y + z**2])
 def test_gradient_poisson_tensor_is_poisson(c):
     """J^{ij} = ε^{ijk} ∂_k C is Poisson for every C (Jac ∝ ∇C · curl ∇C = 0), C is a Casimir."""
     p = PoissonTensor(_eps_tensor([sympy.diff(c, v) for v in (x, y, z)]), (x, y, z))
@@ -234,7 +249,9 @@ def test_casimirs_heavy_top():
     gl = z[0] * z[3] + z[1] * z[4] + z[2] * z[5]
     assert polynomial_span_equal(lp.casimirs(2), [gg, gl], z)
     assert lp.is_casimir(gg) and lp.is_casimir(gl)
-    assert not lp.is_casimir(z[0] ** 2 + z[1] ** 2 + z[2] ** 2)  # |L|² is not, unlike the rigid body
+    assert not lp.is_casimir(
+        z[0] ** 2 + z[1] ** 2 + z[2] ** 2
+    )  # |L|² is not, unlike the rigid body
 
 
 def test_casimirs_sl2_is_killing_inverse_quadratic():
@@ -245,20 +262,20 @@ def test_casimirs_sl2_is_killing_inverse_quadratic():
     cas = sympy.expand((zz.T * alg.killing_form().inv() * zz)[0])
     assert polynomial_span_equal(lp.casimirs(2), [cas], lp.coords)
     h, e, f = lp.coords
-    assert polynomial_span_equal([cas], [h ** 2 + 4 * e * f], lp.coords)
+    assert polynomial_span_equal([cas], [h**2 + 4 * e * f], lp.coords)
 
 
 def test_casimirs_heisenberg():
     lp = LiePoisson(get("heisenberg"))
     zc = lp.coords[2]
     assert polynomial_span_equal(lp.casimirs(1), [zc], lp.coords)
-    assert polynomial_span_equal(lp.casimirs(2), [zc, zc ** 2], lp.coords)
+    assert polynomial_span_equal(lp.casimirs(2), [zc, zc**2], lp.coords)
 
 
 def test_casimirs_so4_trace_and_pfaffian():
     lp = LiePoisson(get("so", n=4))
     m12, m13, m14, m23, m24, m34 = lp.coords
-    trace = m12 ** 2 + m13 ** 2 + m14 ** 2 + m23 ** 2 + m24 ** 2 + m34 ** 2
+    trace = m12**2 + m13**2 + m14**2 + m23**2 + m24**2 + m34**2
     pfaffian = m12 * m34 - m13 * m24 + m14 * m23
     assert polynomial_span_equal(lp.casimirs(2), [trace, pfaffian], lp.coords)
 
@@ -266,7 +283,7 @@ def test_casimirs_so4_trace_and_pfaffian():
 def test_casimirs_e2():
     lp = LiePoisson(get("e2"))
     _, p1, p2 = lp.coords
-    assert polynomial_span_equal(lp.casimirs(2), [p1 ** 2 + p2 ** 2], lp.coords)
+    assert polynomial_span_equal(lp.casimirs(2), [p1**2 + p2**2], lp.coords)
 
 
 @pytest.mark.parametrize("k", algebra_params(max_dim=6))

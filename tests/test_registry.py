@@ -13,9 +13,25 @@ from rpgeom import registry as registry_module
 from rpgeom.algebras import get, names, parse_spec, register
 from rpgeom.registry import Registry
 
-EXPECTED_NAMES = {"so3", "su2", "so", "sl2", "heisenberg", "e2", "heavy_top", "se3",
-                  "bianchi_I", "bianchi_II", "bianchi_III", "bianchi_IV", "bianchi_V",
-                  "bianchi_VI", "bianchi_VII", "bianchi_VIII", "bianchi_IX"}
+EXPECTED_NAMES = {
+    "so3",
+    "su2",
+    "so",
+    "sl2",
+    "heisenberg",
+    "e2",
+    "heavy_top",
+    "se3",
+    "bianchi_I",
+    "bianchi_II",
+    "bianchi_III",
+    "bianchi_IV",
+    "bianchi_V",
+    "bianchi_VI",
+    "bianchi_VII",
+    "bianchi_VIII",
+    "bianchi_IX",
+}
 
 DIMS = {"so3": 3, "su2": 3, "so": 3, "sl2": 3, "heisenberg": 3, "e2": 3, "heavy_top": 6, "se3": 6}
 
@@ -45,8 +61,10 @@ def test_heisenberg_dimension(m):
     assert alg.dim == 2 * m + 1
     # [x_i, y_i] = z is the only bracket
     z = 2 * m
-    assert alg.constants == {**{(i, m + i, z): 1 for i in range(m)},
-                             **{(m + i, i, z): -1 for i in range(m)}}
+    assert alg.constants == {
+        **{(i, m + i, z): 1 for i in range(m)},
+        **{(m + i, i, z): -1 for i in range(m)},
+    }
 
 
 def test_unknown_name_suggests_close_names():
@@ -73,10 +91,17 @@ def test_unknown_parameter():
         get("so", m=3)
 
 
-@pytest.mark.parametrize("name,params", [
-    ("so", {"n": 1}), ("so", {"n": "4"}), ("heisenberg", {"m": 0}),
-    ("bianchi_VI", {"h": 0}), ("bianchi_VI", {"h": 1}), ("bianchi_VII", {"h": -1}),
-])
+@pytest.mark.parametrize(
+    "name,params",
+    [
+        ("so", {"n": 1}),
+        ("so", {"n": "4"}),
+        ("heisenberg", {"m": 0}),
+        ("bianchi_VI", {"h": 0}),
+        ("bianchi_VI", {"h": 1}),
+        ("bianchi_VII", {"h": -1}),
+    ],
+)
 def test_invalid_parameter_values(name, params):
     with pytest.raises(ValueError):
         get(name, **params)
@@ -129,8 +154,10 @@ def test_entry_points_are_loaded_lazily(monkeypatch):
 
     def fake_entry_points(group):
         calls.append(group)
-        return [SimpleNamespace(name="plugged", load=lambda: (lambda: 42)),
-                SimpleNamespace(name="w", load=lambda: (lambda: -1))]
+        return [
+            SimpleNamespace(name="plugged", load=lambda: lambda: 42),
+            SimpleNamespace(name="w", load=lambda: lambda: -1),
+        ]
 
     monkeypatch.setattr(registry_module.metadata, "entry_points", fake_entry_points)
     reg: Registry[int] = Registry("widget", entry_point_group="my.group")
