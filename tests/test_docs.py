@@ -1,0 +1,160 @@
+"""The documentation builds warning-free and its code examples run.
+
+* ``test_sphinx_build``: ``sphinx-build -W -q -b html docs <tmp>`` exits 0 (skipped only
+  when Sphinx is not installed: ``pip install -e ".[docs]"``).
+* ``test_page_examples``: for every page under ``docs/`` with code blocks, runs them in
+  order in a fresh temporary directory: ``python`` blocks as doctests (outputs compared),
+  ``console`` blocks line by line (``$ cmd`` must exit 0), and blocks with a ``:caption:``
+  that is a file name (e.g. the TOML system files) are written to that file first.
+"""
+
+from __future__ import annotations
+
+import doctest
+import importlib.util
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+
+_DIRECTIVE = re.compile(r"^(?P<indent>[ \t]*)\.\. code-block::[ \t]*(?P<lang>\S+)[ \t]*$")
+_OPTION = re.compile(r"^[ \t]*:(?P<name>[\w-]+):[ \t]*(?P<value>.*)$")
+
+
+@dataclass(frozen=True)
+class Block:
+    lang: str
+    caption: str | None
+    text: str
+    lineno: int  # 1-based line of the first content line in the .rst file
+
+
+def code_blocks(path: Path) -> list[Block]:
+    """Every ``.. code-block::`` of an rst file, in order, with its dedented content."""
+    lines = path.read_text(encoding="utf-8").splitlines()
+    out: list[Block] = []
+    i = 0
+    while i < len(lines):
+        m = _DIRECTIVE.match(lines[i])
+        if not m:
+            i += 1
+            continue
+        base = len(m.group("indent").expandtabs())
+        lang, caption = m.group("lang"), None
+        i += 1
+        while i < len(lines) and (opt := _OPTION.match(lines[i])):
+            if opt.group("name") == "caption":
+                caption = opt.group("value").strip()
+            i += 1
+        body: list[str] = []
+        start = i + 1
+        while i < len(lines):
+            line = lines[i]
+            if line.strip() and len(line) - len(line.lstrip()) <= base:
+                break
+            body.append(line)
+            i += 1
+        while body and not body[0].strip():
+            body.pop(0)
+            start += 1
+        while body and not body[-1].strip():
+            body.pop()
+        indent = min(len(x) - len(x.lstrip()) for x in body if x.strip()) if body else 0
+        out.append(Block(lang, caption, "\n".join(x[indent:] for x in body) + "\n", start))
+    return out
+
+
+def _pages_with_examples() -> list[Path]:
+    return sorted(p for p in DOCS.glob("*.rst")
+                  if any(b.lang in ("python", "console") for b in code_blocks(p)))
+
+
+def test_tutorials_have_examples() -> None:
+    blocks = code_blocks(DOCS / "tutorials.rst")
+    assert sum(b.lang == "python" for b in blocks) >= 5
+    assert any(b.lang == "console" for b in blocks)
+    assert all(b.text.lstrip().startswith(">>>") for b in blocks if b.lang == "python"), \
+        "python blocks must be doctests (>>> prompts) so that their outputs are checked"
+
+
+def test_sphinx_build(tmp_path: Path) -> None:
+    if importlib.util.find_spec("sphinx") is None:
+        pytest.skip('Sphinx is not installed (pip install -e ".[docs]")')
+    proc = subprocess.run(
+        [sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html", str(DOCS),
+         str(tmp_path / "html"), "-d", str(tmp_path / "doctrees")],
+        capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, f"sphinx-build failed:\n{proc.stdout}\n{proc.stderr}"
+    assert (tmp_path / "html" / "index.html").exists()
+
+
+def _commands(block: Block) -> list[tuple[int, str, list[str]]]:
+    """``(line offset, command, shown output lines)`` for every ``$ command`` of a block."""
+    out: list[tuple[int, str, list[str]]] = []
+    for n, line in enumerate(block.text.splitlines()):
+        if line.startswith("$ "):
+            out.append((n, line[2:], []))
+        elif out and line.strip():
+            out[-1][2].append(line)
+    return out
+
+
+def _run_console(block: Block, page: Path, cwd: Path) -> None:
+    """Run each ``$ command``; it must exit 0, unless its shown output is an
+    ``rpgeom: error: ...`` line: then it must exit 2 with exactly that message."""
+    env = dict(os.environ)
+    env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
+    have_cc = shutil.which("cc", path=env["PATH"]) is not None
+    built_controller = False
+    for n, cmd, shown in _commands(block):
+        argv = shlex.split(cmd)
+        if argv[0] == "rpgeom":
+            argv = [sys.executable, "-m", "rpgeom", *argv[1:]]
+        elif argv[0] == "cc" and not have_cc:
+            continue  # no C compiler here: the build and run lines are not checked
+        elif argv[0].endswith("controller") and not built_controller:
+            continue
+        proc = subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True,
+                              timeout=600)
+        where = f"{page.name}:{block.lineno + n}: `{cmd}`"
+        if shown and shown[0].startswith("rpgeom: error:"):
+            assert proc.returncode == 2, f"{where} exited {proc.returncode}, expected 2"
+            assert proc.stderr.strip() == "\n".join(shown).strip(), (
+                f"{where}: stderr differs from the documented message:\n{proc.stderr}")
+            continue
+        assert proc.returncode == 0, (
+            f"{where} exited {proc.returncode}\n{proc.stdout}\n{proc.stderr}")
+        if argv[0] == "cc":
+            built_controller = True
+
+
+@pytest.mark.parametrize("page", _pages_with_examples(), ids=lambda p: p.name)
+def test_page_examples(page: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # The examples are written to run from the repository root; give them one in tmp_path.
+    (tmp_path / "examples").symlink_to(ROOT / "examples", target_is_directory=True)
+    monkeypatch.chdir(tmp_path)
+    globs: dict[str, object] = {"__name__": f"docs_{page.stem}"}
+    parser = doctest.DocTestParser()
+    flags = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
+    for block in code_blocks(page):
+        if block.caption and re.fullmatch(r"[\w.-]+\.\w+", block.caption):
+            (tmp_path / block.caption).write_text(block.text, encoding="utf-8")
+        if block.lang == "python":
+            test = parser.get_doctest(block.text, globs, f"{page.name}:{block.lineno}",
+                                      str(page), block.lineno - 1)
+            report: list[str] = []
+            runner = doctest.DocTestRunner(optionflags=flags)
+            runner.run(test, out=report.append, clear_globs=False)
+            globs = test.globs  # DocTest works on a copy; carry the names to the next block
+            assert runner.failures == 0, "".join(report)
+        elif block.lang == "console":
+            _run_console(block, page, tmp_path)
