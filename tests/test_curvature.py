@@ -126,6 +126,29 @@ def test_endomorphism_is_the_standard_definition_metric_field():
         assert all(sympy.cancel(comp[l] - endo[i, j, k, l]) == 0 for l in range(3))
 
 
+def test_covariant_derivative_of_curvature_by_composition():
+    """(D_m R)(dz^i,dz^j)dz^k = D_m(R(dz^i,dz^j)dz^k) − R(D_m dz^i, dz^j)dz^k
+    − R(dz^i, D_m dz^j)dz^k − R(dz^i,dz^j)D_m dz^k, the first term from covariant_derivative."""
+    lp = LiePoisson(get("so3"))
+    l1 = lp.coords[0]
+    conn = ContravariantLeviCivita(lp, MetricField(sympy.diag(1 + l1**2, 1, 1), lp.coords))
+    curv = conn.curvature()
+    e, gam = curv.endomorphism_array(), conn.christoffel_array()
+    dr = curv.covariant_derivative_array()
+    n = 3
+    unit = [[1 if a == b else 0 for a in range(n)] for b in range(n)]
+    for m, i, j, k in [(0, 0, 1, 0), (1, 0, 1, 2), (2, 1, 2, 1), (0, 1, 2, 2)]:
+        first = conn.covariant_derivative(unit[m], list(e[i, j, k, :]))
+        for l in range(n):
+            v = first[l] - sum(
+                gam[m, i, a] * e[a, j, k, l]
+                + gam[m, j, a] * e[i, a, k, l]
+                + gam[m, k, a] * e[i, j, a, l]
+                for a in range(n)
+            )
+            assert sympy.cancel(v - dr[m, i, j, k, l]) == 0
+
+
 def test_heavy_top_has_the_papers_twelve_components():
     curv = ContravariantLeviCivita(LiePoisson(get("heavy_top")), EuclideanMetric(6)).curvature()
     comp = curv.components()
