@@ -238,12 +238,38 @@ class Curvature:
             out = out + einsum("mb,bijkl->mijkl", j, derivative(e, self.coords))
         return out
 
+    def sparse_covariant_derivative(self) -> SparseRational | None:
+        """:math:`(D_{dz^m}R)^{ijk}_l` ``[m, i, j, k, l]`` on the fast path (constant tensors), else None.
+
+        There the derivative term vanishes and the formula of
+        :meth:`covariant_derivative_array` is a sum of sparse contractions.
+        """
+        endo = self.sparse_endomorphism()
+        gam = self.connection.sparse_christoffel()
+        if endo is None or gam is None:
+            return None
+        try:
+            return (endo.tensordot(gam, [3], [1]).reindex((1, 2, 3, 0, 4))
+                    - gam.tensordot(endo, [2], [0])
+                    - gam.tensordot(endo, [2], [1]).reindex((0, 2, 1, 3, 4))
+                    - gam.tensordot(endo, [2], [2]).reindex((0, 3, 1, 2, 4)))
+        except OverflowError:
+            return None
+
     def check_bianchi_second(self) -> CheckResult:
         """Residual :math:`(D_m R)^{ijk}_l + (D_i R)^{jmk}_l + (D_j R)^{mik}_l` (second Bianchi)."""
-        dr = self.covariant_derivative_array()
-        res = canonical(dr + dr.transpose(2, 0, 1, 3, 4) + dr.transpose(1, 2, 0, 3, 4))
-        return CheckResult("Bianchi II", nonzero_dict(res),
-                           "(D_m R)^{ijk}_l + (D_i R)^{jmk}_l + (D_j R)^{mik}_l")
+        formula = "(D_m R)^{ijk}_l + (D_i R)^{jmk}_l + (D_j R)^{mik}_l"
+        dr = self.sparse_covariant_derivative()
+        if dr is not None:
+            try:
+                res = dr + dr.reindex((1, 2, 0, 3, 4)) + dr.reindex((2, 0, 1, 3, 4))
+                return CheckResult("Bianchi II", res.to_dict(), formula)
+            except OverflowError:
+                pass
+        dr_dense = self.covariant_derivative_array()
+        res_arr = canonical(dr_dense + dr_dense.transpose(2, 0, 1, 3, 4)
+                            + dr_dense.transpose(1, 2, 0, 3, 4))
+        return CheckResult("Bianchi II", nonzero_dict(res_arr), formula)
 
 
 def _canon(e: Any) -> Any:

@@ -1,0 +1,34 @@
+"""The sparse (fast-path) covariant derivative of R equals the dense symbolic one."""
+
+import numpy as np
+import pytest
+import sympy
+
+from rpgeom import ConstantMetric, ContravariantLeviCivita, EuclideanMetric, LiePoisson, algebras
+from rpgeom.tensor_ops import nonzero_dict
+
+
+def _metric(n):
+    return ConstantMetric(sympy.Matrix(n, n, lambda i, j: 2 if i == j else
+                                       (sympy.Rational(1, 2) if abs(i - j) == 1 else 0)))
+
+
+@pytest.mark.parametrize("name", ["heavy_top", "sl2", "bianchi_IV", "e2"])
+@pytest.mark.parametrize("diagonal", [True, False])
+def test_sparse_dr_equals_dense_dr(name, diagonal):
+    p = LiePoisson(algebras.get(name))
+    metric = EuclideanMetric(p.dim) if diagonal else _metric(p.dim)
+    curv = ContravariantLeviCivita(p, metric).curvature()
+    sparse = curv.sparse_covariant_derivative()
+    assert sparse is not None
+    dense = nonzero_dict(curv.covariant_derivative_array())
+    assert sparse.to_dict() == dense
+
+
+def test_dr_is_not_trivially_zero():
+    # for the non-diagonal metric on heavy_top, D R itself does not vanish, so the
+    # Bianchi II check adds up nonzero terms (it is not vacuous)
+    p = LiePoisson(algebras.get("heavy_top"))
+    curv = ContravariantLeviCivita(p, _metric(6)).curvature()
+    assert curv.sparse_covariant_derivative().nnz > 0
+    assert curv.check_bianchi_second().holds
