@@ -16,6 +16,8 @@ scaling laws.
 from __future__ import annotations
 
 import itertools
+import random
+from dataclasses import dataclass
 from math import comb
 
 import numpy as np
@@ -35,6 +37,7 @@ from conftest import (
 
 from rpgeom import (
     ConstantMetric,
+    ContravariantConnection,
     ContravariantLeviCivita,
     EuclideanMetric,
     KillingMetric,
@@ -44,6 +47,7 @@ from rpgeom import (
 )
 from rpgeom.algebras import get
 from rpgeom.curvature import canonical_index, generic_independent_components
+from rpgeom.sparse_exact import SparseRational
 from rpgeom.testing import assert_bianchi, assert_holds
 
 Q = sympy.Rational(1, 4)
@@ -441,6 +445,64 @@ def test_fast_path_equals_general_path(k, metric_kind):
     assert fast.tensor() == slow.tensor()
     assert fast.components() == slow.components()
     assert slow.check_bianchi_first().holds and slow.check_pair_symmetry().holds
+
+
+@dataclass(frozen=True, eq=False)
+class _GivenConnection(ContravariantConnection):
+    """A connection with prescribed constant symbols (not Levi-Civita), dense path only."""
+
+    poisson: LiePoisson
+    metric: EuclideanMetric
+    gamma: dict
+
+    def christoffel_array(self):
+        n = self.poisson.dim
+        out = np.full((n, n, n), sympy.Integer(0), dtype=object)
+        for idx, v in self.gamma.items():
+            out[idx] = v
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class _GivenSparseConnection(ContravariantConnection):
+    """The same symbols, also given as an exact sparse tensor (Curvature takes its fast path)."""
+
+    poisson: LiePoisson
+    metric: EuclideanMetric
+    gamma: dict
+
+    def christoffel_array(self):
+        return _GivenConnection(self.poisson, self.metric, self.gamma).christoffel_array()
+
+    def sparse_christoffel(self):
+        n = self.poisson.dim
+        return SparseRational.from_dict(self.gamma, (n, n, n))
+
+
+@pytest.mark.parametrize("name", ["so3", "sl2", "heavy_top"])
+def test_fast_identity_checks_agree_with_dense_ones_when_they_fail(name):
+    """A random constant Γ breaks every identity; the sparse and the dense checks must report
+    the same residuals (so a fast check cannot pass by computing nothing)."""
+    lp = LiePoisson(get(name))
+    n = lp.dim
+    rng = random.Random(n)
+    gamma = {}
+    for _ in range(3 * n):
+        idx = (rng.randrange(n), rng.randrange(n), rng.randrange(n))
+        gamma[idx] = sympy.Rational(rng.randint(1, 3), rng.randint(1, 3)) * rng.choice((-1, 1))
+    dense = _GivenConnection(lp, EuclideanMetric(n), gamma).curvature()
+    fast = _GivenSparseConnection(lp, EuclideanMetric(n), gamma).curvature()
+    assert fast.sparse_tensor() is not None and dense.sparse_tensor() is None
+    assert fast.components() == dense.components()
+    for check in (
+        "check_bianchi_first",
+        "check_bianchi_second",
+        "check_pair_symmetry",
+        "check_antisymmetry",
+    ):
+        a, b = getattr(dense, check)(), getattr(fast, check)()
+        assert not a.holds
+        assert a.residuals == b.residuals, check
 
 
 def test_assert_bianchi_passes_on_lie_poisson():
