@@ -1,0 +1,908 @@
+r"""Many trajectories at compiled speed: :func:`simulate_batch`.
+
+One trajectory over :math:`[0, t_f]` is built as a single CasADi graph
+
+* ``"rk4"`` / ``"midpoint"``: the fixed-step SX step of :mod:`rpgeom.steps` with the
+  step size baked in, folded ``m`` times per *check interval* (CasADi ``fold``), and
+  the check intervals folded (or, with samples, ``mapaccum``-ed) ``K`` times. The
+  parameters ride along in the accumulated state, so nothing is repeated per step;
+* ``"erk"``: CasADi's adaptive Runge–Kutta 5(4) integrator (``erk`` plugin) over the
+  ``K + 1`` check times,
+
+followed, at each of the ``K`` check times :math:`t_k = k\,t_f/K`, by a *monitor* that
+keeps the last good state and the maximal drift of every conserved invariant. The
+graph is generated as C, compiled once with ``gcc -O3 -fno-semantic-interposition``
+(never ``-ffast-math``: the finiteness test is ``x - x == 0``) into the cache directory
+of :mod:`rpgeom.compiled` under the SHA-256 of its source and flags, loaded with
+:func:`casadi.external` and mapped over the batch with
+``Function.map(chunk, "thread", threads)``. The batch runs chunk by chunk, so an
+interrupt (Ctrl-C, or a ``progress`` callback raising :class:`KeyboardInterrupt`) keeps
+every finished chunk.
+
+Statuses (per trajectory)
+-------------------------
+``"converged"``
+    Stayed finite and in the domain, and :math:`|f(z(t_f))| <` ``field_tol``.
+``"not_converged"``
+    Stayed finite and in the domain, :math:`|f(z(t_f))| \ge` ``field_tol``.
+``"left_domain"``
+    A state constraint (e.g. :math:`\Gamma\cdot L > 0` for a logarithmic entropy) was
+    violated at a check time or, for the fixed-step methods, after any step.
+``"diverged"``
+    A state became non-finite or :math:`|z| >` ``max_norm`` at a check time.
+``"failed"``
+    The adaptive integrator (``"erk"``) reported an error (step-size underflow,
+    too many steps).
+``"interrupted"``
+    Not computed: the run was interrupted first.
+
+For every status ``z_final`` is a genuine state, never NaN: the state at ``t_end`` (the
+final time; for ``left_domain``/``diverged``/``failed`` the last good check time; for
+``interrupted`` 0, i.e. ``z_final = z0``).
+
+The number of check times is ``n_samples`` if ``n_samples > 0`` (the samples are the
+check states) and ``n_checks`` (default 20) otherwise. ``invariant_drift`` is the
+maximum of :math:`|I(t_k) - I(0)|` over the good check times.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, final
+
+import casadi as ca
+import numpy as np
+
+from .compiled import DEFAULT_FLAGS, cache_directory
+
+if TYPE_CHECKING:
+    from .system import MetriplecticSystem
+
+__all__ = ["simulate_batch", "BatchResult", "BatchFunction", "batch_function", "STATUSES",
+           "CONVERGED", "NOT_CONVERGED", "LEFT_DOMAIN", "DIVERGED", "FAILED", "INTERRUPTED",
+           "METHODS", "DEFAULT_DT"]
+
+CONVERGED = "converged"
+NOT_CONVERGED = "not_converged"
+LEFT_DOMAIN = "left_domain"
+DIVERGED = "diverged"
+FAILED = "failed"
+INTERRUPTED = "interrupted"
+STATUSES = (CONVERGED, NOT_CONVERGED, LEFT_DOMAIN, DIVERGED, FAILED, INTERRUPTED)
+METHODS = ("rk4", "erk", "midpoint")
+#: Default fixed step of "rk4" and "midpoint" (see benchmarks/bench_batch.py for the
+#: accuracy of RK4 on the heavy top at this and other steps).
+DEFAULT_DT = 0.01
+_CODE = {0: None, 1: LEFT_DOMAIN, 2: DIVERGED}
+_UNSAFE_FLAGS = ("-ffast-math", "-Ofast", "-funsafe-math-optimizations", "-ffinite-math-only",
+                 "-fassociative-math", "-freciprocal-math")
+_STATUS_DTYPE = "<U13"
+_UNROLL = 10  # RK4 steps per fold iteration (at most; a divisor of the steps per check)
+
+
+@final
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """Result of :func:`simulate_batch` (``N`` trajectories, state dimension ``n``).
+
+    Attributes
+    ----------
+    z0 : (N, n) array
+        Initial states.
+    params : (N, n_p) array
+        Parameter vector of each trajectory (order ``parameter_names``).
+    z_final : (N, n) array
+        State at ``t_end`` (see the module docstring); never NaN.
+    t_end : (N,) array
+        Time of ``z_final``.
+    status : (N,) array of str
+        One of :data:`STATUSES`.
+    field_norm : (N,) array
+        :math:`|f(z_{final})|` (NaN where not computed).
+    invariant_drift : dict name -> (N,) array
+        :math:`\\max_k |I(t_k) - I(0)|` over the good check times, for each conserved
+        invariant (NaN where not computed).
+    samples : (N, K + 1, n) array or None
+        States at ``t_samples`` when ``n_samples > 0``; NaN after ``t_end``.
+    t_samples : (K + 1,) array or None
+    completed : int
+        Number of trajectories computed (the others are ``"interrupted"``).
+    timing : dict
+        ``build_s`` (graph + C generation), ``compile_s`` (0 on a cache hit), ``run_s``,
+        ``trajectories_per_s``, ``chunks``, ``chunk_size``, ``threads``, ``cache_hit``,
+        ``backend`` ("compiled", "uncompiled" or "dask").
+    """
+
+    z0: np.ndarray
+    params: np.ndarray
+    z_final: np.ndarray
+    t_end: np.ndarray
+    status: np.ndarray
+    field_norm: np.ndarray
+    invariant_drift: dict[str, np.ndarray]
+    samples: np.ndarray | None
+    t_samples: np.ndarray | None
+    completed: int
+    t_final: float
+    method: str
+    dt: float | None
+    state_names: list[str]
+    parameter_names: list[str]
+    timing: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.status.shape[0])
+
+    @property
+    def interrupted(self) -> bool:
+        return self.completed < len(self)
+
+    def counts(self) -> dict[str, int]:
+        """Number of trajectories per status (every status listed, zeros included)."""
+        return {s: int(np.sum(self.status == s)) for s in STATUSES}
+
+    def mask(self, *statuses: str) -> np.ndarray:
+        """Boolean mask of the trajectories with one of ``statuses``."""
+        unknown = [s for s in statuses if s not in STATUSES]
+        if unknown:
+            raise ValueError(f"unknown status {unknown[0]!r} (statuses: {', '.join(STATUSES)})")
+        return np.isin(self.status, statuses)
+
+    def summary(self) -> str:
+        c = {k: v for k, v in self.counts().items() if v}
+        rate = self.timing.get("trajectories_per_s")
+        tail = f", {rate:,.0f} trajectories/s" if rate else ""
+        return (f"{len(self)} trajectories to t = {self.t_final:g} ({self.method}"
+                f"{f', dt = {self.dt:g}' if self.dt else ''}): "
+                + ", ".join(f"{k} {v}" for k, v in c.items()) + tail)
+
+
+# -- the compiled single-trajectory function ----------------------------------------------------
+@final
+@dataclass(frozen=True, eq=False)
+class BatchFunction:
+    """A compiled single-trajectory function and its layout.
+
+    ``function(z0, p) -> (z_good, t_good, code, drift, field_norm[, samples])`` with
+    ``code`` 0 (ok), 1 (left the domain), 2 (diverged); ``samples`` is ``n x K``.
+    """
+
+    function: ca.Function
+    n: int
+    n_p: int
+    conserved: tuple[str, ...]
+    n_checks: int
+    with_samples: bool
+    t_final: float
+    method: str
+    dt: float | None
+    compiled: bool
+    cache_hit: bool
+    library: Path | None
+    build_s: float
+    compile_s: float
+    _maps: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def t_checks(self) -> np.ndarray:
+        return np.linspace(0.0, self.t_final, self.n_checks + 1)
+
+    def mapped(self, chunk: int, threads: int) -> ca.Function:
+        key = (int(chunk), int(threads))
+        if key not in self._maps:
+            if threads > 1 and chunk > 1:
+                self._maps[key] = self.function.map(int(chunk), "thread", int(threads))
+            else:
+                self._maps[key] = self.function.map(int(chunk), "serial")
+        return self._maps[key]
+
+    def run(self, z0: np.ndarray, p: np.ndarray, chunk: int, threads: int) -> dict[str, np.ndarray]:
+        """Evaluate rows ``z0`` (m, n), ``p`` (m, n_p) with m <= chunk (padded to ``chunk``)."""
+        m = z0.shape[0]
+        if m < chunk:  # pad with the last row so one mapped function serves every chunk
+            z0 = np.vstack([z0, np.repeat(z0[-1:], chunk - m, axis=0)])
+            p = np.vstack([p, np.repeat(p[-1:], chunk - m, axis=0)])
+        out = self.mapped(chunk, threads).call([ca.DM(z0.T), ca.DM(p.T)])
+        res = {
+            "z": np.asarray(out[0]).T[:m],
+            "t": np.asarray(out[1]).reshape(-1)[:m],
+            "code": np.asarray(out[2]).reshape(-1)[:m],
+            "drift": np.asarray(out[3]).reshape(len(self.conserved), chunk)[:, :m]
+            if self.conserved else np.zeros((0, m)),
+            "fnorm": np.asarray(out[4]).reshape(-1)[:m],
+        }
+        if self.with_samples:
+            s = np.asarray(out[5])  # n x (K * chunk), trajectory j in columns j*K..j*K+K-1
+            res["samples"] = s.reshape(self.n, chunk, self.n_checks).transpose(1, 2, 0)[:m]
+        return res
+
+    def run_unmapped(self, z0: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray] | None:
+        """One trajectory without the map (to isolate a failing one); None if it fails."""
+        try:
+            return self.run(z0[None, :], p[None, :], 1, 1)
+        except RuntimeError:
+            return None
+
+
+def _conserved_indices(system: MetriplecticSystem) -> list[int]:
+    names = system.invariant_names
+    return [names.index(k) for k in system.conserved if k in names]
+
+
+def _monitor(system: MetriplecticSystem, n_p: int, max_norm: float, dt_check: float,
+             has_cmin: bool) -> ca.Function:
+    """``monitor(acc, z1, cmin) -> acc`` at one check time (SX).
+
+    ``acc = [zg (n), tg, code, I0 (k), drift (k), p (n_p), t]``: the last good state
+    and its time, the sticky status code, the initial conserved invariants, the drift
+    so far, the parameters and the time of the previous check.
+    """
+    n = system.dim
+    idx = _conserved_indices(system)
+    k = len(idx)
+    na = n + 2 + 2 * k + n_p + 1
+    acc = ca.SX.sym("acc", na)
+    z1 = ca.SX.sym("z1", n)
+    cmin = ca.SX.sym("cmin")
+    zg, tg, code = acc[:n], acc[n], acc[n + 1]
+    i0 = acc[n + 2:n + 2 + k]
+    drift = acc[n + 2 + k:n + 2 + 2 * k]
+    p = acc[n + 2 + 2 * k:n + 2 + 2 * k + n_p]
+    t = acc[na - 1]
+    t1 = t + dt_check
+    finite = 1
+    for i in range(n):
+        finite = ca.logic_and(finite, z1[i] - z1[i] == 0)
+    bounded = ca.logic_and(finite, ca.sumsqr(z1) <= max_norm ** 2)
+    if has_cmin:
+        in_domain = cmin > 0
+    else:
+        cons = [f(z1, p) for f in system._constraint_functions]
+        in_domain = 1
+        for c in cons:
+            in_domain = ca.logic_and(in_domain, c > 0)
+    # A violated constraint wins over divergence: leaving the domain of a log entropy
+    # is what makes the field blow up there.
+    new_code = ca.if_else(code != 0, code,
+                          ca.if_else(ca.logic_not(in_domain), 1,
+                                     ca.if_else(ca.logic_not(bounded), 2, 0), True), True)
+    good = new_code == 0
+    zg1 = ca.vertcat(*[ca.if_else(good, z1[i], zg[i], True) for i in range(n)])
+    tg1 = ca.if_else(good, t1, tg, True)
+    if k:
+        inv = system.invariants(z1, p)
+        dr = [ca.if_else(good, ca.fmax(drift[j], ca.fabs(inv[i] - i0[j])), drift[j], True)
+              for j, i in enumerate(idx)]
+        drift1 = ca.vertcat(*dr)
+    else:
+        drift1 = ca.SX(0, 1)
+    out = ca.vertcat(zg1, tg1, new_code, i0, drift1, p, t1)
+    return ca.Function("batch_monitor", [acc, z1, cmin], [out])
+
+
+def _cmin_expr(system: MetriplecticSystem, z: Any, p: Any) -> Any:
+    cons = [f(z, p) for f in system._constraint_functions]
+    if not cons:
+        return None
+    c = cons[0]
+    for ci in cons[1:]:
+        c = ca.fmin(c, ci)
+    return c
+
+
+def _parametric_reciprocals(fun: ca.Function) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """Rewrite the SX function ``fun(z, p)`` so that no division by a purely parametric
+    quantity is left: ``a / b(p)`` becomes ``a * r`` with a new symbol ``r = 1 / b(p)``.
+
+    Returns ``(expr, r, r_values)``: the output in ``fun.sx_in()`` and the symbols
+    ``r``, and ``r`` as expressions of ``p``. Substituting ``r_values`` back gives the
+    original function (up to an ulp per rewritten division). CasADi folds ``a * (1/b)``
+    back to ``a / b`` when built directly, hence the symbols. Divisions are the
+    slowest operations of a step; with the reciprocals extracted (computed once per
+    trajectory) the per-step code only multiplies. This is ``-freciprocal-math``
+    done explicitly and only for parameters.
+    """
+    zs, ps = fun.sx_in()
+    inputs = [ca.vertsplit(zs), ca.vertsplit(ps)]
+    work: dict[int, tuple[Any, bool]] = {}
+    out: list[Any] = [None] * fun.nnz_out(0)
+    recips: dict[int, tuple[Any, Any]] = {}
+    for k in range(fun.n_instructions()):
+        op = fun.instruction_id(k)
+        i, o = fun.instruction_input(k), fun.instruction_output(k)
+        if op == ca.OP_INPUT:
+            work[o[0]] = (inputs[i[0]][i[1]], i[0] == 1)
+        elif op == ca.OP_OUTPUT:
+            out[o[1]] = work[i[0]][0]
+        elif op == ca.OP_CONST:
+            work[o[0]] = (ca.SX(fun.instruction_constant(k)), True)
+        elif op == ca.OP_DIV and work[i[1]][1] and not work[i[0]][1]:
+            den = work[i[1]][0]
+            key = den.element_hash()
+            if key not in recips:
+                recips[key] = (ca.SX.sym(f"r{len(recips)}"), 1 / den)
+            work[o[0]] = (work[i[0]][0] * recips[key][0], False)
+        elif len(i) == 1:
+            work[o[0]] = (ca.SX.unary(op, work[i[0]][0]), work[i[0]][1])
+        elif len(i) == 2:
+            work[o[0]] = (ca.SX.binary(op, work[i[0]][0], work[i[1]][0]),
+                          work[i[0]][1] and work[i[1]][1])
+        else:  # an operation this rewrite does not know: keep the function as it is
+            return fun(zs, ps), ca.SX(0, 1), ca.SX(0, 1)
+    expr = ca.vertcat(*[ca.SX(0) if e is None else e for e in out])
+    r = ca.vertcat(*[v[0] for v in recips.values()]) if recips else ca.SX(0, 1)
+    rv = ca.vertcat(*[v[1] for v in recips.values()]) if recips else ca.SX(0, 1)
+    return expr, r, rv
+
+def _graph(system: MetriplecticSystem, t_final: float, method: str, dt: float | None,
+           n_checks: int, with_samples: bool, max_norm: float, rtol: float, atol: float,
+           newton_iterations: int, max_num_steps: int) -> tuple[ca.Function, float | None]:
+    """The single-trajectory function (uncompiled) and the effective step."""
+    from .steps import midpoint_step, rk4_step
+
+    n, n_p = system.dim, len(system.parameter_names)
+    idx = _conserved_indices(system)
+    k = len(idx)
+    dt_check = t_final / n_checks
+    has_c = bool(system.state_constraints)
+    z0 = ca.MX.sym("z0", n)
+    p = ca.MX.sym("p", n_p)
+    inv0 = system.invariants(z0, p)
+    i0 = ca.vertcat(*[inv0[i] for i in idx]) if k else ca.MX(0, 1)
+    acc0 = ca.vertcat(z0, 0, 0, i0, ca.MX.zeros(k), p, 0)
+
+    if method in ("rk4", "midpoint"):
+        m = max(1, math.ceil(dt_check / dt - 1e-9))
+        h = dt_check / m
+        step = rk4_step(system.rhs) if method == "rk4" else \
+            midpoint_step(system.rhs, system.jac, newton_iterations)
+        # x = [z; q; cmin]: q are the purely parametric subexpressions of one step
+        # (p itself, 1/I^2, ...), computed once per trajectory instead of once per step;
+        # they ride in the accumulator because fold maps every other input over the
+        # steps. cmin is the smallest constraint value seen after any step.
+        zs, ps = ca.SX.sym("z", n), ca.SX.sym("p", n_p)
+        # a few steps per fold iteration: fewer calls and accumulator copies
+        u = max(d for d in range(1, (_UNROLL if method == "rk4" else 1) + 1) if m % d == 0)
+        zn, cm = zs, None
+        for _ in range(u):
+            zn = step(zn, ps, h)
+            if has_c:
+                c = _cmin_expr(system, zn, ps)
+                cm = c if cm is None else ca.fmin(cm, c)
+        parts = [zn] + ([cm] if has_c else [])
+        fast, r, rv = _parametric_reciprocals(
+            ca.Function("s", [zs, ps], [ca.cse(ca.vertcat(*parts))]))
+        expr, qsyms, qvals = ca.extract_parametric(ca.cse(fast), ca.vertcat(ps, r),
+                                                   {"extract_trivial": True})
+        qvals = ca.substitute(qvals, [r], [rv])
+        q = ca.vertcat(*qsyms) if qsyms else ca.SX(0, 1)
+        qfun = ca.Function("batch_parametric", [ps], [ca.vertcat(*qvals) if qvals
+                                                      else ca.SX(0, 1)])
+        n_q = q.size1()
+        x = ca.SX.sym("x", n + n_q + (1 if has_c else 0))
+        sub = ca.substitute([expr], [ca.vertcat(zs, q)], [x[:n + n_q]])[0]
+        nxt = [sub[:n], x[n:n + n_q]]
+        if has_c:
+            nxt.append(ca.fmin(x[n + n_q], sub[n]))
+        one = ca.Function("batch_step", [x], [ca.vertcat(*nxt)])
+        block = one.fold(m // u)
+        mon = _monitor(system, n_p, max_norm, dt_check, has_c)
+        na = mon.size1_in(0)
+        nx = x.size1()
+        big = ca.MX.sym("big", nx + na)
+        x1 = block(big[:nx])
+        cmin = x1[nx - 1] if has_c else ca.MX(1)
+        body = ca.Function("batch_interval", [big], [ca.vertcat(x1, mon(big[nx:], x1[:n], cmin))])
+        xc0 = ca.vertcat(z0, qfun(p), *([_cmin_expr(system, z0, p)] if has_c else []))
+        start = ca.vertcat(xc0, acc0)
+        if with_samples:
+            allacc = body.mapaccum("batch_samples", n_checks)(start)
+            final = allacc[:, n_checks - 1]
+            samples = allacc[:n, :]
+        else:
+            final = body.fold(n_checks)(start)
+            samples = None
+        accf = final[nx:]
+        eff_dt: float | None = h
+    elif method == "erk":
+        zs, ps = ca.SX.sym("z", n), ca.SX.sym("p", n_p)
+        dae = {"x": zs, "p": ps, "ode": system.rhs(zs, ps)}
+        grid = [dt_check * (j + 1) for j in range(n_checks)]
+        opts = {"method": "rk45", "reltol": float(rtol), "abstol": float(atol),
+                "max_num_steps": int(max_num_steps)}
+        integ = ca.integrator("batch_erk", "erk", dae, 0.0, grid, opts)
+        zk = integ(x0=z0, p=p)["xf"]  # n x K
+        mon = _monitor(system, n_p, max_norm, dt_check, False)
+        acc = ca.MX.sym("acc", mon.size1_in(0))
+        zc = ca.MX.sym("zc", n)
+        body = ca.Function("batch_check", [acc, zc], [mon(acc, zc, 1)])
+        if with_samples:
+            allacc = body.mapaccum("batch_samples", n_checks)(acc0, zk)
+            accf = allacc[:, n_checks - 1]
+        else:
+            accf = body.fold(n_checks)(acc0, zk)
+        samples = zk if with_samples else None
+        eff_dt = None
+    else:
+        raise ValueError(f"unknown method {method!r} (methods: {', '.join(METHODS)})")
+
+    zg, tg, code = accf[:n], accf[n], accf[n + 1]
+    drift = accf[n + 2 + k:n + 2 + 2 * k] if k else ca.MX(0, 1)
+    fnorm = ca.norm_2(system.rhs(zg, p))
+    outs = [zg, tg, code, drift, fnorm] + ([samples] if with_samples else [])
+    names = ["z", "t", "code", "drift", "field_norm"] + (["samples"] if with_samples else [])
+    fun = ca.Function("rpgeom_batch", [z0, p], outs, ["z0", "p"], names)
+    return fun, eff_dt
+
+
+def _c_source(fun: ca.Function, name: str) -> str:
+    gen = ca.CodeGenerator(name, {"with_header": False})
+    gen.add(_renamed(fun, name))
+    return gen.dump()
+
+
+def _renamed(fun: ca.Function, name: str) -> ca.Function:
+    mx = fun.mx_in()
+    return ca.Function(name, mx, fun.call(mx), fun.name_in(), fun.name_out())
+
+
+def _compile_library(source: str, library: Path, cc: str, flags: Sequence[str]) -> None:
+    library.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=library.parent, prefix=".batch-build-") as tmp:
+        src = Path(tmp, library.stem + ".c")
+        src.write_text(source)
+        out = Path(tmp, library.name)
+        cmd = [cc, *flags, "-fPIC", "-shared", str(src), "-o", str(out), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"compilation failed: {' '.join(cmd)}\n{proc.stderr}")
+        os.replace(out, library)  # atomic: concurrent processes never see half a file
+
+
+_MEMO: dict[tuple, BatchFunction] = {}
+
+
+def batch_function(system: MetriplecticSystem, t_final: float, *, method: str = "rk4",
+                   dt: float | None = None, n_checks: int = 20, with_samples: bool = False,
+                   max_norm: float = 1e8, rtol: float = 1e-10, atol: float = 1e-12,
+                   newton_iterations: int = 4, max_num_steps: int = 100_000,
+                   compile: bool = True, cache_dir: str | os.PathLike | None = None,
+                   compiler: str | None = None, flags: Sequence[str] = DEFAULT_FLAGS
+                   ) -> BatchFunction:
+    """Build (or fetch from the in-process memo / on-disk cache) the trajectory function.
+
+    See :func:`simulate_batch` for the parameters. The compiled library is keyed by the
+    SHA-256 of its C source and the flags; identical requests in one process reuse the
+    loaded function.
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r} (methods: {', '.join(METHODS)})")
+    unsafe = [f for f in flags if f in _UNSAFE_FLAGS]
+    if unsafe:
+        raise ValueError(f"flags {unsafe} relax IEEE arithmetic and are refused")
+    if method != "erk":
+        dt = DEFAULT_DT if dt is None else float(dt)
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive number, got {dt!r}")
+    if int(n_checks) < 1:
+        raise ValueError(f"n_checks must be >= 1, got {n_checks}")
+    memo_key = (system.source_hash, tuple(system.state_names), float(t_final), method,
+                dt if method != "erk" else None, int(n_checks), bool(with_samples),
+                float(max_norm), float(rtol) if method == "erk" else None,
+                float(atol) if method == "erk" else None,
+                int(newton_iterations) if method == "midpoint" else None,
+                int(max_num_steps) if method == "erk" else None, bool(compile),
+                str(cache_dir), compiler, tuple(flags),
+                tuple(c.description for c in system.state_constraints))
+    if memo_key in _MEMO:
+        return _MEMO[memo_key]
+    t0 = time.perf_counter()
+    fun, eff_dt = _graph(system, float(t_final), method, dt, int(n_checks), bool(with_samples),
+                         float(max_norm), rtol, atol, int(newton_iterations), int(max_num_steps))
+    common = dict(n=system.dim, n_p=len(system.parameter_names),
+                  conserved=tuple(system.invariant_names[i] for i in _conserved_indices(system)),
+                  n_checks=int(n_checks), with_samples=bool(with_samples),
+                  t_final=float(t_final), method=method, dt=eff_dt)
+    cc = None
+    if compile:
+        for cand in ([compiler] if compiler else ["gcc", "cc"]):
+            cc = shutil.which(cand)
+            if cc:
+                break
+    if not compile or cc is None:
+        if compile:
+            warnings.warn(f"no C compiler ({compiler or 'gcc/cc'}) on PATH: the batch runs "
+                          "uncompiled (same results, much slower)", RuntimeWarning, stacklevel=3)
+        bf = BatchFunction(fun, **common, compiled=False, cache_hit=False, library=None,
+                           build_s=time.perf_counter() - t0, compile_s=0.0)
+        _MEMO[memo_key] = bf
+        return bf
+    probe = _c_source(fun, "rpgeom_batch")
+    key = hashlib.sha256("\0".join([probe, *flags]).encode()).hexdigest()[:32]
+    name = f"rpgeom_batch_{key}"
+    lib = (Path(cache_dir).expanduser() if cache_dir else cache_directory()) / f"{name}.so"
+    build_s = time.perf_counter() - t0
+    hit = False
+    t1 = time.perf_counter()
+    ext = None
+    if lib.is_file():
+        try:
+            ext = ca.external(name, str(lib))
+            hit = True
+        except RuntimeError:
+            ext = None  # unreadable or foreign: rebuild
+    if ext is None:
+        _compile_library(_c_source(fun, name), lib, cc, flags)
+        ext = ca.external(name, str(lib))
+    bf = BatchFunction(ext, **common, compiled=True, cache_hit=hit, library=lib,
+                       build_s=build_s, compile_s=0.0 if hit else time.perf_counter() - t1)
+    _MEMO[memo_key] = bf
+    return bf
+
+
+# -- inputs -----------------------------------------------------------------------------------
+def _states(system: MetriplecticSystem, z0s: Any) -> np.ndarray:
+    z = np.asarray(z0s, dtype=float)
+    if z.ndim == 1:
+        z = z[None, :]
+    if z.ndim != 2 or z.shape[1] != system.dim:
+        raise ValueError(f"z0s must have shape (N, {system.dim}) "
+                         f"({', '.join(system.state_names)}), got {np.shape(z0s)}")
+    if z.shape[0] == 0:
+        raise ValueError("z0s is empty")
+    bad = np.flatnonzero(~np.all(np.isfinite(z), axis=1))
+    if bad.size:
+        raise ValueError(f"initial state {bad[0]} is not finite: {z[bad[0]]}")
+    return z
+
+
+def _parameters(system: MetriplecticSystem, params: Any, n_traj: int) -> np.ndarray:
+    names = system.parameter_names
+    base = system.parameter_vector
+    if params is None:
+        p = np.tile(base, (n_traj, 1))
+    elif isinstance(params, Mapping):
+        unknown = [k for k in params if k not in names]
+        if unknown:
+            raise KeyError(f"system {system.name!r} has no parameter {unknown[0]!r} "
+                           f"(parameters: {', '.join(names)})")
+        p = np.tile(base, (n_traj, 1))
+        for k, v in params.items():
+            v = np.asarray(v, dtype=float)
+            if v.ndim > 1 or (v.ndim == 1 and v.size != n_traj):
+                raise ValueError(f"parameter {k}: give a number or {n_traj} values")
+            p[:, names.index(k)] = v
+    else:
+        p = np.asarray(params, dtype=float)
+        if p.ndim == 1:
+            if p.size != len(names):
+                raise ValueError(f"a parameter vector has {len(names)} entries "
+                                 f"({', '.join(names)}), got {p.size}")
+            p = np.tile(p, (n_traj, 1))
+        elif p.shape != (n_traj, len(names)):
+            raise ValueError(f"params must have shape ({n_traj}, {len(names)}) "
+                             f"({', '.join(names)}), got {p.shape}")
+    bad = np.flatnonzero(~np.all(np.isfinite(p), axis=1))
+    if bad.size:
+        raise ValueError(f"parameter row {bad[0]} is not finite: {p[bad[0]]}")
+    if system.parameter_constraints:
+        import sympy
+
+        for c in system.parameter_constraints:
+            fn = sympy.lambdify(system.parameter_symbols, c.expression, "numpy")
+            val = np.broadcast_to(np.asarray(fn(*p.T), dtype=float), (n_traj,))
+            bad = np.flatnonzero(~(val > 0))
+            if bad.size:
+                raise ValueError(f"invalid parameters in row {bad[0]}: {c.description} "
+                                 f"(got {c.expression} = {val[bad[0]]:g})")
+    return np.ascontiguousarray(p)
+
+
+def _in_domain(system: MetriplecticSystem, z: np.ndarray, p: np.ndarray) -> np.ndarray:
+    ok = np.ones(z.shape[0], dtype=bool)
+    for f in system._constraint_functions:
+        val = np.asarray(f.map(z.shape[0])(z.T, p.T)).reshape(-1)
+        ok &= val > 0
+    return ok
+
+
+def _show_progress(progress: Any, n_traj: int) -> bool:
+    if progress is None:
+        return n_traj >= 20_000 and sys.stderr.isatty()
+    return bool(progress) and not callable(progress)
+
+
+# -- the public entry point ---------------------------------------------------------------------
+def simulate_batch(system: MetriplecticSystem, z0s: Any, t_final: float, *, params: Any = None,
+                   method: str = "rk4", dt: float | None = None, n_samples: int = 0,
+                   n_checks: int = 20, threads: int = 2, chunk_size: int | None = None,
+                   progress: bool | Callable[[int, int], Any] | None = None,
+                   field_tol: float = 1e-6, max_norm: float = 1e8, rtol: float = 1e-10,
+                   atol: float = 1e-12, newton_iterations: int = 4,
+                   max_num_steps: int = 100_000, on_invalid: str = "raise",
+                   compile: bool = True, cache_dir: str | os.PathLike | None = None,
+                   dask: Any = None, recipe: tuple[str, Mapping[str, Any]] | None = None
+                   ) -> BatchResult:
+    r"""Integrate many initial states (and parameter sets) of ``system`` over ``[0, t_final]``.
+
+    Parameters
+    ----------
+    system : MetriplecticSystem
+    z0s : (N, n) array_like
+        Initial states (a single state is accepted as ``(n,)``).
+    t_final : float
+    params : None, (n_p,) vector, (N, n_p) array, or mapping name -> number or (N,) array
+        Parameters per trajectory (order ``system.parameter_names``); default the
+        system's. Rows violating the parameter constraints are refused.
+    method : {"rk4", "erk", "midpoint"}
+        Fixed-step RK4 (:func:`rpgeom.steps.rk4_step`), CasADi's adaptive RK 5(4) with
+        ``rtol``/``atol``, or the unrolled-Newton implicit midpoint rule
+        (:func:`rpgeom.steps.midpoint_step`, ``newton_iterations``), which keeps the
+        quadratic invariants.
+    dt : float, optional
+        Fixed step (default :data:`DEFAULT_DT`), shortened so that each check interval
+        holds a whole number of steps; the step used is ``result.dt``.
+    n_samples : int
+        If > 0, also return the states at ``n_samples + 1`` equally spaced times.
+    n_checks : int
+        Number of check times when ``n_samples == 0``.
+    threads : int
+        Threads of ``Function.map(chunk, "thread", threads)``.
+    chunk_size : int, optional
+        Trajectories per call (default: about ``N / 20``, between 64 and 4096, a
+        multiple of ``threads``). An interrupt keeps every finished chunk.
+    progress : None, bool or callable ``progress(done, total)``
+        None: a tqdm bar when N >= 20000 and stderr is a terminal. A callable is called
+        after every chunk; if it raises :class:`KeyboardInterrupt` the run stops there.
+    field_tol : float
+        ``"converged"`` iff :math:`|f(z(t_f))| <` ``field_tol``.
+    max_norm : float
+        ``"diverged"`` once :math:`|z| >` ``max_norm`` (or non-finite) at a check time.
+    rtol, atol, max_num_steps : options of ``"erk"``.
+    on_invalid : {"raise", "mark"}
+        Initial states outside the domain: refuse them, or mark them ``"left_domain"``
+        at ``t_end = 0`` (they are not integrated meaningfully).
+    compile : bool
+        False: evaluate the CasADi graph uncompiled (a reference; slow).
+    cache_dir : path-like, optional
+        Where compiled libraries are kept (default :func:`rpgeom.compiled.cache_directory`).
+    dask : None, ``distributed.Client``, scheduler address, or ``"local"``
+        Run the chunks on dask workers (``pip install "dask[distributed]"``); ``"local"``
+        starts a one-worker in-process cluster for the call. Workers rebuild the system
+        from ``recipe`` = ``(name, options)`` for :func:`rpgeom.systems.get` if given,
+        else from a pickled fresh copy of ``system``, and compile (or load from their
+        cache) the same C, so results equal the in-process ones bit for bit.
+
+    Returns
+    -------
+    BatchResult
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r} (methods: {', '.join(METHODS)})")
+    if not (isinstance(t_final, (int, float)) and math.isfinite(t_final) and t_final > 0):
+        raise ValueError(f"t_final must be a positive finite number, got {t_final!r}")
+    if int(n_samples) < 0:
+        raise ValueError(f"n_samples must be >= 0, got {n_samples}")
+    if on_invalid not in ("raise", "mark"):
+        raise ValueError(f"on_invalid must be 'raise' or 'mark', got {on_invalid!r}")
+    threads = max(1, int(threads))
+    z = _states(system, z0s)
+    n_traj = z.shape[0]
+    p = _parameters(system, params, n_traj)
+    inside = _in_domain(system, z, p)
+    if on_invalid == "raise" and not inside.all():
+        i = int(np.flatnonzero(~inside)[0])
+        system.check_state(z[i])  # raises with the constraint's description
+        raise ValueError(f"initial state {i} is outside the domain of {system.name}")
+    z_run = z.copy()
+    if not inside.all():  # integrate a harmless stand-in and overwrite its result
+        z_run[~inside] = z[np.flatnonzero(inside)[0]] if inside.any() else z[~inside]
+    with_samples = int(n_samples) > 0
+    k_checks = int(n_samples) if with_samples else int(n_checks)
+    if chunk_size is None:
+        chunk = int(min(4096, max(64, math.ceil(n_traj / 20))))
+        chunk = int(math.ceil(chunk / threads) * threads)
+    else:
+        chunk = int(chunk_size)
+        if chunk < 1:
+            raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
+    chunk = min(chunk, n_traj)
+    settings = dict(t_final=float(t_final), method=method, dt=dt, n_checks=k_checks,
+                    with_samples=with_samples, max_norm=float(max_norm), rtol=rtol, atol=atol,
+                    newton_iterations=newton_iterations, max_num_steps=max_num_steps,
+                    compile=compile, cache_dir=None if cache_dir is None else str(cache_dir))
+    bf = batch_function(system, **settings)
+    starts = list(range(0, n_traj, chunk))
+
+    out_z = z.copy()
+    out_t = np.zeros(n_traj)
+    out_code = np.full(n_traj, -1.0)  # -1: not computed
+    out_fn = np.full(n_traj, np.nan)
+    out_dr = np.full((len(bf.conserved), n_traj), np.nan)
+    out_s = np.full((n_traj, k_checks, system.dim), np.nan) if with_samples else None
+    done = np.zeros(n_traj, dtype=bool)
+
+    def store(lo: int, res: dict[str, np.ndarray]) -> None:
+        hi = lo + res["z"].shape[0]
+        out_z[lo:hi], out_t[lo:hi], out_code[lo:hi] = res["z"], res["t"], res["code"]
+        out_fn[lo:hi], out_dr[:, lo:hi] = res["fnorm"], res["drift"]
+        if out_s is not None:
+            out_s[lo:hi] = res["samples"]
+        done[lo:hi] = True
+
+    def run_chunk(lo: int) -> dict[str, np.ndarray]:
+        hi = min(lo + chunk, n_traj)
+        try:
+            return bf.run(z_run[lo:hi], p[lo:hi], chunk, threads)
+        except RuntimeError:
+            # erk can fail on one trajectory; redo the chunk one by one to isolate it
+            rows = []
+            for i in range(lo, hi):
+                r = bf.run_unmapped(z_run[i], p[i])
+                if r is None:
+                    r = {"z": z_run[i][None], "t": np.zeros(1), "code": np.array([3.0]),
+                         "drift": np.full((len(bf.conserved), 1), np.nan),
+                         "fnorm": np.full(1, np.nan)}
+                    if with_samples:
+                        r["samples"] = np.full((1, k_checks, system.dim), np.nan)
+                rows.append(r)
+            return {key: (np.concatenate([r[key] for r in rows], axis=1) if key == "drift"
+                          else np.concatenate([r[key] for r in rows], axis=0))
+                    for key in rows[0]}
+
+    show = _show_progress(progress, n_traj)
+    callback = progress if callable(progress) else None
+    bar = None
+    if show:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_traj, unit="traj", desc=f"{system.name} {method}", file=sys.stderr,
+                   leave=False)
+    backend = "compiled" if bf.compiled else "uncompiled"
+    t_run = time.perf_counter()
+    interrupted = False
+    try:
+        if dask is not None:
+            backend = "dask"
+            _run_dask(dask, system, recipe, settings, z_run, p, starts, chunk, threads, store,
+                      bar, callback, n_traj, done)
+        else:
+            for lo in starts:
+                res = run_chunk(lo)
+                store(lo, res)
+                if bar is not None:
+                    bar.update(res["z"].shape[0])
+                if callback is not None:
+                    callback(int(done.sum()), n_traj)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        if bar is not None:
+            bar.close()
+    run_s = time.perf_counter() - t_run
+    completed = int(done.sum())
+    if interrupted:
+        warnings.warn(f"simulate_batch interrupted: {completed} of {n_traj} trajectories "
+                      "finished; the rest are marked 'interrupted'", RuntimeWarning,
+                      stacklevel=2)
+
+    status = np.empty(n_traj, dtype=_STATUS_DTYPE)
+    status[:] = INTERRUPTED
+    ok = done & (out_code == 0)
+    status[ok & (out_fn < field_tol)] = CONVERGED
+    status[ok & ~(out_fn < field_tol)] = NOT_CONVERGED
+    status[done & (out_code == 1)] = LEFT_DOMAIN
+    status[done & (out_code == 2)] = DIVERGED
+    status[done & (out_code == 3)] = FAILED
+    outside = done & ~inside
+    status[outside] = LEFT_DOMAIN
+    out_z[outside], out_t[outside] = z[outside], 0.0
+    out_fn[outside] = np.nan
+    out_dr[:, outside] = np.nan
+    t_checks = bf.t_checks
+    samples = None
+    if out_s is not None:
+        samples = np.concatenate([z[:, None, :], out_s], axis=1)
+        samples[~done, 1:] = np.nan
+        samples[outside, 1:] = np.nan
+        late = t_checks[None, :] > out_t[:, None] + 1e-12 * t_final
+        samples[late] = np.nan
+    timing = {"build_s": bf.build_s, "compile_s": bf.compile_s, "run_s": run_s,
+              "trajectories_per_s": completed / run_s if run_s > 0 else float("nan"),
+              "chunks": len(starts), "chunk_size": chunk, "threads": threads,
+              "cache_hit": bf.cache_hit, "backend": backend, "library": bf.library}
+    return BatchResult(
+        z0=z, params=p, z_final=out_z, t_end=out_t, status=status, field_norm=out_fn,
+        invariant_drift={k: out_dr[j] for j, k in enumerate(bf.conserved)},
+        samples=samples, t_samples=t_checks if with_samples else None, completed=completed,
+        t_final=float(t_final), method=method, dt=bf.dt, state_names=system.state_names,
+        parameter_names=system.parameter_names, timing=timing)
+
+
+# -- dask ---------------------------------------------------------------------------------------
+def _fresh_copy(system: MetriplecticSystem) -> MetriplecticSystem:
+    """A copy without the cached CasADi objects (which do not pickle)."""
+    return replace(system, casimirs=system.casimirs)
+
+
+def _worker_chunk(spec: Any, settings: dict, z: np.ndarray, p: np.ndarray, chunk: int,
+                  threads: int) -> dict[str, np.ndarray]:
+    """Run on a dask worker: rebuild the system, fetch the compiled function, run a chunk."""
+    if isinstance(spec, tuple):
+        from .systems import get
+
+        key = ("recipe", spec[0], tuple(sorted(spec[1].items())))
+        system = _WORKER_SYSTEMS.get(key)
+        if system is None:
+            system = _WORKER_SYSTEMS[key] = get(spec[0], **dict(spec[1]))
+    else:
+        key = ("pickled", spec.source_hash, tuple(spec.parameter_vector))
+        system = _WORKER_SYSTEMS.setdefault(key, spec)
+    bf = batch_function(system, **settings)
+    return bf.run(z, p, chunk, threads)
+
+
+_WORKER_SYSTEMS: dict[tuple, Any] = {}
+
+
+def _run_dask(dask: Any, system: MetriplecticSystem, recipe: Any, settings: dict,
+              z: np.ndarray, p: np.ndarray, starts: list[int], chunk: int, threads: int,
+              store: Callable, bar: Any, callback: Any, n_traj: int, done: np.ndarray) -> None:
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError as err:  # pragma: no cover - depends on the environment
+        raise ImportError('the dask path needs distributed: pip install "dask[distributed]"'
+                          ) from err
+    own = None
+    if isinstance(dask, str):
+        if dask == "local":
+            cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                   dashboard_address=None)
+            own = (Client(cluster), cluster)
+        else:
+            own = (Client(dask), None)
+        client = own[0]
+    else:
+        client = dask
+    if recipe is not None:
+        name, opts = recipe
+        spec: Any = (str(name), dict(opts))
+        if spec[1] is None:
+            spec = (spec[0], {})
+    else:
+        spec = _fresh_copy(system)
+    futures = {}
+    try:
+        sp = client.scatter(spec, broadcast=True) if not isinstance(spec, tuple) else spec
+        for lo in starts:
+            hi = min(lo + chunk, n_traj)
+            fut = client.submit(_worker_chunk, sp, settings, z[lo:hi], p[lo:hi], chunk, threads,
+                                pure=False)
+            futures[fut] = lo
+        for fut in as_completed(list(futures)):
+            res = fut.result()
+            store(futures[fut], res)
+            if bar is not None:
+                bar.update(res["z"].shape[0])
+            if callback is not None:
+                callback(int(done.sum()), n_traj)
+    except KeyboardInterrupt:
+        for fut in futures:
+            fut.cancel()
+        raise
+    finally:
+        if own is not None:
+            own[0].close()
+            if own[1] is not None:
+                own[1].close()
