@@ -46,10 +46,10 @@ def main(quick: bool = False) -> None:
     print(f"{'dt':>6} {'threads':>7} {'wall s':>8} {'CPU s':>7} {'traj/s':>9} "
           f"{'traj/CPU-s':>10} {'compile s':>9} {'max err vs CVODES':>18}")
     for dt in (0.005, 0.01, 0.02, 0.05):
-        bf, _, _ = timed(lambda: batch_function(system, 50.0, dt=dt))  # compile outside
+        bf = batch_function(system, 50.0, dt=dt)  # compile outside the timings
         for threads in (1, 2):
-            res, wall, cpu = timed(lambda: simulate_batch(system, z0, 50.0, dt=dt,
-                                                          threads=threads, progress=False))
+            res, wall, cpu = timed(lambda dt=dt, th=threads: simulate_batch(
+                system, z0, 50.0, dt=dt, threads=th, progress=False))
             err = max(np.abs(res.z_final[i] - refs[i]).max() for i in range(5))
             print(f"{dt:6g} {threads:7d} {wall:8.3f} {cpu:7.3f} {n / wall:9,.0f} "
                   f"{n / cpu:10,.0f} {bf.compile_s:9.2f} {err:18.2e}")

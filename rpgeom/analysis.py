@@ -255,8 +255,9 @@ class StabilityMap:
 
         For ``"equilibrium"``: linearly stable at z* but the perturbed start did not
         relax back to an aligned equilibrium on the same side (sign of Γ3), or not
-        stable but it did. Cells still moving at ``t_final`` are undecided, never counted. For ``"tilt_spin"`` (linearized at the
-        relaxed state): relaxed but the relaxed state is not linearly stable.
+        stable but it did. For ``"tilt_spin"`` (linearized at the relaxed state): relaxed
+        but the relaxed state is not linearly stable. Cells still moving at ``t_final``
+        are undecided and never counted.
         """
         stable = self.linear_stable()
         relaxed = np.isin(self.outcome, (UPRIGHT, OTHER))
@@ -353,7 +354,7 @@ class StabilityMap:
             if self.shape[0] > 1 and self.shape[1] > 1 and np.nanmin(lin) != np.nanmax(lin):
                 ax.contour(A, B, np.nan_to_num(lin, nan=0.0), levels=[0.5], colors="k",
                            linewidths=1.2)
-            for k, (name, v) in enumerate(self.criteria.items()):
+            for k, v in enumerate(self.criteria.values()):
                 if v.any() and not v.all():
                     ax.contour(A, B, v.astype(float), levels=[0.5], colors=["b", "m"][k % 2],
                                linestyles=["--", ":"][k % 2], linewidths=1.2)
@@ -386,8 +387,7 @@ class StabilityMap:
     def _csv(self) -> str:
         s = io.StringIO()
         w = csv.writer(s, lineterminator="\n")
-        names = [f"{x}_final" for x in ("L1", "L2", "L3", "Gamma1", "Gamma2", "Gamma3")] \
-            if self.z_final.shape[-1] == 6 else [f"z{k}_final" for k in range(self.z_final.shape[-1])]
+        names = [f"{x}_final" for x in ("L1", "L2", "L3", "Gamma1", "Gamma2", "Gamma3")]
         w.writerow(["i", "j", "a", "b", "outcome", "status", "linear", "max_real",
                     *[f"criterion: {k}" for k in self.criteria], *names])
         for i in range(self.shape[0]):

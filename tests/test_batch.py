@@ -248,7 +248,8 @@ def test_fresh_copy_pickles_and_rebuilds_the_same_system(log):
 
 def test_dask_local_cluster_equals_in_process(linear):
     distributed = pytest.importorskip(
-        "distributed", reason='dask path: needs the optional extra  pip install "dask[distributed]"')
+        "distributed",
+        reason='dask path: needs the optional extra, pip install "dask[distributed]"')
     z0 = states(24, seed=7)
     p = {"lam": np.linspace(0.05, 0.3, 24)}
     local = simulate_batch(linear, z0, 5.0, dt=0.01, n_samples=5, params=p, chunk_size=7)
