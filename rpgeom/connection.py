@@ -32,7 +32,7 @@ from .exact import is_rational
 from .metric import Metric
 from .poisson import LiePoisson, PoissonStructure
 from .sparse_exact import SparseRational
-from .tensor_ops import as_object_array, canonical, derivative, einsum, nonzero_dict
+from .tensor_ops import ExprScalars, FieldScalars, einsum, nonzero_dict, scalars_for
 
 if TYPE_CHECKING:
     from .curvature import Curvature
@@ -57,6 +57,21 @@ class ContravariantConnection(ABC):
     def sparse_christoffel(self) -> SparseRational | None:
         """:math:`\\Gamma` as an exact sparse tensor when it is constant and rational, else None."""
         return None
+
+    @cached_property
+    def scalars(self) -> ExprScalars | FieldScalars:
+        """The exact scalar backend of the general path (rational functions when possible)."""
+        mats = [self.poisson.tensor()] + ([self.metric.matrix()] if self.metric else [])
+        return scalars_for(self.poisson.coords, *mats)
+
+    def internal_christoffel(self) -> np.ndarray:
+        """:math:`\\Gamma^{ij}_k` in the scalar backend (:attr:`scalars`) for internal formulas."""
+        return self.scalars.array(self.christoffel_array())
+
+    @cached_property
+    def internal_poisson(self) -> np.ndarray:
+        """:math:`J^{ij}` in the scalar backend."""
+        return self.scalars.array(self.poisson.tensor())
 
     # -- derived -----------------------------------------------------------------------
     @property
@@ -86,7 +101,7 @@ class ContravariantConnection(ABC):
         return out
 
     def _dj(self) -> np.ndarray:
-        return derivative(as_object_array(self.poisson.tensor()), self.poisson.coords)
+        return self.scalars.derivative(self.internal_poisson)
 
     def check_torsion_free(self) -> CheckResult:
         """Residual :math:`T^{ij}_k = \\Gamma^{ij}_k - \\Gamma^{ji}_k - \\partial_k J^{ij}`."""
@@ -97,10 +112,11 @@ class ContravariantConnection(ABC):
             c = SparseRational.from_dict(self.poisson.coefficients(), (n, n, n))
             res = sg - sg.reindex((1, 0, 2)) - c
             return CheckResult("torsion-free", res.to_dict(), formula)
-        g = self.christoffel_array()
+        sc = self.scalars
+        g = self.internal_christoffel()
         dj = self._dj()  # dj[k, i, j]
-        res = canonical(g - g.transpose(1, 0, 2) - dj.transpose(1, 2, 0))
-        return CheckResult("torsion-free", nonzero_dict(res), formula)
+        res = sc.canonical(g - g.transpose(1, 0, 2) - dj.transpose(1, 2, 0))
+        return CheckResult("torsion-free", nonzero_dict(sc.to_expr(res)), formula)
 
     def check_metric_compatibility(self) -> CheckResult:
         r"""Residual :math:`J^{ia}\partial_a g^{jk} - g^{ka}\Gamma^{ij}_a - g^{ja}\Gamma^{ik}_a`."""
@@ -114,13 +130,15 @@ class ContravariantConnection(ABC):
             t = sg.tensordot(gm, [2], [0])  # [i, j, k] = Gamma^{ij}_a g^{ak}
             res = -(t + t.reindex((0, 2, 1)))
             return CheckResult("metric compatibility", res.to_dict(), formula)
-        j = as_object_array(self.poisson.tensor())
-        gm = as_object_array(self.metric.matrix())
-        dg = derivative(gm, self.poisson.coords)
-        gam = self.christoffel_array()
+        sc = self.scalars
+        j = self.internal_poisson
+        gm = sc.array(self.metric.matrix())
+        dg = sc.derivative(gm)
+        gam = self.internal_christoffel()
         res = (einsum("ia,ajk->ijk", j, dg) - einsum("ka,ija->ijk", gm, gam)
                - einsum("ja,ika->ijk", gm, gam))
-        return CheckResult("metric compatibility", nonzero_dict(canonical(res)), formula)
+        return CheckResult("metric compatibility", nonzero_dict(sc.to_expr(sc.canonical(res))),
+                           formula)
 
     def curvature(self) -> Curvature:
         """The curvature of this connection (see :class:`rpgeom.curvature.Curvature`)."""
@@ -157,6 +175,18 @@ class ContravariantLeviCivita(ContravariantConnection):
         if self.metric.dim != self.poisson.dim:
             raise ValueError(f"metric has dimension {self.metric.dim}, Poisson structure "
                              f"{self.poisson.dim}")
+        coords = tuple(self.poisson.coords)
+        own = tuple(getattr(self.metric, "coords", ()) or ())
+        if own and own != coords:
+            raise ValueError(f"metric field is written in the coordinates {own}, the Poisson "
+                             f"structure in {coords}: they must be the same symbols")
+        names = {str(z): z for z in coords}
+        for sym in self.metric.matrix().free_symbols:
+            if str(sym) in names and sym != names[str(sym)]:
+                # same name, other assumptions: sympy would treat it as a constant
+                raise ValueError(f"metric uses a symbol {sym} that is not the Poisson "
+                                 f"structure's coordinate {sym} (different sympy assumptions); "
+                                 "build the metric from poisson.coords")
 
     @property
     def uses_fast_path(self) -> bool:
@@ -191,6 +221,9 @@ class ContravariantLeviCivita(ContravariantConnection):
     def christoffel_array(self) -> np.ndarray:
         return self._dense
 
+    def internal_christoffel(self) -> np.ndarray:
+        return self._internal
+
     @cached_property
     def _dense(self) -> np.ndarray:
         n = self.dim
@@ -200,12 +233,18 @@ class ContravariantLeviCivita(ContravariantConnection):
             for idx, v in sg.to_dict().items():
                 out[idx] = v
             return out
-        j = as_object_array(self.poisson.tensor())
-        g = as_object_array(self.metric.matrix())
-        gi = as_object_array(self.metric.inverse())
-        z = self.poisson.coords
-        dj, dg = derivative(j, z), derivative(g, z)  # d[a, i, j]
+        return self.scalars.to_expr(self._internal)
+
+    @cached_property
+    def _internal(self) -> np.ndarray:
+        sc = self.scalars
+        if self.sparse_christoffel() is not None:
+            return sc.array(self._dense)
+        j = self.internal_poisson
+        g = sc.array(self.metric.matrix())
+        gi = sc.array(self.metric.inverse())
+        dj, dg = sc.derivative(j), sc.derivative(g)  # d[a, i, j]
         x = (einsum("ia,ajm->ijm", j, dg) - einsum("ma,aij->ijm", j, dg)
              + einsum("ja,ami->ijm", j, dg) + einsum("am,aij->ijm", g, dj)
              - einsum("ai,ajm->ijm", g, dj) + einsum("aj,ami->ijm", g, dj))
-        return canonical(einsum("ijm,ml->ijl", x, gi) / 2)
+        return sc.canonical(einsum("ijm,ml->ijl", x, gi) * sc.half())

@@ -35,7 +35,7 @@ import sympy
 from .checks import CheckResult
 from .connection import ContravariantConnection, _matrix_dict
 from .sparse_exact import SparseRational
-from .tensor_ops import as_object_array, canonical, derivative, einsum, nonzero_dict
+from .tensor_ops import einsum, nonzero_dict
 
 __all__ = ["Curvature", "canonical_index", "generic_independent_components"]
 
@@ -122,16 +122,22 @@ class Curvature:
         sp_endo = self.sparse_endomorphism()
         if sp_endo is not None:
             return _dense(sp_endo, self.dim)
+        return self.connection.scalars.to_expr(self._endo_internal)
+
+    @cached_property
+    def _endo_internal(self) -> np.ndarray:
         conn = self.connection
-        j = as_object_array(conn.poisson.tensor())
-        gam = conn.christoffel_array()
-        z = self.coords
-        dgam = derivative(gam, z)  # [b, j, k, l]
-        dj = derivative(j, z)  # [a, i, j]
+        sc = conn.scalars
+        if self.sparse_endomorphism() is not None:
+            return sc.array(self._endo)
+        j = conn.internal_poisson
+        gam = conn.internal_christoffel()
+        dgam = sc.derivative(gam)  # [b, j, k, l]
+        dj = sc.derivative(j)  # [a, i, j]
         r = (einsum("ib,bjkl->ijkl", j, dgam) - einsum("jb,bikl->ijkl", j, dgam)
              + einsum("jka,ial->ijkl", gam, gam) - einsum("ika,jal->ijkl", gam, gam)
              - einsum("aij,akl->ijkl", dj, gam))
-        return canonical(r)
+        return sc.canonical(r)
 
     def tensor_array(self) -> np.ndarray:
         """Object array ``R[i,j,k,l]`` :math:`= R^{ijkl} = R^{ijl}_a g^{ak}`."""
@@ -145,8 +151,9 @@ class Curvature:
         metric = self.connection.metric
         if metric is None:
             raise ValueError("the 4-tensor needs a metric to lower with")
-        g = as_object_array(metric.matrix())
-        return canonical(einsum("ijla,ak->ijkl", self.endomorphism_array(), g))
+        sc = self.connection.scalars
+        g = sc.array(metric.matrix())
+        return sc.to_expr(sc.canonical(einsum("ijla,ak->ijkl", self._endo_internal, g)))
 
     def endomorphism(self) -> sympy.Array:
         """:math:`R^{ijk}_l` as a rank-4 sympy Array ``[i, j, k, l]``."""
@@ -220,23 +227,28 @@ class Curvature:
         if endo is not None:
             res = endo + endo.reindex((1, 2, 0, 3)) + endo.reindex((2, 0, 1, 3))
             return CheckResult("Bianchi I", res.to_dict(), formula)
-        e = self.endomorphism_array()
-        res_arr = canonical(e + e.transpose(1, 2, 0, 3) + e.transpose(2, 0, 1, 3))
-        return CheckResult("Bianchi I", nonzero_dict(res_arr), formula)
+        sc = self.connection.scalars
+        e = self._endo_internal
+        res_arr = sc.canonical(e + e.transpose(1, 2, 0, 3) + e.transpose(2, 0, 1, 3))
+        return CheckResult("Bianchi I", nonzero_dict(sc.to_expr(res_arr)), formula)
 
     def covariant_derivative_array(self) -> np.ndarray:
         r"""``DR[m,i,j,k,l]`` :math:`= (D_{dz^m}R)^{ijk}_l = J^{mb}\partial_b R^{ijk}_l
         + R^{ijk}_a\Gamma^{ma}_l - \Gamma^{mi}_a R^{ajk}_l - \Gamma^{mj}_a R^{iak}_l
         - \Gamma^{mk}_a R^{ija}_l`."""
+        return self.connection.scalars.to_expr(self._dr_internal)
+
+    @cached_property
+    def _dr_internal(self) -> np.ndarray:
         conn = self.connection
-        e = self.endomorphism_array()
-        gam = conn.christoffel_array()
-        j = as_object_array(conn.poisson.tensor())
+        sc = conn.scalars
+        e = self._endo_internal
+        gam = conn.internal_christoffel()
         out = (einsum("ijka,mal->mijkl", e, gam) - einsum("mia,ajkl->mijkl", gam, e)
                - einsum("mja,iakl->mijkl", gam, e) - einsum("mka,ijal->mijkl", gam, e))
-        if not _is_constant(e):
-            out = out + einsum("mb,bijkl->mijkl", j, derivative(e, self.coords))
-        return out
+        if not _is_constant(self.endomorphism_array()):
+            out = out + einsum("mb,bijkl->mijkl", conn.internal_poisson, sc.derivative(e))
+        return sc.canonical(out)
 
     def sparse_covariant_derivative(self) -> SparseRational | None:
         """:math:`(D_{dz^m}R)^{ijk}_l` ``[m, i, j, k, l]`` on the fast path (constant tensors), else None.
@@ -266,10 +278,10 @@ class Curvature:
                 return CheckResult("Bianchi II", res.to_dict(), formula)
             except OverflowError:
                 pass
-        dr_dense = self.covariant_derivative_array()
-        res_arr = canonical(dr_dense + dr_dense.transpose(2, 0, 1, 3, 4)
-                            + dr_dense.transpose(1, 2, 0, 3, 4))
-        return CheckResult("Bianchi II", nonzero_dict(res_arr), formula)
+        sc = self.connection.scalars
+        d = self._dr_internal
+        res_arr = sc.canonical(d + d.transpose(2, 0, 1, 3, 4) + d.transpose(1, 2, 0, 3, 4))
+        return CheckResult("Bianchi II", nonzero_dict(sc.to_expr(res_arr)), formula)
 
 
 def _canon(e: Any) -> Any:

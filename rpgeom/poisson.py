@@ -178,10 +178,11 @@ class LiePoisson(PoissonStructure):
         return j
 
     def jacobiator(self) -> dict[tuple[int, int, int], sympy.Expr]:
-        # For J = c z the Jacobiator is sign^2 * (Jacobiator of C) . z; computed sparsely.
+        # For J = s C z: J^{il} d_l J^{jk} = C^{jk}_l C^{il}_m z^m is the e_m-coefficient of
+        # [e_i, [e_j, e_k]] = -[[e_j, e_k], e_i]; so Jac(J) = -(Jacobiator of C) . z (s^2 = 1).
         out: dict[tuple[int, int, int], sympy.Expr] = {}
         for (i, j, k, l), v in self.algebra.jacobiator().items():
-            out[(i, j, k)] = out.get((i, j, k), sympy.Integer(0)) + v * self.coords[l]
+            out[(i, j, k)] = out.get((i, j, k), sympy.Integer(0)) - v * self.coords[l]
         return out
 
 

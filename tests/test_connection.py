@@ -335,16 +335,13 @@ def test_symmetric_perturbation_breaks_only_compatibility():
     assert "J^{ia} d_a g^{jk}" in res.describe()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG (rpgeom/connection.py, ContravariantLeviCivita.__post_init__): a MetricField's "
-    "coords are stored but never compared with the Poisson coordinates; a field written in other "
-    "symbols (here plain Symbol('L1') vs LiePoisson's Symbol('L1', real=True)) is silently "
-    "treated as constant, giving a wrong Γ while every check passes.",
-)
 def test_metric_field_in_foreign_symbols_is_refused():
     lp = LiePoisson(get("so3"))
     foreign = sympy.symbols("L1 L2 L3")  # same names, not the real=True coordinates of lp
     g = MetricField(sympy.diag(1 + foreign[0] ** 2, 1, 1), foreign)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="must be the same symbols"):
         ContravariantLeviCivita(lp, g)
+    # without declaring coordinates, the foreign symbol is caught by name
+    g2 = MetricField(sympy.diag(1 + foreign[0] ** 2, 1, 1))
+    with pytest.raises(ValueError, match="different sympy assumptions"):
+        ContravariantLeviCivita(lp, g2)

@@ -292,3 +292,27 @@ def test_returned_casimirs_commute_with_everything(k):
     for c in lp.casimirs(2):
         assert lp.is_casimir(c)
         assert all(sympy.expand(lp.bracket(zi, c)) == 0 for zi in lp.coords)
+
+
+def test_lie_poisson_jacobiator_sign_matches_general_formula():
+    """LiePoisson's sparse Jacobiator equals the general PoissonTensor formula (sign included).
+
+    A valid LieAlgebra always has zero Jacobiator, so compare on an invalid table by
+    bypassing validation: the sparse formula is fed the raw constants.
+    """
+    from rpgeom.lie_algebra import LieAlgebra
+
+    alg = object.__new__(LieAlgebra)
+    table = {(0, 1, 2): 1, (1, 0, 2): -1, (1, 2, 0): 1, (2, 1, 0): -1, (0, 2, 0): 1,
+             (2, 0, 0): -1, (0, 2, 1): 5, (2, 0, 1): -5}
+    object.__setattr__(alg, "constants", {k: sympy.Integer(v) for k, v in table.items()})
+    object.__setattr__(alg, "basis", ("a", "b", "c"))
+    object.__setattr__(alg, "dim", 3)
+    object.__setattr__(alg, "name", "invalid")
+    for sign in (-1, 1):
+        lp = LiePoisson(alg, sign=sign)
+        general = PoissonTensor(lp.tensor(), lp.coords).jacobiator()
+        sparse = lp.jacobiator()
+        assert general  # the table violates Jacobi
+        assert {k: sympy.expand(v) for k, v in sparse.items()} == \
+            {k: sympy.expand(v) for k, v in general.items()}
