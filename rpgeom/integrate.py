@@ -179,14 +179,69 @@ def _check_rows(system: MetriplecticSystem, ts: np.ndarray, zs: np.ndarray, p: n
     return zs.shape[0], "ok", ""
 
 
+def _classify_stop(system: MetriplecticSystem, z0: np.ndarray, z: np.ndarray, p: np.ndarray,
+                   t: float, reason: str, scale: float) -> tuple[str, str]:
+    """Why an integrator could not go on from ``z`` at ``t``: boundary, blow-up or failure.
+
+    The solver stalls *before* a boundary where the field is singular (e.g. at
+    :math:`\\Gamma\\cdot L = 0` for :math:`C = \\lambda\\log x`): a constraint value ``c``
+    that the flow drives to zero within a few time ``scale`` s (``c / |dc/dt|``) counts.
+    """
+    f_here = np.asarray(system.rhs(z, p)).reshape(-1)
+    zs, ps = system._sx[0], system._sx[1]
+    for c, f in zip(system.state_constraints, system._constraint_functions, strict=True):
+        v0, v = float(f(z0, p)), float(f(z, p))
+        grad = np.asarray(ca.Function("g", [zs, ps], [ca.gradient(f(zs, ps), zs)])(z, p))
+        rate = float(grad.reshape(-1) @ f_here)
+        if v <= 0 or (rate < 0 and v / -rate < 5 * scale):
+            eta = "" if v <= 0 or rate >= 0 else f", reaching 0 at about t = {t + v / -rate:.6g}"
+            return "left_domain", (f"the trajectory runs into the boundary of the domain "
+                                   f"({c.description}; value {v:.3g}, initially {v0:.3g}, "
+                                   f"rate {rate:.3g}{eta}); stopped at t = {t:.6g}")
+    n0, n = float(np.linalg.norm(z0)), float(np.linalg.norm(z))
+    if n > 1e3 * max(1.0, n0):
+        return "diverged", (f"the state blows up (|z| = {n:.3g} at t = {t:.6g}; the solution "
+                            "appears to escape in finite time)")
+    return "failed", f"the integrator failed at t = {t:.6g}: {reason}"
+
+
+def _first_line(err: Exception, default: str) -> str:
+    text = str(err).strip()
+    return text.splitlines()[-1] if text else default
+
+
+def _advance_until_failure(make_one: Any, z: np.ndarray, p: np.ndarray, t: float, span: float,
+                           halvings: int = 12) -> tuple[float, np.ndarray]:
+    """Greedy bisection: the furthest time in ``(t, t + span)`` reachable from ``z``.
+
+    ``make_one(tau)(z, p)`` integrates over a duration ``tau``; steps of span/2, span/4, ...
+    are taken from the furthest point reached so far, kept when they succeed.
+    """
+    done, z_cur, step = 0.0, z, span
+    for _ in range(halvings):
+        step /= 2
+        try:
+            z_new = make_one(step)(z_cur, p).reshape(-1)
+        except RuntimeError:
+            continue
+        if np.all(np.isfinite(z_new)):
+            done, z_cur = done + step, z_new
+    return t + done, z_cur
+
+
 def _run_segments(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
-                  segments: int, max_norm: float, make: Any, stats: dict[str, Any]
+                  segments: int, max_norm: float, make: Any, stats: dict[str, Any],
+                  make_fine: Any = None
                   ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
     """Run an integrator segment by segment; ``make(local_grid)`` gives ``f(z, p) -> (m, n)``.
 
     Segments keep what was computed when the integrator fails, and let every sample be
-    checked (finite, bounded, inside the domain) before it is accepted.
+    checked (finite, bounded, inside the domain) before it is accepted. When a segment
+    fails, the samples before the failure are recovered interval by interval, the last
+    reachable time is found by bisection (with ``make_fine``, default ``make``), and the
+    stop is classified: domain boundary reached, finite-time blow-up, or solver failure.
     """
+    make_fine = make_fine or make
     n = len(grid) - 1
     per = max(1, math.ceil(n / max(1, segments)))
     ts, zs = [float(grid[0])], [z0.copy()]
@@ -201,9 +256,29 @@ def _run_segments(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
         try:
             out = cache[m](z, p)
         except RuntimeError as err:
-            first = str(err).strip().splitlines()[-1] if str(err).strip() else "integrator error"
-            return ts, zs, "failed", (f"{stats['method']} failed between t = {grid[k]:.6g} and "
-                                      f"t = {grid[k + m]:.6g}: {first}"), stats
+            reason = _first_line(err, "integrator error")
+            dt_out = float(grid[1] - grid[0])
+            one = make_fine(np.array([dt_out]))
+            for q in range(m):  # recover the whole output intervals before the failure
+                try:
+                    zq = one(z, p).reshape(-1)
+                except RuntimeError:
+                    break
+                bad, status, msg = _check_rows(system, grid[k + q + 1:k + q + 2], zq[None, :],
+                                               p, max_norm)
+                if status != "ok":
+                    return ts, zs, status, msg, stats
+                ts.append(float(grid[k + q + 1]))
+                zs.append(zq)
+                z = zq
+            t_last, z_last = _advance_until_failure(lambda tau: make_fine(np.array([tau])), z,
+                                                    p, ts[-1], dt_out)
+            if t_last > ts[-1] and np.all(np.isfinite(z_last)):
+                ts.append(t_last)
+                zs.append(z_last)
+            status, msg = _classify_stop(system, z0, zs[-1], p, ts[-1],
+                                         f"{stats['method']}: {reason}", dt_out)
+            return ts, zs, status, msg, stats
         seg_t = grid[k + 1:k + m + 1]
         bad, status, msg = _check_rows(system, seg_t, out, p, max_norm)
         ts.extend(float(t) for t in seg_t[:bad])
@@ -221,15 +296,19 @@ def _run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid:
     zs_sym = ca.SX.sym("z", system.dim)
     ps_sym = ca.SX.sym("p", len(p))
     dae = {"x": zs_sym, "p": ps_sym, "ode": system.rhs(zs_sym, ps_sym)}
+    # 10^5 steps per output interval is far above what a regular trajectory needs and
+    # keeps a run into a singularity from grinding for seconds
     opts = {"abstol": atol, "reltol": rtol, "linear_multistep_method": "adams",
-            "max_num_steps": 1_000_000}
+            "max_num_steps": 100_000}
     stats: dict[str, Any] = {"method": "cvodes", "rtol": rtol, "atol": atol}
 
-    def make(local: np.ndarray) -> Any:
-        f = ca.integrator("F", "cvodes", dae, 0.0, list(local), opts)
+    def make(local: np.ndarray, o: dict[str, Any] = opts) -> Any:
+        f = ca.integrator("F", "cvodes", dae, 0.0, list(local), o)
         return lambda z, pp: np.asarray(f(x0=z, p=pp)["xf"]).T
 
-    return _run_segments(system, z0, p, grid, segments, max_norm, make, stats)
+    fine = {**opts, "max_num_steps": 5_000}  # bisection near a failure: fail fast
+    return _run_segments(system, z0, p, grid, segments, max_norm, make, stats,
+                         lambda local: make(local, fine))
 
 
 def _run_erk(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
@@ -246,18 +325,28 @@ def _run_erk(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np
         stats["cache_hit"] = ci.cache_hit
         return lambda z, pp: np.asarray(ci.function(x0=z, p=pp)["xf"]).T
 
-    return _run_segments(system, z0, p, grid, segments, max_norm, make, stats)
+    def make_fine(local: np.ndarray) -> Any:  # bisection: not worth compiling
+        ci = compiled_integrator(system.rhs, grid=list(local), t0=0.0, method="erk",
+                                 rtol=rtol, atol=atol, compile=False)
+        return lambda z, pp: np.asarray(ci.function(x0=z, p=pp)["xf"]).T
+
+    return _run_segments(system, z0, p, grid, segments, max_norm, make, stats, make_fine)
 
 
 def midpoint_solver(system: MetriplecticSystem, newton_tol: float = 1e-15) -> ca.Function:
-    """``step(z0, p, h) -> z1`` of the implicit midpoint rule via CasADi's Newton rootfinder."""
+    """``step(z0, p, h) -> z1`` of the implicit midpoint rule via CasADi's Newton rootfinder.
+
+    The Newton iteration solves for the increment :math:`d = z_1 - z_0` until
+    :math:`|d - h f(z_0 + d/2)|_\\infty \\le` ``newton_tol`` :math:`(1 + |z_0|_\\infty)`.
+    """
     # Unknown: the increment d = z1 - z0. It is small, so the Newton residual is
     # measured (and rounded) on the scale of one step, not of the state.
     d = ca.SX.sym("d", system.dim)
     z0 = ca.SX.sym("z0", system.dim)
     p = ca.SX.sym("p", len(system.parameters))
     h = ca.SX.sym("h")
-    res = d - h * system.rhs(z0 + d / 2, p)
+    # scaled by 1 + |z0|: the tolerance is relative, reachable in floating point for any state
+    res = (d - h * system.rhs(z0 + d / 2, p)) / (1 + ca.norm_inf(z0))
     g = ca.Function("g", [d, ca.vertcat(z0, p, h)], [res])
     rf = ca.rootfinder("midpoint_newton", "newton", g,
                        {"abstol": newton_tol, "abstolStep": 1e-17, "max_iter": 50,
@@ -295,13 +384,29 @@ def _run_midpoint(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
                     break
         except RuntimeError as err:
             seg_t = grid[k + 1:k + 1 + len(rows)]
-            bad, _, _ = _check_rows(system, seg_t, np.array(rows).reshape(-1, system.dim), p,
-                                    max_norm)
+            bad, status, msg = _check_rows(system, seg_t, np.array(rows).reshape(-1, system.dim),
+                                           p, max_norm)
             ts.extend(float(t) for t in seg_t[:bad])
             zs.extend(rows[:bad])
-            msg = str(err).strip().splitlines()[-1] if str(err).strip() else "Newton failed"
-            return ts, zs, "failed", (f"the midpoint Newton solve failed after t = {ts[-1]:.6g}: "
-                                      f"{msg}"), stats
+            if status != "ok":
+                return ts, zs, status, msg, stats
+            # single steps from the last sample to the failing step
+            zl, tl = zs[-1], ts[-1]
+            for _ in range(sub):
+                try:
+                    zn = np.asarray(step(zl, p, h_eff)).reshape(-1)
+                except RuntimeError:
+                    break
+                if not np.all(np.isfinite(zn)):
+                    break
+                zl, tl = zn, tl + h_eff
+            if tl > ts[-1]:
+                ts.append(tl)
+                zs.append(zl)
+            status, msg = _classify_stop(system, z0, zs[-1], p, ts[-1],
+                                         "midpoint Newton solve: " + _first_line(err, "failed"),
+                                         h_eff)
+            return ts, zs, status, msg, stats
         seg_t = grid[k + 1:k + 1 + len(rows)]
         arr = np.array(rows).reshape(-1, system.dim)
         bad, status, msg = _check_rows(system, seg_t, arr, p, max_norm)

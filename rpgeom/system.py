@@ -42,6 +42,15 @@ if TYPE_CHECKING:
 __all__ = ["MetriplecticSystem", "Constraint", "parameter_symbols"]
 
 
+# cached properties that do not depend on the parameter *values*
+_PARAMETER_FREE_CACHES = (
+    "parameter_symbols", "connection", "bracket", "dissipation_matrix", "hamiltonian_field",
+    "dissipative_field", "equations", "entropy_production", "conserved", "driven",
+    "source_hash", "_sx", "rhs", "jac", "hamiltonian_part", "dissipative_part",
+    "invariant_names", "invariants", "_constraint_functions",
+)
+
+
 def parameter_symbols(names: Sequence[str]) -> tuple[sympy.Symbol, ...]:
     """The sympy symbols rpgeom uses for parameters (real), by name."""
     return tuple(sympy.Symbol(n, real=True) for n in names)
@@ -167,7 +176,13 @@ class MetriplecticSystem:
                            f"(parameters: {', '.join(self.parameter_names)})")
         new = dict(self.parameters)
         new.update({k: float(v) for k, v in values.items()})
-        return replace(self, parameters=new, casimirs=self.casimirs)
+        other = replace(self, parameters=new, casimirs=self.casimirs)
+        # Everything derived (exact equations, CasADi functions) takes the parameters as
+        # symbols, so it is shared rather than derived again.
+        for key in _PARAMETER_FREE_CACHES:
+            if key in self.__dict__:
+                other.__dict__[key] = self.__dict__[key]
+        return other
 
     def check_parameters(self, values: Mapping[str, float]) -> None:
         """Refuse non-finite values and values violating the parameter constraints."""
