@@ -249,11 +249,41 @@ def cmd_codegen(args: argparse.Namespace) -> None:
 def cmd_reproduce(args: argparse.Namespace) -> None:
     from .reproduce import reproduce
 
-    rep = reproduce(args.out, t_final=args.t_final, n_out=args.n_out, progress=not args.json)
+    rep = reproduce(args.out, t_final=args.t_final, n_out=args.n_out, progress=not args.json,
+                    map_resolution=args.map_resolution)
     data = {"out": args.out, "figures": [{"figure": f["figure"], "verdict": f["verdict"]}
                                          for f in rep["figures"]]}
     _emit(args, data, "\n".join([f"wrote {args.out}/report.md, report.json and figures"] +
                                 [f"  figure {f['figure']}: {f['verdict']}" for f in rep["figures"]]))
+
+
+def _range(text: str, what: str) -> Any:
+    import numpy as np
+
+    vals = _floats(text, what)
+    if len(vals) != 3 or vals[2] < 1 or vals[2] != int(vals[2]) or not vals[1] > vals[0]:
+        raise UsageError(f"{what} must be LO,HI,N with LO < HI and an integer N >= 1, got {text!r}")
+    return np.linspace(vals[0], vals[1], int(vals[2]))
+
+
+def cmd_map(args: argparse.Namespace) -> None:
+    from .analysis import stability_map
+
+    s = _system(args)
+    ga, gb = _range(args.a, "--a"), _range(args.b, "--b")
+    recipe = None
+    if args.system and not args.file:
+        opts: dict[str, Any] = dict(_sets(args.set))
+        if args.entropy:
+            opts["entropy"] = args.entropy
+        recipe = (args.system, opts)
+    extra = {"dask": args.dask, "recipe": recipe} if args.dask else {}
+    smap = stability_map(s, args.family, ga, gb, args.t_final, dt=args.dt, **extra)
+    paths = smap.save(args.out, args.stem)
+    data = {"system": s.name, "family": args.family, "shape": list(smap.shape),
+            "fractions": smap.fractions(), "files": [str(p) for p in paths],
+            "summary": smap.summary()}
+    _emit(args, data, smap.summary() + "\n" + "\n".join(f"wrote {p}" for p in paths))
 
 
 def cmd_check(args: argparse.Namespace) -> None:
@@ -320,10 +350,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--precision", default="double", choices=["double", "single"])
     p.add_argument("--force", action="store_true", help="overwrite files rpgeom did not write")
     p.set_defaults(func=cmd_codegen)
+    p = sub.add_parser("map", help="stability-region map of a two-parameter family of states")
+    _system_args(p)
+    p.add_argument("--family", default="equilibrium", choices=["equilibrium", "tilt_spin"],
+                   help="equilibrium: a = L3*, b = Gamma3*; tilt_spin: a = tilt, b = L3(0)")
+    p.add_argument("--a", required=True, help="LO,HI,N of the first family parameter")
+    p.add_argument("--b", required=True, help="LO,HI,N of the second family parameter")
+    p.add_argument("--t-final", type=float, default=100.0)
+    p.add_argument("--dt", type=float, default=0.02, help="RK4 step")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--stem", default="stability_map")
+    p.add_argument("--dask", help="dask scheduler address, or 'local' for a LocalCluster")
+    p.set_defaults(func=cmd_map)
     p = sub.add_parser("reproduce", help="regenerate the thesis' results")
     p.add_argument("--out", default="rpgeom-results")
     p.add_argument("--t-final", type=float, default=200.0)
     p.add_argument("--n-out", type=int, default=2000)
+    p.add_argument("--map-resolution", type=int, default=96,
+                   help="cells per side of the stability maps (0: no maps)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_reproduce)
     p = sub.add_parser("check", help="validate a TOML system file")

@@ -138,13 +138,48 @@ def curvature_section() -> dict[str, Any]:
     return out
 
 
+MAP_RANGES = {"L3": (0.25, 8.0), "Gamma3": (0.25, 5.0)}
+# λ per entropy: λ = 1 for C = λx and λ log x (relaxation rates ~0.5 and ~0.25: settled
+# by t = 100), λ = 0.1 for C = λx²/2 (its effective rate λ Γ·L is already large).
+MAP_LAMBDA = {"linear": 1.0, "log": 1.0, "quadratic": 0.1}
+MAP_T_FINAL = 100.0
+
+
+def maps_section(out: Path, resolution: int) -> list[dict[str, Any]]:
+    """One stability map per entropy: equilibria (0,0,L3*,0,0,Γ3*) perturbed, over a grid.
+
+    Each cell is integrated (RK4, dt = 0.02) to t = 100 and its end state classified; the
+    linear stability at z* and the thesis' printed criteria are drawn beside it.
+    """
+    from . import systems
+    from .analysis import stability_map
+
+    rows = []
+    ga = np.linspace(*MAP_RANGES["L3"], resolution)
+    gb = np.linspace(*MAP_RANGES["Gamma3"], resolution)
+    for entropy in ("linear", "log", "quadratic"):
+        sysm = systems.get("heavy_top", entropy=entropy, lam=MAP_LAMBDA[entropy])
+        smap = stability_map(sysm, "equilibrium", ga, gb, MAP_T_FINAL, progress=False)
+        stem = f"map_{entropy}"
+        files = smap.save(out, stem)
+        disagree = {k: int(v.sum()) for k, v in smap.criterion_disagreements().items()}
+        rows.append({"entropy": entropy, "lam": MAP_LAMBDA[entropy], "shape": list(smap.shape),
+                     "t_final": MAP_T_FINAL, "fractions": smap.fractions(),
+                     "nonlinear_vs_linear_disagreements": int(smap.nonlinear_vs_linear().sum()),
+                     "printed_criterion_disagreements": disagree,
+                     "files": [p.name for p in files], "summary": smap.summary()})
+    return rows
+
+
 def reproduce(out_dir: Any = "rpgeom-results", *, t_final: float = 200.0, n_out: int = 2000,
-              progress: bool = True, figures: bool = True,
+              progress: bool = True, figures: bool = True, map_resolution: int = 96,
               log: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Regenerate the thesis' results into ``out_dir``; returns the report dictionary.
 
-    Writes ``figure<N>.png`` (six state panels), ``figure<N>_invariants.png``,
-    ``report.json`` and ``report.md``. Deterministic for fixed arguments.
+    Writes ``figure<N>.png`` (six state panels), ``figure<N>_invariants.png``, one
+    stability map per entropy (``map_<entropy>.png/.npz/.csv/_summary.txt``, skipped
+    with ``map_resolution=0``), ``report.json`` and ``report.md``. Deterministic for
+    fixed arguments.
     """
     from tqdm import tqdm
 
@@ -197,6 +232,8 @@ def reproduce(out_dir: Any = "rpgeom-results", *, t_final: float = 200.0, n_out:
         entry["verdict"] = _verdict(entry)
         rows.append(entry)
     report["figures"] = rows
+    if map_resolution > 0:
+        report["maps"] = maps_section(out, map_resolution)
     report["errata"] = [{"topic": t, "text": x} for t, x in ERRATA]
     _write_atomic(out / "report.json", json.dumps(report, indent=2, sort_keys=True) + "\n")
     _write_atomic(out / "report.md", _markdown(report))
@@ -257,5 +294,16 @@ def _markdown(r: dict[str, Any]) -> str:
             ev = ", ".join(_fmt(x) for x in e["nominal"]["eigenvalues"])
             lines.append(f"- figure {e['figure']}: at (L3*, Γ3*) = ({e['nominal']['L3']}, "
                          f"{e['nominal']['Gamma3']}): {ev}")
+    if r.get("maps"):
+        lines += ["", "## Stability maps (t = %g; equilibria perturbed, see map_*.png)"
+                  % MAP_T_FINAL, ""]
+        for m in r["maps"]:
+            fr = ", ".join(f"{k} {v:.1%}" for k, v in m["fractions"].items())
+            crit = ", ".join(f"{k}: {v} cells" for k, v in m["printed_criterion_disagreements"].items())
+            lines += [f"- **C {m['entropy']}**, λ = {m['lam']:g} ({m['shape'][0]}×{m['shape'][1]}): {fr}; nonlinear "
+                      f"outcome vs linear stability disagree in "
+                      f"{m['nonlinear_vs_linear_disagreements']} cells"
+                      + (f"; printed criteria disagree with the computed linear stability: {crit}"
+                         if crit else "")]
     lines += ["", "## Errata", ""] + [f"- **{x['topic']}**: {x['text']}" for x in r["errata"]]
     return "\n".join(lines) + "\n"

@@ -36,6 +36,7 @@ from .metric import Metric
 from .poisson import PoissonStructure
 
 if TYPE_CHECKING:
+    from .batch import BatchResult
     from .integrate import Trajectory
     from .stability import Equilibrium, Linearization
 
@@ -368,6 +369,12 @@ class MetriplecticSystem:
         from .integrate import simulate
 
         return simulate(self, z0, t_final, **options)
+
+    def simulate_batch(self, z0s: Any, t_final: float, **options: Any) -> BatchResult:
+        """Integrate many initial states at compiled speed; see :func:`rpgeom.batch.simulate_batch`."""
+        from .batch import simulate_batch
+
+        return simulate_batch(self, z0s, t_final, **options)
 
     def relax(self, z0: Sequence[float], **options: Any) -> Equilibrium:
         """The equilibrium the trajectory from ``z0`` reaches; see :func:`rpgeom.stability.relax`."""

@@ -145,7 +145,8 @@ def test_bad_arguments_exit_2_with_one_line(args, fragment):
 
 def test_reproduce_short_run_has_every_claim(tmp_path):
     out = tmp_path / "res"
-    r = run("reproduce", "--out", str(out), "--t-final", "20", "--n-out", "200", "--json")
+    r = run("reproduce", "--out", str(out), "--t-final", "20", "--n-out", "200",
+            "--map-resolution", "8", "--json")
     assert r.returncode == 0, r.stderr
     rep = json.loads((out / "report.json").read_text())
     figs = {f["figure"]: f for f in rep["figures"]}
@@ -157,5 +158,19 @@ def test_reproduce_short_run_has_every_claim(tmp_path):
             assert len(f["printed_vs_relaxed"]) == 6
     assert rep["curvature"]["heavy_top"]["nonzero"] == 12
     assert {e["topic"] for e in rep["errata"]} >= {"Hamiltonians", "curvature sign"}
+    maps = {m["entropy"]: m for m in rep["maps"]}
+    assert sorted(maps) == ["linear", "log", "quadratic"]
+    for m in maps.values():
+        assert m["shape"] == [8, 8] and abs(sum(m["fractions"].values()) - 1) < 1e-12
+        assert all((out / f).exists() for f in m["files"])
     md = (out / "report.md").read_text()
     assert "Errata" in md and "figure" in md.lower()
+
+
+def test_map_subcommand(tmp_path):
+    d = run_json("map", "heavy_top", "--entropy", "linear", "--set", "lam=1", "--a", "0.5,6,5",
+                 "--b", "0.5,4,4", "--t-final", "50", "--out", str(tmp_path))
+    assert d["shape"] == [5, 4] and abs(sum(d["fractions"].values()) - 1) < 1e-12
+    assert {p.rsplit(".", 1)[-1] for p in d["files"]} >= {"png", "npz", "csv"}
+    r = run("map", "heavy_top", "--a", "1,2", "--b", "0,1,3", "--out", str(tmp_path))
+    assert r.returncode == 2 and "LO,HI,N" in r.stderr
