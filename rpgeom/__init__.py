@@ -7,8 +7,7 @@ Conventions are stated in :mod:`rpgeom.curvature` and in the docs' conventions p
 """
 
 from . import algebras
-from .brackets import (AbstractFourBracket, FourBracket, KulkarniNomizuBracket,
-                       MetriplecticBracket)
+from .brackets import AbstractFourBracket, FourBracket, KulkarniNomizuBracket, MetriplecticBracket
 from .checks import CheckResult
 from .connection import ContravariantConnection, ContravariantLeviCivita
 from .curvature import Curvature

@@ -13,16 +13,19 @@ name               brackets (zero-based storage, one-based names)
 ``sl2``            :math:`[H,E]=2E,\ [H,F]=-2F,\ [E,F]=H`
 ``heisenberg``     (``m``) :math:`[x_i, y_i] = z`
 ``e2``             so(2) ⋉ R²: :math:`[J,P_1]=P_2,\ [J,P_2]=-P_1`
-``heavy_top``      so(3) ⋉ R³ in the basis (L1, L2, L3, Γ1, Γ2, Γ3): :math:`[L_i,L_j]=\epsilon_{ijk}L_k`,
+``heavy_top``      so(3) ⋉ R³ in the basis (L1, L2, L3, Γ1, Γ2, Γ3):
+                   :math:`[L_i,L_j]=\epsilon_{ijk}L_k`,
                    :math:`[L_i,\Gamma_j]=\epsilon_{ijk}\Gamma_k`; ``se3`` is the same algebra
 ``bianchi_I`` ..   the Bianchi types of 3-dimensional real Lie algebras (below)
 =================  =========================================================================
 
-Bianchi types (basis e1, e2, e3; unlisted brackets vanish): I abelian; II :math:`[e_2,e_3]=e_1`;
-III :math:`[e_1,e_3]=e_1`; IV :math:`[e_1,e_3]=e_1,\ [e_2,e_3]=e_1+e_2`; V :math:`[e_1,e_3]=e_1,\
-[e_2,e_3]=e_2`; VI_h :math:`[e_1,e_3]=e_1,\ [e_2,e_3]=h e_2` (:math:`h\ne 0, 1`; :math:`h=-1` is VI_0);
+Bianchi types (basis e1, e2, e3; unlisted brackets vanish): I abelian;
+II :math:`[e_2,e_3]=e_1`; III :math:`[e_1,e_3]=e_1`;
+IV :math:`[e_1,e_3]=e_1,\ [e_2,e_3]=e_1+e_2`; V :math:`[e_1,e_3]=e_1,\ [e_2,e_3]=e_2`;
+VI_h :math:`[e_1,e_3]=e_1,\ [e_2,e_3]=h e_2` (:math:`h\ne 0, 1`; :math:`h=-1` is VI_0);
 VII_h :math:`[e_1,e_3]=e_2,\ [e_2,e_3]=-e_1+h e_2` (:math:`h \ge 0`; VII_0 is e(2));
-VIII :math:`[e_1,e_2]=-e_3,\ [e_2,e_3]=e_1,\ [e_3,e_1]=e_2` (sl(2,R)); IX :math:`[e_i,e_j]=\epsilon_{ijk}e_k` (so(3)).
+VIII :math:`[e_1,e_2]=-e_3,\ [e_2,e_3]=e_1,\ [e_3,e_1]=e_2` (sl(2,R));
+IX :math:`[e_i,e_j]=\epsilon_{ijk}e_k` (so(3)).
 """
 
 from __future__ import annotations
@@ -161,7 +164,8 @@ def heisenberg(m: int = 1) -> LieAlgebra:
 
 def _rotation_generators() -> list[sympy.Matrix]:
     # (rho_i)_{jk} = -eps_ijk: the vector representation of so(3), rho_i v = e_i x v.
-    return [sympy.Matrix(3, 3, lambda j, k: -_eps(i, j, k)) for i in range(3)]
+    return [sympy.Matrix(3, 3, [-_eps(i, j, k) for j in range(3) for k in range(3)])
+            for i in range(3)]
 
 
 def heavy_top() -> LieAlgebra:

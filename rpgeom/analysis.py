@@ -378,7 +378,8 @@ class StabilityMap:
         self.figure().savefig(buf, format="png", dpi=110, metadata={"Software": None})
         paths.append(_write_atomic(out / f"{stem}.png", buf.getvalue()))
         buf = io.BytesIO()
-        np.savez_compressed(buf, **self.arrays())
+        # allow_pickle is numpy's default; naming it keeps **arrays off that keyword (mypy)
+        np.savez_compressed(buf, allow_pickle=True, **self.arrays())
         paths.append(_write_atomic(out / f"{stem}.npz", buf.getvalue()))
         paths.append(_write_atomic(out / f"{stem}.csv", self._csv().encode()))
         paths.append(_write_atomic(out / f"{stem}_summary.txt", self.summary().encode()))
@@ -413,8 +414,8 @@ def _write_atomic(path: Path, data: bytes) -> Path:
     return path
 
 
-def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[float],
-                  grid_b: Sequence[float], t_final: float, *, method: str = "rk4",
+def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[float] | np.ndarray,
+                  grid_b: Sequence[float] | np.ndarray, t_final: float, *, method: str = "rk4",
                   dt: float = 0.02, field_tol: float = 1e-6, align_tol: float = 1e-3,
                   linear_tol: float = 1e-8, threads: int = 2, chunk_size: int | None = None,
                   progress: Any = None, family_options: Mapping[str, float] | None = None,

@@ -261,12 +261,12 @@ def _monitor(system: MetriplecticSystem, n_p: int, max_norm: float, dt_check: fl
     p = acc[n + 2 + 2 * k:n + 2 + 2 * k + n_p]
     t = acc[na - 1]
     t1 = t + dt_check
-    finite = 1
+    finite: ca.SX | int = 1
     for i in range(n):
         finite = ca.logic_and(finite, z1[i] - z1[i] == 0)
     bounded = ca.logic_and(finite, ca.sumsqr(z1) <= max_norm ** 2)
     if has_cmin:
-        in_domain = cmin > 0
+        in_domain: ca.SX | int = cmin > 0
     else:
         cons = [f(z1, p) for f in system._constraint_functions]
         in_domain = 1
@@ -363,6 +363,7 @@ def _graph(system: MetriplecticSystem, t_final: float, method: str, dt: float | 
     acc0 = ca.vertcat(z0, 0, 0, i0, ca.MX.zeros(k), p, 0)
 
     if method in ("rk4", "midpoint"):
+        assert dt is not None  # batch_function defaults it for the fixed-step methods
         m = max(1, math.ceil(dt_check / dt - 1e-9))
         h = dt_check / m
         step = rk4_step(system.rhs) if method == "rk4" else \
@@ -380,7 +381,7 @@ def _graph(system: MetriplecticSystem, t_final: float, method: str, dt: float | 
             if has_c:
                 c = _cmin_expr(system, zn, ps)
                 cm = c if cm is None else ca.fmin(cm, c)
-        parts = [zn] + ([cm] if has_c else [])
+        parts = [zn] + ([cm] if cm is not None else [])  # cm is set exactly when has_c
         fast, r, rv = _parametric_reciprocals(
             ca.Function("s", [zs, ps], [ca.cse(ca.vertcat(*parts))]))
         expr, qsyms, qvals = ca.extract_parametric(ca.cse(fast), ca.vertcat(ps, r),
@@ -419,8 +420,9 @@ def _graph(system: MetriplecticSystem, t_final: float, method: str, dt: float | 
         zs, ps = ca.SX.sym("z", n), ca.SX.sym("p", n_p)
         dae = {"x": zs, "p": ps, "ode": system.rhs(zs, ps)}
         grid = [dt_check * (j + 1) for j in range(n_checks)]
-        opts = {"method": "rk45", "reltol": float(rtol), "abstol": float(atol),
-                "max_num_steps": int(max_num_steps)}
+        opts: dict[str, float | int | str] = {
+            "method": "rk45", "reltol": float(rtol), "abstol": float(atol),
+            "max_num_steps": int(max_num_steps)}
         integ = ca.integrator("batch_erk", "erk", dae, 0.0, grid, opts)
         zk = integ(x0=z0, p=p)["xf"]  # n x K
         mon = _monitor(system, n_p, max_norm, dt_check, False)
@@ -440,8 +442,11 @@ def _graph(system: MetriplecticSystem, t_final: float, method: str, dt: float | 
     zg, tg, code = accf[:n], accf[n], accf[n + 1]
     drift = accf[n + 2 + k:n + 2 + 2 * k] if k else ca.MX(0, 1)
     fnorm = ca.norm_2(system.rhs(zg, p))
-    outs = [zg, tg, code, drift, fnorm] + ([samples] if with_samples else [])
-    names = ["z", "t", "code", "drift", "field_norm"] + (["samples"] if with_samples else [])
+    outs = [zg, tg, code, drift, fnorm]
+    names = ["z", "t", "code", "drift", "field_norm"]
+    if samples is not None:  # exactly when with_samples
+        outs.append(samples)
+        names.append("samples")
     fun = ca.Function("rpgeom_batch", [z0, p], outs, ["z0", "p"], names)
     return fun, eff_dt
 
@@ -510,10 +515,11 @@ def batch_function(system: MetriplecticSystem, t_final: float, *, method: str = 
     t0 = time.perf_counter()
     fun, eff_dt = _graph(system, float(t_final), method, dt, int(n_checks), bool(with_samples),
                          float(max_norm), rtol, atol, int(newton_iterations), int(max_num_steps))
-    common = dict(n=system.dim, n_p=len(system.parameter_names),
-                  conserved=tuple(system.invariant_names[i] for i in _conserved_indices(system)),
-                  n_checks=int(n_checks), with_samples=bool(with_samples),
-                  t_final=float(t_final), method=method, dt=eff_dt)
+    common: dict[str, Any] = dict(
+        n=system.dim, n_p=len(system.parameter_names),
+        conserved=tuple(system.invariant_names[i] for i in _conserved_indices(system)),
+        n_checks=int(n_checks), with_samples=bool(with_samples),
+        t_final=float(t_final), method=method, dt=eff_dt)
     cc = None
     if compile:
         for cand in ([compiler] if compiler else ["gcc", "cc"]):
@@ -718,10 +724,11 @@ def simulate_batch(system: MetriplecticSystem, z0s: Any, t_final: float, *, para
         if chunk < 1:
             raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
     chunk = min(chunk, n_traj)
-    settings = dict(t_final=float(t_final), method=method, dt=dt, n_checks=k_checks,
-                    with_samples=with_samples, max_norm=float(max_norm), rtol=rtol, atol=atol,
-                    newton_iterations=newton_iterations, max_num_steps=max_num_steps,
-                    compile=compile, cache_dir=None if cache_dir is None else str(cache_dir))
+    settings: dict[str, Any] = dict(
+        t_final=float(t_final), method=method, dt=dt, n_checks=k_checks,
+        with_samples=with_samples, max_norm=float(max_norm), rtol=rtol, atol=atol,
+        newton_iterations=newton_iterations, max_num_steps=max_num_steps,
+        compile=compile, cache_dir=None if cache_dir is None else str(cache_dir))
     bf = batch_function(system, **settings)
     starts = list(range(0, n_traj, chunk))
 
@@ -864,7 +871,7 @@ def _run_dask(dask: Any, system: MetriplecticSystem, recipe: Any, settings: dict
     except ImportError as err:  # pragma: no cover - depends on the environment
         raise ImportError('the dask path needs distributed: pip install "dask[distributed]"'
                           ) from err
-    own = None
+    own: tuple[Client, LocalCluster | None] | None = None
     if isinstance(dask, str):
         if dask == "local":
             cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=False,

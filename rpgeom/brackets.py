@@ -2,7 +2,8 @@ r"""4-brackets and the metriplectic 2-bracket derived from them.
 
 * :class:`FourBracket`: :math:`(F,K;G,N) = R^{ijkl}\,F_i K_j G_k N_l` from a curvature
   (convention of :mod:`rpgeom.curvature`).
-* :class:`KulkarniNomizuBracket`: :math:`(F,K;G,N) = \sigma(dF,dG)\mu(dK,dN) - \sigma(dF,dN)\mu(dK,dG)
+* :class:`KulkarniNomizuBracket`:
+  :math:`(F,K;G,N) = \sigma(dF,dG)\mu(dK,dN) - \sigma(dF,dN)\mu(dK,dG)
   + \mu(dF,dG)\sigma(dK,dN) - \mu(dF,dN)\sigma(dK,dG)` (Morrison & Updike 2024).
 * :class:`MetriplecticBracket`: :math:`(F,G) = (F,H;G,H)`, i.e. the symmetric matrix
   :math:`M^{ik} = R^{ijkl}\,\partial_j H\,\partial_l H` with :math:`(F,G) = M^{ik}F_iG_k`.
@@ -72,7 +73,8 @@ class FourBracket(AbstractFourBracket):
 class KulkarniNomizuBracket(AbstractFourBracket):
     r"""Kulkarni–Nomizu 4-bracket of two symmetric contravariant tensors :math:`\sigma, \mu`:
 
-    :math:`T^{ijkl} = \sigma^{ik}\mu^{jl} - \sigma^{il}\mu^{jk} + \mu^{ik}\sigma^{jl} - \mu^{il}\sigma^{jk}`.
+    :math:`T^{ijkl} = \sigma^{ik}\mu^{jl} - \sigma^{il}\mu^{jk}
+    + \mu^{ik}\sigma^{jl} - \mu^{il}\sigma^{jk}`.
     """
 
     sigma: Any
@@ -132,7 +134,10 @@ class MetriplecticBracket:
         return self.bracket.coords  # type: ignore[no-any-return]
 
     def matrix(self) -> sympy.Matrix:
-        """:math:`M^{ik} = R^{ijkl}\\,\\partial_jH\\,\\partial_lH`, so :math:`(F,G) = M^{ik}F_iG_k`."""
+        """:math:`M^{ik} = R^{ijkl}\\,\\partial_jH\\,\\partial_lH`.
+
+        So :math:`(F,G) = M^{ik}F_iG_k`.
+        """
         z = self.coords
         n = len(z)
         dh = [sympy.diff(self.hamiltonian, x) for x in z]
@@ -155,22 +160,24 @@ class MetriplecticBracket:
         """Residual :math:`M^{ik} - M^{ki}`."""
         m = self.matrix()
         n = m.shape[0]
-        res = {(i, k): sympy.simplify(m[i, k] - m[k, i]) for i in range(n) for k in range(n)
-               if not is_zero(m[i, k] - m[k, i])}
+        res: dict[tuple[int, ...], Any] = {
+            (i, k): sympy.simplify(m[i, k] - m[k, i]) for i in range(n) for k in range(n)
+            if not is_zero(m[i, k] - m[k, i])}
         return CheckResult("symmetric", res, "M^{ik} - M^{ki}")
 
     def check_kernel(self) -> CheckResult:
         """Residual :math:`M^{ik}\\partial_k H` (zero means :math:`(F, H) = 0` for every F)."""
         m = self.matrix()
         dh = [sympy.diff(self.hamiltonian, x) for x in self.coords]
-        res = {}
+        res: dict[tuple[int, ...], Any] = {}
         for i in range(m.shape[0]):
             r = sum((m[i, k] * dh[k] for k in range(m.shape[0])), sympy.Integer(0))
             if not is_zero(r):
                 res[(i,)] = sympy.simplify(r)
         return CheckResult("H in the kernel", res, "M^{ik} d_k H")
 
-    def signature(self, point: Sequence[float], parameters: dict[Any, float] | None = None,
+    def signature(self, point: Sequence[float] | np.ndarray,
+                  parameters: dict[Any, float] | None = None,
                   tol: float = 1e-10) -> tuple[int, int, int]:
         """(positive, negative, zero) eigenvalue counts of :math:`M` at a numeric point."""
         subs = dict(zip(self.coords, point, strict=True))
@@ -181,14 +188,16 @@ class MetriplecticBracket:
         return (int((ev > tol * scale).sum()), int((ev < -tol * scale).sum()),
                 int((np.abs(ev) <= tol * scale).sum()))
 
-    def check_positive_semidefinite(self, points: Sequence[Sequence[float]],
+    def check_positive_semidefinite(self, points: Sequence[Sequence[float]] | np.ndarray,
                                     parameters: dict[Any, float] | None = None,
                                     tol: float = 1e-10) -> CheckResult:
-        """Numerically: no negative eigenvalue of :math:`M` (below ``-tol * max|eig|``) at ``points``.
+        """Numerically: no negative eigenvalue of :math:`M` at ``points``.
+
+        "Negative" means below ``-tol * max|eig|``.
 
         Residual: ``{(point number,): smallest eigenvalue}`` where it is negative.
         """
-        res = {}
+        res: dict[tuple[int, ...], Any] = {}
         for p, point in enumerate(points):
             subs = dict(zip(self.coords, point, strict=True))
             subs.update(parameters or {})

@@ -71,7 +71,7 @@ def _emit(args: argparse.Namespace, data: dict[str, Any], text: str) -> None:
 def cmd_algebras(args: argparse.Namespace) -> None:
     from . import algebras
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     for e in algebras.entries():
         try:
             dim = algebras.get(e.name).dim
@@ -79,16 +79,20 @@ def cmd_algebras(args: argparse.Namespace) -> None:
             dim = None
         rows.append({"name": e.name, "dim": dim, "parameters": e.parameters,
                      "description": e.description})
+    def _params(r: dict[str, Any]) -> str:
+        if not r["parameters"]:
+            return ""
+        return f"  (parameters: {', '.join(f'{k}={v}' for k, v in r['parameters'].items())})"
+
     _emit(args, {"algebras": rows},
-          "\n".join(f"{r['name']:<14} dim {r['dim']!s:<4} {r['description']}"
-                    + (f"  (parameters: {', '.join(f'{k}={v}' for k, v in r['parameters'].items())})"
-                       if r["parameters"] else "") for r in rows))
+          "\n".join(f"{r['name']:<14} dim {r['dim']!s:<4} {r['description']}" + _params(r)
+                    for r in rows))
 
 
 def cmd_systems(args: argparse.Namespace) -> None:
     from . import systems
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     for e in systems.entries():
         s = systems.get(e.name)
         rows.append({"name": e.name, "dim": s.dim, "state": s.state_names,
@@ -133,6 +137,7 @@ def cmd_curvature(args: argparse.Namespace) -> None:
         if not args.algebra:
             raise UsageError("give an algebra (see 'rpgeom algebras') or --file")
         alg = parse_spec(args.algebra)
+        assert alg.dim is not None  # set by LieAlgebra.__post_init__
         poisson = LiePoisson(alg)
         conn = ContravariantLeviCivita(poisson, _metric(args.metric, alg.dim, alg))
         name, metric_name = args.algebra, args.metric
@@ -143,8 +148,8 @@ def cmd_curvature(args: argparse.Namespace) -> None:
     orbits = curv.orbits()
     data = {
         "algebra": name, "dim": conn.dim, "metric": metric_name,
-        "convention": "R^{ijkl} = R^{ijl}_a g^{ak} (4-bracket); (F,K;G,N) = R^{ijkl} F_i K_j G_k N_l;"
-                      " indices 1-based",
+        "convention": "R^{ijkl} = R^{ijl}_a g^{ak} (4-bracket); "
+                      "(F,K;G,N) = R^{ijkl} F_i K_j G_k N_l; indices 1-based",
         "components": [{"index": [i + 1 for i in k], "value": str(v)}
                        for k, v in sorted(comps.items())],
         "orbits": [{"representative": [i + 1 for i in rep], "size": len(m)}
@@ -157,7 +162,8 @@ def cmd_curvature(args: argparse.Namespace) -> None:
     lines = [f"{name}: dim {conn.dim}, metric {metric_name}, {len(comps)} nonzero components, "
              f"{len(orbits)} symmetry orbits (generic: {data['generic_independent_components']})",
              f"convention: {data['convention']}"]
-    lines += [f"  R^{''.join(map(str, c['index']))} = {c['value']}" for c in data["components"][:200]]
+    lines += [f"  R^{''.join(map(str, c['index']))} = {c['value']}"
+              for c in data["components"][:200]]
     if len(comps) > 200:
         lines.append(f"  ... {len(comps) - 200} more (use --json)")
     lines += [f"  {c.describe()}" for c in checks]
@@ -253,8 +259,9 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
                     map_resolution=args.map_resolution)
     data = {"out": args.out, "figures": [{"figure": f["figure"], "verdict": f["verdict"]}
                                          for f in rep["figures"]]}
-    _emit(args, data, "\n".join([f"wrote {args.out}/report.md, report.json and figures"] +
-                                [f"  figure {f['figure']}: {f['verdict']}" for f in rep["figures"]]))
+    _emit(args, data, "\n".join([f"wrote {args.out}/report.md, report.json and figures"]
+                                + [f"  figure {f['figure']}: {f['verdict']}"
+                                   for f in rep["figures"]]))
 
 
 def _range(text: str, what: str) -> Any:

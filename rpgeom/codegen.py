@@ -58,6 +58,7 @@ import subprocess
 import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -165,8 +166,9 @@ def _prepare(full_name: str, fun: ca.Function) -> ca.Function:
     for i in range(fun.n_in()):
         if not fun.sparsity_in(i).is_dense():
             raise ValueError(f"{full_name}: input {fun.name_in(i)!r} must be dense")
-    sym_in = fun.sx_in() if fun.is_a("SXFunction") else fun.mx_in()
-    out = [ca.densify(o) for o in fun.call(sym_in)]
+    # all SX or all MX, but the stubs' overloads cannot express "one of the two"
+    sym_in: list[Any] = fun.sx_in() if fun.is_a("SXFunction") else fun.mx_in()
+    out: list[Any] = [ca.densify(o) for o in fun.call(sym_in)]
     return ca.Function(full_name, sym_in, out, fun.name_in(), fun.name_out())
 
 
@@ -209,6 +211,14 @@ def _matching_brace(text: str, open_at: int) -> int:
     raise RuntimeError("unbalanced braces in CasADi output")
 
 
+def _parameter_name(param: str) -> str:
+    """The name of a C parameter declaration (its last identifier)."""
+    m = re.search(r"(\w+)\s*$", param)
+    if m is None:
+        raise ValueError(f"cannot find the name of the C parameter {param!r}")
+    return m.group(1)
+
+
 def _void_unused_parameters(text: str) -> str:
     """Insert ``(void)x;`` for every parameter a function definition never uses."""
     pieces, pos = [], 0
@@ -216,7 +226,7 @@ def _void_unused_parameters(text: str) -> str:
         params = [q.strip() for q in m.group(2).split(",")]
         if params in (["void"], [""]):
             continue
-        names = [re.search(r"(\w+)\s*$", q).group(1) for q in params]
+        names = [_parameter_name(q) for q in params]
         brace = m.end() - 1
         body = text[brace + 1 : _matching_brace(text, brace)]
         unused = [n for n in names if not re.search(rf"\b{n}\b", body)]
@@ -248,10 +258,14 @@ def _single_precision(text: str) -> str:
     return text.replace("#include <math.h>", "#include <tgmath.h>", 1)
 
 
+def _casadi_version() -> str:
+    return ca.__version__  # type: ignore[attr-defined,no-any-return]  # missing from the stubs
+
+
 def _marker(precision: str) -> str:
     return (
         f"{MARKER} (rpgeom.codegen.export_c, {precision} precision) from CasADi "
-        f"{ca.__version__}. Do not edit: re-export instead. */\n"
+        f"{_casadi_version()}. Do not edit: re-export instead. */\n"
     )
 
 
@@ -355,7 +369,7 @@ def _manifest(name, cname, funs, work, metadata, precision, files) -> str:
     doc.update(
         {
             "c_name": cname,
-            "casadi_version": ca.__version__,
+            "casadi_version": _casadi_version(),
             "generator": GENERATOR,
             "precision": precision,
             "files": {fname: hashlib.sha256(text.encode()).hexdigest() for fname, text in files},
@@ -393,13 +407,13 @@ def _write_atomic(out_dir: Path, files: list[tuple[str, str]]) -> list[Path]:
     temps: list[tuple[str, Path]] = []
     try:
         for fname, text in files:
-            fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=f".{fname}.", suffix=".tmp")
-            temps.append((fname, Path(tmp)))
+            fd, tmp_name = tempfile.mkstemp(dir=out_dir, prefix=f".{fname}.", suffix=".tmp")
+            temps.append((fname, Path(tmp_name)))
             with os.fdopen(fd, "wb") as fh:
                 fh.write(text.encode())
                 fh.flush()
                 os.fsync(fh.fileno())
-            os.chmod(tmp, 0o644)
+            os.chmod(tmp_name, 0o644)
         for fname, tmp in temps:
             os.replace(tmp, out_dir / fname)
     finally:

@@ -35,6 +35,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -79,7 +80,8 @@ class CompiledIntegrator:
     cache_hit: bool
     library: Path | None
 
-    def __call__(self, z0: Sequence[float], p: Sequence[float]) -> np.ndarray:
+    def __call__(self, z0: Sequence[float] | np.ndarray,
+                 p: Sequence[float] | np.ndarray) -> np.ndarray:
         """Integrate from ``z0`` at ``grid[0]``; row ``k`` is the state at ``grid[k]``."""
         xf = self.function(x0=ca.DM(np.asarray(z0, dtype=float)),
                            p=ca.DM(np.asarray(p, dtype=float)))["xf"]
@@ -88,7 +90,8 @@ class CompiledIntegrator:
 
 def _integrator(name: str, rhs: ca.Function, grid: np.ndarray, t0: float, opts: dict):
     sym = rhs.sx_in() if rhs.is_a("SXFunction") else rhs.mx_in()
-    dae = {"x": sym[0], "p": sym[1], "ode": rhs.call(sym)[0]}
+    # all SX or all MX, but the stubs' overloads cannot express "one of the two"
+    dae: dict[str, Any] = {"x": sym[0], "p": sym[1], "ode": rhs.call(sym)[0]}
     return ca.integrator(name, "erk", dae, t0, list(map(float, grid)), opts)
 
 
@@ -136,7 +139,7 @@ def _compile(source: str, library: Path, cc: str, flags: Sequence[str]) -> None:
 def compiled_integrator(
     rhs: ca.Function,
     *,
-    grid: Sequence[float],
+    grid: Sequence[float] | np.ndarray,
     method: str = "erk",
     rtol: float = 1e-10,
     atol: float = 1e-12,
@@ -200,14 +203,14 @@ def compiled_integrator(
     unsafe = [f for f in flags if f in _UNSAFE_FLAGS]
     if unsafe:
         raise ValueError(f"flags {unsafe} relax IEEE arithmetic and are refused")
-    grid = np.asarray(grid, dtype=float).ravel()
-    if grid.size == 0 or np.any(np.diff(grid) <= 0):
+    times = np.asarray(grid, dtype=float).ravel()
+    if times.size == 0 or np.any(np.diff(times) <= 0):
         raise ValueError("grid must be a non-empty increasing sequence of times")
-    start = float(grid[0] if t0 is None else t0)
+    start = float(times[0] if t0 is None else t0)
     opts = _options(method, rtol, atol, step_size, max_num_steps)
 
     def uncompiled() -> CompiledIntegrator:
-        return CompiledIntegrator(_integrator(_FUNCTION_PREFIX, rhs, grid, start, opts), grid,
+        return CompiledIntegrator(_integrator(_FUNCTION_PREFIX, rhs, times, start, opts), times,
                                   compiled=False, cache_hit=False, library=None)
 
     if not compile:
@@ -218,19 +221,19 @@ def compiled_integrator(
             return _fallback(uncompiled, compiler)
         jit = {"jit": True, "compiler": "shell",
                "jit_options": {"compiler": cc, "flags": list(flags), "verbose": False}}
-        return CompiledIntegrator(_integrator(_FUNCTION_PREFIX, rhs, grid, start, {**opts, **jit}),
-                                  grid, compiled=True, cache_hit=False, library=None)
+        return CompiledIntegrator(_integrator(_FUNCTION_PREFIX, rhs, times, start, {**opts, **jit}),
+                                  times, compiled=True, cache_hit=False, library=None)
 
     # The key covers everything that determines the machine code: the C text
     # (expressions, options, grid, CasADi version) and the flags.
-    probe = _c_source(_integrator(_FUNCTION_PREFIX, rhs, grid, start, opts))
+    probe = _c_source(_integrator(_FUNCTION_PREFIX, rhs, times, start, opts))
     key = hashlib.sha256("\0".join([probe, *flags]).encode()).hexdigest()[:32]
     name = f"{_FUNCTION_PREFIX}_{key}"
     library = Path(cache_dir).expanduser() if cache_dir else cache_directory()
     library = library / f"{name}.so"
     if library.is_file():
         try:
-            return CompiledIntegrator(ca.external(name, str(library)), grid, compiled=True,
+            return CompiledIntegrator(ca.external(name, str(library)), times, compiled=True,
                                       cache_hit=True, library=library)
         except RuntimeError:
             pass  # unreadable or foreign library: rebuild it below
@@ -238,8 +241,8 @@ def compiled_integrator(
         return _fallback(uncompiled, compiler)
     # A distinct function name per key keeps symbols of different cached
     # libraries apart when several are loaded in one process.
-    _compile(_c_source(_integrator(name, rhs, grid, start, opts)), library, cc, flags)
-    return CompiledIntegrator(ca.external(name, str(library)), grid, compiled=True,
+    _compile(_c_source(_integrator(name, rhs, times, start, opts)), library, cc, flags)
+    return CompiledIntegrator(ca.external(name, str(library)), times, compiled=True,
                               cache_hit=False, library=library)
 
 

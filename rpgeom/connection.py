@@ -5,14 +5,16 @@ cometric :math:`g` is the unique torsion-free, metric-compatible one. From the
 Koszul formula, with :math:`[dz^i, dz^j] = dJ^{ij}`:
 
 .. math::
-   2\,\Gamma^{ij}_b g^{bm} = J^{ia}\partial_a g^{jm} - J^{ma}\partial_a g^{ij} + J^{ja}\partial_a g^{mi}
-   + g^{am}\partial_a J^{ij} - g^{ai}\partial_a J^{jm} + g^{aj}\partial_a J^{mi}.
+   2\,\Gamma^{ij}_b g^{bm} = J^{ia}\partial_a g^{jm} - J^{ma}\partial_a g^{ij}
+   + J^{ja}\partial_a g^{mi} + g^{am}\partial_a J^{ij} - g^{ai}\partial_a J^{jm}
+   + g^{aj}\partial_a J^{mi}.
 
 Torsion-free: :math:`\Gamma^{ij}_k - \Gamma^{ji}_k = \partial_k J^{ij}`. Metric compatible:
 :math:`J^{ia}\partial_a g^{jk} = g^{ka}\Gamma^{ij}_a + g^{ja}\Gamma^{ik}_a` (the source paper
 misprints :math:`\partial/\partial z^j` here). For a Lie–Poisson :math:`J^{ij} = c^{ij}_a z^a` and
-a constant metric :math:`\Gamma` is constant, :math:`\Gamma^{ij}_l = \tfrac12(c^{ij}_l - g^{ai}c^{jm}_a g_{ml}
-+ g^{aj}c^{mi}_a g_{ml})`, which for :math:`g=\delta` is :math:`\tfrac12(c^{ij}_l - c^{jl}_i + c^{li}_j)`;
+a constant metric :math:`\Gamma` is constant,
+:math:`\Gamma^{ij}_l = \tfrac12(c^{ij}_l - g^{ai}c^{jm}_a g_{ml} + g^{aj}c^{mi}_a g_{ml})`,
+which for :math:`g=\delta` is :math:`\tfrac12(c^{ij}_l - c^{jl}_i + c^{li}_j)`;
 it is computed exactly on sparse integer arrays (:mod:`rpgeom.sparse_exact`).
 """
 
@@ -41,7 +43,7 @@ __all__ = ["ContravariantConnection", "ContravariantLeviCivita"]
 
 
 class ContravariantConnection(ABC):
-    """A contravariant connection on a Poisson manifold, given by its symbols :math:`\\Gamma^{ij}_k`.
+    """A contravariant connection on a Poisson manifold, by its symbols :math:`\\Gamma^{ij}_k`.
 
     Subclasses provide ``poisson``, ``metric`` (may be ``None`` for a connection
     without a metric) and :meth:`christoffel_array`; everything else is derived.
@@ -83,7 +85,10 @@ class ContravariantConnection(ABC):
         return sympy.Array(self.christoffel_array().tolist())
 
     def covariant_derivative(self, alpha: Any, beta: Any) -> list[sympy.Expr]:
-        r""":math:`D_\alpha\beta = \alpha_i (J^{ib}\partial_b\beta_k + \beta_j\Gamma^{ij}_k)\,dz^k`."""
+        r"""The covariant derivative of ``beta`` along ``alpha``.
+
+        :math:`D_\alpha\beta = \alpha_i (J^{ib}\partial_b\beta_k + \beta_j\Gamma^{ij}_k)\,dz^k`.
+        """
         n = self.dim
         j = self.poisson.tensor()
         g = self.christoffel_array()
@@ -110,8 +115,8 @@ class ContravariantConnection(ABC):
         if sg is not None and isinstance(self.poisson, LiePoisson):
             n = self.dim
             c = SparseRational.from_dict(self.poisson.coefficients(), (n, n, n))
-            res = sg - sg.reindex((1, 0, 2)) - c
-            return CheckResult("torsion-free", res.to_dict(), formula)
+            sparse_res = sg - sg.reindex((1, 0, 2)) - c
+            return CheckResult("torsion-free", sparse_res.to_dict(), formula)
         sc = self.scalars
         g = self.internal_christoffel()
         dj = self._dj()  # dj[k, i, j]
@@ -126,10 +131,10 @@ class ContravariantConnection(ABC):
         n = self.dim
         sg = self.sparse_christoffel()
         if sg is not None:
-            gm = SparseRational.from_dict(_matrix_dict(self.metric.matrix()), (n, n))
-            t = sg.tensordot(gm, [2], [0])  # [i, j, k] = Gamma^{ij}_a g^{ak}
-            res = -(t + t.reindex((0, 2, 1)))
-            return CheckResult("metric compatibility", res.to_dict(), formula)
+            sparse_g = SparseRational.from_dict(_matrix_dict(self.metric.matrix()), (n, n))
+            t = sg.tensordot(sparse_g, [2], [0])  # [i, j, k] = Gamma^{ij}_a g^{ak}
+            sparse_res = -(t + t.reindex((0, 2, 1)))
+            return CheckResult("metric compatibility", sparse_res.to_dict(), formula)
         sc = self.scalars
         j = self.internal_poisson
         gm = sc.array(self.metric.matrix())

@@ -5,8 +5,8 @@ Conventions (stated once here and in ``docs/conventions``)
 Endomorphism (the standard definition):
 
 .. math::
-   R(\alpha,\beta)\gamma = D_\alpha D_\beta\gamma - D_\beta D_\alpha\gamma - D_{[\alpha,\beta]}\gamma,
-   \qquad R(dz^i, dz^j)\,dz^k = R^{ijk}_l\, dz^l,
+   R(\alpha,\beta)\gamma = D_\alpha D_\beta\gamma - D_\beta D_\alpha\gamma
+   - D_{[\alpha,\beta]}\gamma, \qquad R(dz^i, dz^j)\,dz^k = R^{ijk}_l\, dz^l,
 
 .. math::
    R^{ijk}_l = J^{ib}\partial_b\Gamma^{jk}_l - J^{jb}\partial_b\Gamma^{ik}_l
@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, final
+from typing import Any, cast, final
 
 import numpy as np
 import sympy
@@ -169,9 +169,10 @@ class Curvature:
         On the fast path this never builds a dense :math:`n^4` array.
         """
         low = self.sparse_tensor()
+        # a rank-4 tensor: every key is a 4-tuple
         if low is not None:
-            return low.to_dict()
-        return nonzero_dict(self.tensor_array())
+            return cast("dict[Index4, Any]", low.to_dict())
+        return cast("dict[Index4, Any]", nonzero_dict(self.tensor_array()))
 
     def orbits(self) -> dict[Index4, list[tuple[Index4, int]]]:
         """Nonzero components grouped into orbits of the symmetries of :func:`canonical_index`.
@@ -191,7 +192,10 @@ class Curvature:
 
     # -- identities ---------------------------------------------------------------------
     def check_antisymmetry(self) -> CheckResult:
-        """Residuals :math:`R^{ijkl} + R^{jikl}` and :math:`R^{ijkl} + R^{ijlk}` (keys tagged 0/1)."""
+        """Residuals :math:`R^{ijkl} + R^{jikl}` and :math:`R^{ijkl} + R^{ijlk}`.
+
+        Their keys are tagged 0 and 1 respectively.
+        """
         comp = self.components()
         res: dict[tuple[int, ...], Any] = {}
         for (i, j, k, l), v in comp.items():
@@ -199,7 +203,8 @@ class Curvature:
                 r = _canon(v + comp.get(other, 0))
                 if r != 0:
                     res[(tag, i, j, k, l)] = r
-        return CheckResult("antisymmetry", res, "R^{ijkl} + R^{jikl} (tag 0), R^{ijkl} + R^{ijlk} (tag 1)")
+        return CheckResult("antisymmetry", res,
+                           "R^{ijkl} + R^{jikl} (tag 0), R^{ijkl} + R^{ijlk} (tag 1)")
 
     def check_pair_symmetry(self) -> CheckResult:
         """Residual :math:`R^{ijkl} - R^{klij}`."""
@@ -251,9 +256,9 @@ class Curvature:
         return sc.canonical(out)
 
     def sparse_covariant_derivative(self) -> SparseRational | None:
-        """:math:`(D_{dz^m}R)^{ijk}_l` ``[m, i, j, k, l]`` on the fast path (constant tensors), else None.
+        """:math:`(D_{dz^m}R)^{ijk}_l` ``[m, i, j, k, l]`` on the fast path, else None.
 
-        There the derivative term vanishes and the formula of
+        On the fast path (constant tensors) the derivative term vanishes and the formula of
         :meth:`covariant_derivative_array` is a sum of sparse contractions.
         """
         endo = self.sparse_endomorphism()

@@ -79,7 +79,10 @@ class Trajectory:
         return self.invariants["S"]
 
     def drift(self, name: str, relative: bool = False) -> float:
-        """Maximal :math:`|I(t) - I(0)|` along the trajectory (relative to :math:`|I(0)|` if asked)."""
+        """Maximal :math:`|I(t) - I(0)|` along the trajectory.
+
+        Relative to :math:`|I(0)|` if ``relative`` (and :math:`I(0) \\ne 0`).
+        """
         v = self.invariants[name]
         d = float(np.max(np.abs(v - v[0])))
         return d / abs(float(v[0])) if relative and v[0] != 0 else d
@@ -118,7 +121,7 @@ def _grid(t_final: float, n_out: int) -> np.ndarray:
     return np.linspace(0.0, t_final, n_out + 1)
 
 
-def simulate(system: MetriplecticSystem, z0: Sequence[float], t_final: float, *,
+def simulate(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, t_final: float, *,
              method: str = "cvodes", rtol: float = 1e-10, atol: float = 1e-12,
              n_out: int = 1000, dt: float | None = None, newton_tol: float = 1e-15,
              max_norm: float = 1e8, segments: int = 20,

@@ -17,7 +17,7 @@ from collections import defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Any, final
+from typing import Any, cast, final
 
 import sympy
 
@@ -42,7 +42,8 @@ def _normalize(table: Any, dim: int | None) -> tuple[int, dict[Index3, sympy.Exp
             dim = max(idx) + 1 if idx else 0
         for key, value in table.items():
             if len(key) != 3 or not all(isinstance(i, int) and 0 <= i < dim for i in key):
-                raise LieAlgebraError(f"structure-constant index {key!r} is not a triple in 0..{dim - 1}")
+                raise LieAlgebraError(
+                    f"structure-constant index {key!r} is not a triple in 0..{dim - 1}")
             v = to_exact(value, f"C{key}")
             if v != 0:
                 out[tuple(key)] = v  # type: ignore[index]
@@ -147,7 +148,8 @@ class LieAlgebra:
         r"""Nonzero components of :math:`[[e_i,e_j],e_k] + \text{cyclic}` for :math:`i<j<k`.
 
         Returns ``{(i, j, k, l): value}`` with the coefficient of :math:`e_l`; empty for a
-        Lie algebra. Computed sparsely, in :math:`O(\text{nnz}(C)\cdot \max_a \text{nnz}(C^{a\cdot}))`.
+        Lie algebra. Computed sparsely, in
+        :math:`O(\text{nnz}(C)\cdot \max_a \text{nnz}(C^{a\cdot}))`.
         """
         n = self.dim
         assert n is not None
@@ -156,7 +158,8 @@ class LieAlgebra:
                 c = SparseRational.from_dict(self.constants, (n, n, n))
                 t = c.tensordot(c, [2], [0])  # T[i,j,k,l] = C^{ij}_a C^{ak}_l
                 jac = t + t.reindex((2, 0, 1, 3)) + t.reindex((1, 2, 0, 3))
-                return {key: v for key, v in jac.to_dict().items() if key[0] < key[1] < key[2]}
+                rank4 = cast("dict[tuple[int, int, int, int], Any]", jac.to_dict())
+                return {key: v for key, v in rank4.items() if key[0] < key[1] < key[2]}
             except OverflowError:
                 pass
         by_first: dict[int, list[tuple[int, int, Any]]] = defaultdict(list)
@@ -180,6 +183,7 @@ class LieAlgebra:
     def structure_tensor(self) -> sympy.Array:
         """Dense rank-3 array ``C[i, j, k]`` = :math:`C^{ij}_k`."""
         n = self.dim
+        assert n is not None
         data = [[[self.constants.get((i, j, k), 0) for k in range(n)] for j in range(n)]
                 for i in range(n)]
         return sympy.Array(data)
@@ -200,16 +204,21 @@ class LieAlgebra:
         return m
 
     def killing_form(self) -> sympy.Matrix:
-        r"""Killing form :math:`K_{ij} = \mathrm{tr}(\mathrm{ad}_i \mathrm{ad}_j) = C^{il}_k C^{jk}_l`."""
+        r"""Killing form.
+
+        :math:`K_{ij} = \mathrm{tr}(\mathrm{ad}_i \mathrm{ad}_j) = C^{il}_k C^{jk}_l`.
+        """
         n = self.dim
-        k = sympy.zeros(n, n)  # type: ignore[arg-type]
+        assert n is not None
+        k = sympy.zeros(n, n)
         by_first: dict[int, list[tuple[int, int, Any]]] = defaultdict(list)
         for (i, l, kk), v in self.constants.items():
             by_first[i].append((l, kk, v))
         for i in range(n):
             for j in range(i, n):
                 tj = {(l, kk): v for l, kk, v in by_first.get(j, ())}
-                s = sum((v * tj.get((kk, l), 0) for l, kk, v in by_first.get(i, ())), sympy.Integer(0))
+                s = sum((v * tj.get((kk, l), 0) for l, kk, v in by_first.get(i, ())),
+                        sympy.Integer(0))
                 k[i, j] = k[j, i] = sympy.expand(s)
         return k
 
@@ -231,6 +240,7 @@ class LieAlgebra:
             raise ValueError("basis change matrix is singular")
         pinv = pm.inv()
         n = self.dim
+        assert n is not None
         new: dict[Index3, sympy.Expr] = defaultdict(lambda: sympy.Integer(0))
         for (a, b, c), v in self.constants.items():
             for i in range(n):

@@ -100,7 +100,8 @@ class ConstantMetric(Metric):
     entries: Any
 
     def __post_init__(self) -> None:
-        raw = sympy.Matrix(self.entries) if not isinstance(self.entries, sympy.Matrix) else self.entries
+        raw = (self.entries if isinstance(self.entries, sympy.Matrix)
+               else sympy.Matrix(self.entries))
         m = raw.applyfunc(lambda v: to_exact(v, "metric entry"))
         object.__setattr__(self, "entries", _validated(m, "metric"))
 
@@ -111,7 +112,9 @@ class ConstantMetric(Metric):
 @final
 @dataclass(frozen=True, eq=False)
 class KillingMetric(Metric):
-    r""":math:`g^{ij} = K_{ij} = \mathrm{tr}(\mathrm{ad}_{e_i}\mathrm{ad}_{e_j})` (semisimple algebras only).
+    r"""The Killing metric (semisimple algebras only).
+
+    :math:`g^{ij} = K_{ij} = \mathrm{tr}(\mathrm{ad}_{e_i}\mathrm{ad}_{e_j})`.
 
     1-forms on :math:`\mathfrak g^*` are elements of :math:`\mathfrak g`, so the Killing form is
     directly a metric on 1-forms. For compact algebras it is negative definite
@@ -123,8 +126,8 @@ class KillingMetric(Metric):
 
     def __post_init__(self) -> None:
         if not self.algebra.is_semisimple():
-            raise ValueError(f"algebra {self.algebra.name or self.algebra.basis} is not semisimple: "
-                             "its Killing form is degenerate and is not a metric")
+            raise ValueError(f"algebra {self.algebra.name or self.algebra.basis} is not "
+                             "semisimple: its Killing form is degenerate and is not a metric")
 
     def matrix(self) -> sympy.Matrix:
         return self.algebra.killing_form()

@@ -18,7 +18,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any, final
+from typing import Any, cast, final
 
 import sympy
 
@@ -96,7 +96,9 @@ class PoissonStructure(ABC):
 
     def check_jacobi(self) -> CheckResult:
         """Whether :math:`J` is Poisson (:math:`[J,J]=0`); residual: the nonzero Jacobiator."""
-        return CheckResult("Jacobi identity", self.jacobiator(),
+        # CheckResult takes residuals of any rank (dict keys are invariant, hence the cast)
+        residuals = cast("dict[tuple[int, ...], Any]", self.jacobiator())
+        return CheckResult("Jacobi identity", residuals,
                            "J^{il} d_l J^{jk} + cyclic(i,j,k)")
 
     def is_casimir(self, f: Any) -> bool:
@@ -211,8 +213,9 @@ class PoissonTensor(PoissonStructure):
         for i in range(m.shape[0]):
             for j in range(i, m.shape[0]):
                 if not is_zero(m[i, j] + m[j, i]):
+                    residual = sympy.simplify(m[i, j] + m[j, i])
                     raise ValueError(f"Poisson tensor is not antisymmetric at ({i}, {j}): "
-                                     f"J[{i},{j}] + J[{j},{i}] = {sympy.simplify(m[i, j] + m[j, i])}")
+                                     f"J[{i},{j}] + J[{j},{i}] = {residual}")
         object.__setattr__(self, "matrix", m)
         object.__setattr__(self, "coords", coords)
 

@@ -207,7 +207,8 @@ def reproduce(out_dir: Any = "rpgeom-results", *, t_final: float = 200.0, n_out:
             "max_abs_drift": traj.max_drifts(), "entropy_monotone": traj.entropy_monotone(),
         }
         if figures:
-            title = f"Figure {sc.figure}: C {sc.entropy}, λ = {sc.lam:g}, L(0) = {sc.L0}, Γ(0) = {sc.G0}"
+            title = (f"Figure {sc.figure}: C {sc.entropy}, λ = {sc.lam:g}, "
+                     f"L(0) = {sc.L0}, Γ(0) = {sc.G0}")
             plot_states(traj, out / f"figure{sc.figure}.png", title)
             plot_invariants(traj, out / f"figure{sc.figure}_invariants.png", title)
             entry["files"] = [f"figure{sc.figure}.png", f"figure{sc.figure}_invariants.png"]
@@ -273,14 +274,17 @@ def _fmt(c: list[float]) -> str:
 
 def _markdown(r: dict[str, Any]) -> str:
     lines = ["# rpgeom reproduction of the metriplectic heavy top thesis", "",
-             "Parameters I1 = 1, I3 = 2, ξ = 1; t ∈ [0, %g]; CVODES rtol 1e-10." % r["t_final"],
-             "", "## Curvature (Euclidean metric, 4-bracket convention R^{ijkl} = R^{ijl}_a g^{ak})", ""]
+             f"Parameters I1 = 1, I3 = 2, ξ = 1; t ∈ [0, {r['t_final']:g}]; CVODES rtol 1e-10.",
+             "", "## Curvature (Euclidean metric, 4-bracket convention "
+             "R^{ijkl} = R^{ijl}_a g^{ak})", ""]
     for name, c in r["curvature"].items():
-        comp = ", ".join(f"R^{''.join(map(str, x['index']))} = {x['value']}" for x in c["components"])
+        comp = ", ".join(f"R^{''.join(map(str, x['index']))} = {x['value']}"
+                         for x in c["components"])
         lines += [f"- **{name}**: {c['nonzero']} nonzero components, {c['independent_components']} "
                   f"symmetry orbits, only L indices: {c['only_L_indices']}. {comp}", ""]
     lines += ["## Figures and eigenvalues", "",
-              "| fig | C | λ | status | relaxed (L3*, Γ3*) | eigenvalues at relaxed state | printed | verdict |",
+              "| fig | C | λ | status | relaxed (L3*, Γ3*) | eigenvalues at relaxed state "
+              "| printed | verdict |",
               "|---|---|---|---|---|---|---|---|"]
     for e in r["figures"]:
         z = e["relaxed"]["z"]
@@ -295,12 +299,14 @@ def _markdown(r: dict[str, Any]) -> str:
             lines.append(f"- figure {e['figure']}: at (L3*, Γ3*) = ({e['nominal']['L3']}, "
                          f"{e['nominal']['Gamma3']}): {ev}")
     if r.get("maps"):
-        lines += ["", "## Stability maps (t = %g; equilibria perturbed, see map_*.png)"
-                  % MAP_T_FINAL, ""]
+        lines += ["", f"## Stability maps (t = {MAP_T_FINAL:g}; equilibria perturbed, "
+                  "see map_*.png)", ""]
         for m in r["maps"]:
             fr = ", ".join(f"{k} {v:.1%}" for k, v in m["fractions"].items())
-            crit = ", ".join(f"{k}: {v} cells" for k, v in m["printed_criterion_disagreements"].items())
-            lines += [f"- **C {m['entropy']}**, λ = {m['lam']:g} ({m['shape'][0]}×{m['shape'][1]}): {fr}; nonlinear "
+            crit = ", ".join(f"{k}: {v} cells"
+                             for k, v in m["printed_criterion_disagreements"].items())
+            lines += [f"- **C {m['entropy']}**, λ = {m['lam']:g} "
+                      f"({m['shape'][0]}×{m['shape'][1]}): {fr}; nonlinear "
                       f"outcome vs linear stability disagree in "
                       f"{m['nonlinear_vs_linear_disagreements']} cells"
                       + (f"; printed criteria disagree with the computed linear stability: {crit}"

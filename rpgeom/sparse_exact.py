@@ -13,7 +13,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any, final
+from typing import Any, TypeVar, final
 
 import numpy as np
 import scipy.sparse as sp
@@ -22,6 +22,9 @@ import sympy
 __all__ = ["SparseRational"]
 
 _LIMIT = 2**62
+
+#: Any tuple-of-int index type (``Mapping`` is invariant in its key type).
+_Index = TypeVar("_Index", bound=tuple[int, ...])
 
 
 def _encode(coords: np.ndarray, shape: Sequence[int]) -> np.ndarray:
@@ -48,7 +51,7 @@ class SparseRational:
 
     # -- construction ----------------------------------------------------------------
     @staticmethod
-    def from_dict(data: Mapping[tuple[int, ...], Any], shape: Sequence[int]) -> SparseRational:
+    def from_dict(data: Mapping[_Index, Any], shape: Sequence[int]) -> SparseRational:
         """From ``{index: rational}`` (ints, Fractions or sympy Rationals)."""
         fr = {k: Fraction(int(sympy.Rational(v).p), int(sympy.Rational(v).q))
               if not isinstance(v, (int, Fraction)) else Fraction(v) for k, v in data.items()}

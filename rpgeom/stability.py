@@ -57,7 +57,10 @@ class Equilibrium:
 @final
 @dataclass(frozen=True, eq=False)
 class Linearization:
-    """:math:`\\delta\\dot z = M\\,\\delta z` at ``z``: ``matrix``, ``eigenvalues``, ``classification``."""
+    """:math:`\\delta\\dot z = M\\,\\delta z` at ``z``.
+
+    Fields include ``matrix``, ``eigenvalues`` and ``classification``.
+    """
 
     z: np.ndarray
     matrix: np.ndarray
@@ -75,7 +78,7 @@ def _conserved_function(system: MetriplecticSystem) -> ca.Function:
     return ca.Function("conserved", [z, p], [ca.vertcat(*vals)])
 
 
-def relax(system: MetriplecticSystem, z0: Sequence[float], *, t_max: float = 5000.0,
+def relax(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, *, t_max: float = 5000.0,
           chunk: float = 50.0, field_tol: float = 1e-6, polish_tol: float = 1e-11,
           rtol: float = 1e-10, atol: float = 1e-12) -> Equilibrium:
     """Integrate from ``z0`` until :math:`|f| <` ``field_tol`` (or ``t_max``), then polish.
@@ -126,7 +129,7 @@ def relax(system: MetriplecticSystem, z0: Sequence[float], *, t_max: float = 500
     return Equilibrium(zeq if ok else z, ok, t, res, inv_err, msg)
 
 
-def linearize(system: MetriplecticSystem, z_eq: Sequence[float], *, tol: float = 1e-8,
+def linearize(system: MetriplecticSystem, z_eq: Sequence[float] | np.ndarray, *, tol: float = 1e-8,
               require_equilibrium: bool = True) -> Linearization:
     """Jacobian of the vector field at ``z_eq``, its eigenvalues and a classification.
 
@@ -150,7 +153,8 @@ def linearize(system: MetriplecticSystem, z_eq: Sequence[float], *, tol: float =
     thr = tol * scale
     if np.any(ev.real > thr):
         cls = UNSTABLE
-    elif int(np.sum(np.abs(ev.real) <= thr)) == expected and int(np.sum(np.abs(ev) <= thr)) == expected:
+    elif (int(np.sum(np.abs(ev.real) <= thr)) == expected
+          and int(np.sum(np.abs(ev) <= thr)) == expected):
         cls = STABLE
     else:
         cls = MARGINAL

@@ -1,4 +1,4 @@
-r"""Metriplectic systems: :math:`\dot z^i = \{z^i, H\} + s\,(z^i, S)` with :math:`(F,G) = (F,H;G,H)`.
+r"""Metriplectic systems: :math:`\dot z^i = \{z^i, H\} + s\,(z^i, S)`, :math:`(F,G) = (F,H;G,H)`.
 
 A :class:`MetriplecticSystem` composes a Poisson structure, a metric, a Hamiltonian
 :math:`H`, an entropy :math:`S` (a Casimir or a function of one), named parameters
@@ -198,7 +198,7 @@ class MetriplecticSystem:
                 raise ValueError(f"invalid parameters for {self.name}: {c.description} "
                                  f"(got {c.expression} = {val:g})")
 
-    def check_state(self, z: Sequence[float]) -> np.ndarray:
+    def check_state(self, z: Sequence[float] | np.ndarray) -> np.ndarray:
         """Validate a state: length, finiteness, domain constraints. Returns it as an array."""
         arr = np.asarray(z, dtype=float).reshape(-1)
         if arr.size != self.dim:
@@ -282,7 +282,8 @@ class MetriplecticSystem:
         """The equations of motion as a LaTeX ``align`` environment."""
         lines = []
         for z, rhs in zip(self.coords, self.equations, strict=True):
-            lines.append(rf"\dot{{{sympy.latex(z)}}} &= {sympy.latex(sympy.collect(rhs, self.parameter_symbols))}")
+            collected = sympy.collect(rhs, self.parameter_symbols)
+            lines.append(rf"\dot{{{sympy.latex(z)}}} &= {sympy.latex(collected)}")
         return "\\begin{align}\n" + " \\\\\n".join(lines) + "\n\\end{align}"
 
     @cached_property
@@ -348,8 +349,8 @@ class MetriplecticSystem:
         return [self._function(f"constraint{i}", [c.expression], "value")
                 for i, c in enumerate(self.state_constraints)]
 
-    def vector_field(self, z: Sequence[float], params: Mapping[str, float] | None = None
-                     ) -> np.ndarray:
+    def vector_field(self, z: Sequence[float] | np.ndarray,
+                     params: Mapping[str, float] | None = None) -> np.ndarray:
         """Numeric :math:`\\dot z` at the current (or given) parameters."""
         arr = self.check_state(z)
         return np.asarray(self.rhs(arr, self._pvec(params))).reshape(-1)
@@ -359,30 +360,37 @@ class MetriplecticSystem:
             return self.parameter_vector
         return self.with_parameters(**params).parameter_vector
 
-    def evaluate_invariants(self, z: Sequence[float]) -> dict[str, float]:
+    def evaluate_invariants(self, z: Sequence[float] | np.ndarray) -> dict[str, float]:
         vals = self.invariants(np.asarray(z, float), self.parameter_vector)
         return {n: float(v) for n, v in zip(self.invariant_names, vals, strict=True)}
 
     # -- dynamics (delegated) -------------------------------------------------------------
-    def simulate(self, z0: Sequence[float], t_final: float, **options: Any) -> Trajectory:
+    def simulate(self, z0: Sequence[float] | np.ndarray, t_final: float,
+                 **options: Any) -> Trajectory:
         """Integrate from ``z0``; see :func:`rpgeom.integrate.simulate`."""
         from .integrate import simulate
 
         return simulate(self, z0, t_final, **options)
 
     def simulate_batch(self, z0s: Any, t_final: float, **options: Any) -> BatchResult:
-        """Integrate many initial states at compiled speed; see :func:`rpgeom.batch.simulate_batch`."""
+        """Integrate many initial states at compiled speed.
+
+        See :func:`rpgeom.batch.simulate_batch`.
+        """
         from .batch import simulate_batch
 
         return simulate_batch(self, z0s, t_final, **options)
 
-    def relax(self, z0: Sequence[float], **options: Any) -> Equilibrium:
-        """The equilibrium the trajectory from ``z0`` reaches; see :func:`rpgeom.stability.relax`."""
+    def relax(self, z0: Sequence[float] | np.ndarray, **options: Any) -> Equilibrium:
+        """The equilibrium the trajectory from ``z0`` reaches.
+
+        See :func:`rpgeom.stability.relax`.
+        """
         from .stability import relax
 
         return relax(self, z0, **options)
 
-    def linearize(self, z_eq: Sequence[float], **options: Any) -> Linearization:
+    def linearize(self, z_eq: Sequence[float] | np.ndarray, **options: Any) -> Linearization:
         """Linearization at an equilibrium; see :func:`rpgeom.stability.linearize`."""
         from .stability import linearize
 
@@ -403,7 +411,10 @@ class MetriplecticSystem:
 
     def codegen(self, out_dir: Any, *, precision: str = "double", force: bool = False,
                 newton_iterations: int = 4) -> list[Any]:
-        """Write ``<name>.c``, ``<name>.h``, ``manifest.json``; see :func:`rpgeom.codegen.export_c`."""
+        """Write ``<name>.c``, ``<name>.h``, ``manifest.json``.
+
+        See :func:`rpgeom.codegen.export_c`.
+        """
         from .codegen import export_c
 
         meta = {"state": self.state_names, "parameters": self.parameter_names,

@@ -65,7 +65,10 @@ def to_sympy_array(t: np.ndarray) -> sympy.Array:
 
 
 class ExprScalars:
-    """Scalars as sympy expressions (any functions: exp, log, sqrt, ...); ``cancel`` canonicalizes."""
+    """Scalars as sympy expressions (any functions: exp, log, sqrt, ...).
+
+    ``cancel`` canonicalizes.
+    """
 
     def __init__(self, coords: Sequence[sympy.Symbol]) -> None:
         self.coords = tuple(coords)

@@ -1,6 +1,5 @@
 """The sparse (fast-path) covariant derivative of R equals the dense symbolic one."""
 
-import numpy as np
 import pytest
 import sympy
 

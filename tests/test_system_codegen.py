@@ -78,12 +78,14 @@ def test_jacobian_in_c_against_finite_differences(exported):
     f_c = load(so, f"{system.name}_rhs")
     p = system.parameter_vector
     rng = np.random.default_rng(2)
+
+    def f(x: np.ndarray) -> np.ndarray:
+        return np.asarray(f_c(x, p)).ravel()
+
     for z in _states(system, rng, 10):
         jac = np.asarray(j_c(z, p))
         h = 1e-6
-        fd = np.column_stack([
-            (np.asarray(f_c(z + h * e, p)).ravel() - np.asarray(f_c(z - h * e, p)).ravel()) / (2 * h)
-            for e in np.eye(system.dim)])
+        fd = np.column_stack([(f(z + h * e) - f(z - h * e)) / (2 * h) for e in np.eye(system.dim)])
         # central differences: truncation O(h^2 |f'''|), rounding O(eps |f| / h) ~ 1e-9
         assert np.allclose(jac, fd, rtol=1e-6, atol=1e-7)
 

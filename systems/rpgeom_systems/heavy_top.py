@@ -1,16 +1,17 @@
 r"""The metriplectic heavy top on so(3) ⋉ R³.
 
 State (L1, L2, L3, Γ1, Γ2, Γ3), Lie–Poisson bracket with the default sign (the
-heavy-top bracket :math:`\{F,G\} = -\epsilon_{ijk}L^iF_{L^j}G_{L^k} - \epsilon_{ijk}\Gamma^i(F_{L^j}G_{\Gamma^k}
-- G_{L^j}F_{\Gamma^k})`), Euclidean metric, symmetric top :math:`I_2 = I_1` (or ``I2`` given),
+heavy-top bracket :math:`\{F,G\} = -\epsilon_{ijk}L^iF_{L^j}G_{L^k}
+- \epsilon_{ijk}\Gamma^i(F_{L^j}G_{\Gamma^k} - G_{L^j}F_{\Gamma^k})`), Euclidean metric,
+symmetric top :math:`I_2 = I_1` (or ``I2`` given),
 
-.. math:: H = \tfrac12\Big(\frac{L_1^2}{I_1} + \frac{L_2^2}{I_2} + \frac{L_3^2}{I_3}\Big) + \xi\,\Gamma_3,
-          \qquad S = C(\Gamma\cdot L),
+.. math:: H = \tfrac12\Big(\frac{L_1^2}{I_1} + \frac{L_2^2}{I_2} + \frac{L_3^2}{I_3}\Big)
+          + \xi\,\Gamma_3, \qquad S = C(\Gamma\cdot L),
 
 with :math:`C(x) = \lambda x` (``"linear"``), :math:`\lambda\log x` (``"log"``, only where
 :math:`\Gamma\cdot L > 0`) or :math:`\lambda x^2/2` (``"quadratic"``). The curvature bracket is
-:math:`\tfrac14(|\omega|^2\delta_{ij} - \omega_i\omega_j)`; the dissipation scale 4 makes the equations
-of motion those printed in the source thesis, which drops the 1/4.
+:math:`\tfrac14(|\omega|^2\delta_{ij} - \omega_i\omega_j)`; the dissipation scale 4 makes the
+equations of motion those printed in the source thesis, which drops the 1/4.
 """
 
 from __future__ import annotations

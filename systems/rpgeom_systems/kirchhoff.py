@@ -6,8 +6,8 @@ se(3) = so(3) ⋉ R³ with the default sign (:math:`\dot L = L\times\omega + P\t
 
 .. math:: H = \tfrac12\sum_i \frac{L_i^2}{I_i} + \tfrac12\sum_i \frac{P_i^2}{m_i}.
 
-The Casimirs are :math:`|P|^2` and :math:`P\cdot L`; the entropy :math:`S = \lambda\,P\cdot L` makes the
-body relax at constant energy and constant :math:`|P|` towards a steady motion, like the
+The Casimirs are :math:`|P|^2` and :math:`P\cdot L`; the entropy :math:`S = \lambda\,P\cdot L`
+makes the body relax at constant energy and constant :math:`|P|` towards a steady motion, like the
 heavy top (the curvature bracket again lives on the L block only).
 """
 

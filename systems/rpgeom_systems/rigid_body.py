@@ -3,7 +3,8 @@ r"""The metriplectic free rigid body on so(3) (Matterasi–Morrison relaxation).
 State (L1, L2, L3), :math:`\{L^i, L^j\} = -\epsilon^{ijk}L^k`, Euclidean metric,
 :math:`H = \tfrac12\sum_i L_i^2/I_i`, entropy :math:`S = \lambda|L|^2/2` (a function of the
 Casimir). The derived bracket is :math:`\tfrac14(|\omega|^2\delta_{ij} - \omega_i\omega_j)`; the
-dissipation scale 4 gives the Matterasi–Morrison bracket :math:`|\omega|^2\delta_{ij} - \omega_i\omega_j`.
+dissipation scale 4 gives the Matterasi–Morrison bracket
+:math:`|\omega|^2\delta_{ij} - \omega_i\omega_j`.
 With :math:`\lambda > 0` the body relaxes at constant energy to rotation about the axis of
 largest moment of inertia (:math:`|L|^2` grows), with :math:`\lambda < 0` to the smallest.
 """
