@@ -15,6 +15,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, final
 
 import numpy as np
@@ -134,6 +135,14 @@ class MetriplecticBracket:
         return self.bracket.coords  # type: ignore[no-any-return]
 
     def matrix(self) -> sympy.Matrix:
+        """:math:`M^{ik} = R^{ijkl}\\,\\partial_jH\\,\\partial_lH` (a copy).
+
+        So :math:`(F,G) = M^{ik}F_iG_k`; derived once and cached.
+        """
+        return self._matrix.copy()
+
+    @cached_property
+    def _matrix(self) -> sympy.Matrix:
         """:math:`M^{ik} = R^{ijkl}\\,\\partial_jH\\,\\partial_lH`.
 
         So :math:`(F,G) = M^{ik}F_iG_k`.
