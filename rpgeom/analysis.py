@@ -304,7 +304,7 @@ class StabilityMap:
                          f"stability in {int(d.sum())} of the {n_app} cells where it is "
                          f"stated")
             lines.extend(self._cell_list(d))
-        lines.append(f"timing: {self.timing}")
+        # no timing here: the summary is part of deterministic outputs (timing stays on .timing)
         return "\n".join(lines) + "\n"
 
     def _cell_list(self, mask: np.ndarray, limit: int = 20) -> list[str]:

@@ -305,9 +305,18 @@ def _run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid:
             "max_num_steps": 100_000}
     stats: dict[str, Any] = {"method": "cvodes", "rtol": rtol, "atol": atol}
 
+    stats["n_steps"] = 0
+
     def make(local: np.ndarray, o: dict[str, Any] = opts) -> Any:
         f = ca.integrator("F", "cvodes", dae, 0.0, list(local), o)
-        return lambda z, pp: np.asarray(f(x0=z, p=pp)["xf"]).T
+
+        def run(z: np.ndarray, pp: np.ndarray) -> np.ndarray:
+            out = np.asarray(f(x0=z, p=pp)["xf"]).T
+            # CVODES' own step count (informative; absent in some CasADi builds)
+            stats["n_steps"] += int(f.stats().get("nsteps", 0) or 0)
+            return out
+
+        return run
 
     fine = {**opts, "max_num_steps": 5_000}  # bisection near a failure: fail fast
     return _run_segments(system, z0, p, grid, segments, max_norm, make, stats,

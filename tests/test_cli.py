@@ -174,3 +174,18 @@ def test_map_subcommand(tmp_path):
     assert {p.rsplit(".", 1)[-1] for p in d["files"]} >= {"png", "npz", "csv"}
     r = run("map", "heavy_top", "--a", "1,2", "--b", "0,1,3", "--out", str(tmp_path))
     assert r.returncode == 2 and "LO,HI,N" in r.stderr
+
+
+def test_reproduce_is_deterministic(tmp_path):
+    """Two runs with the same arguments write byte-identical reports and figures."""
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"run{k}"
+        r = run("reproduce", "--out", str(out), "--t-final", "10", "--n-out", "50",
+                "--map-resolution", "4", "--json")
+        assert r.returncode == 0, r.stderr
+        outs.append(out)
+    names = sorted(p.name for p in outs[0].iterdir())
+    assert names == sorted(p.name for p in outs[1].iterdir())
+    for name in names:
+        assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
