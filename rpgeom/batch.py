@@ -51,9 +51,7 @@ import hashlib
 import math
 import os
 import shutil
-import subprocess
 import sys
-import tempfile
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -64,7 +62,7 @@ from typing import TYPE_CHECKING, Any, final
 import casadi as ca
 import numpy as np
 
-from .compiled import DEFAULT_FLAGS, cache_directory
+from .compiled import DEFAULT_FLAGS, cache_directory, compile_library
 
 if TYPE_CHECKING:
     from .system import MetriplecticSystem
@@ -462,19 +460,6 @@ def _renamed(fun: ca.Function, name: str) -> ca.Function:
     return ca.Function(name, mx, fun.call(mx), fun.name_in(), fun.name_out())
 
 
-def _compile_library(source: str, library: Path, cc: str, flags: Sequence[str]) -> None:
-    library.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=library.parent, prefix=".batch-build-") as tmp:
-        src = Path(tmp, library.stem + ".c")
-        src.write_text(source)
-        out = Path(tmp, library.name)
-        cmd = [cc, *flags, "-fPIC", "-shared", str(src), "-o", str(out), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(f"compilation failed: {' '.join(cmd)}\n{proc.stderr}")
-        os.replace(out, library)  # atomic: concurrent processes never see half a file
-
-
 _MEMO: dict[tuple, BatchFunction] = {}
 
 
@@ -549,7 +534,7 @@ def batch_function(system: MetriplecticSystem, t_final: float, *, method: str = 
         except RuntimeError:
             ext = None  # unreadable or foreign: rebuild
     if ext is None:
-        _compile_library(_c_source(fun, name), lib, cc, flags)
+        compile_library(_c_source(fun, name), lib, cc, flags)
         ext = ca.external(name, str(lib))
     bf = BatchFunction(ext, **common, compiled=True, cache_hit=hit, library=lib,
                        build_s=build_s, compile_s=0.0 if hit else time.perf_counter() - t1)

@@ -123,7 +123,8 @@ def _c_source(integrator: ca.Function) -> str:
     return gen.dump()
 
 
-def _compile(source: str, library: Path, cc: str, flags: Sequence[str]) -> None:
+def compile_library(source: str, library: Path, cc: str, flags: Sequence[str]) -> None:
+    """Compile C ``source`` into the shared ``library``, atomically (temp dir, then rename)."""
     library.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-") as tmp:
         src = Path(tmp, library.stem + ".c")
@@ -133,7 +134,7 @@ def _compile(source: str, library: Path, cc: str, flags: Sequence[str]) -> None:
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise RuntimeError(f"compilation failed: {' '.join(cmd)}\n{proc.stderr}")
-        os.replace(out, library)
+        os.replace(out, library)  # atomic: concurrent processes never see half a file
 
 
 def compiled_integrator(
@@ -241,7 +242,7 @@ def compiled_integrator(
         return _fallback(uncompiled, compiler)
     # A distinct function name per key keeps symbols of different cached
     # libraries apart when several are loaded in one process.
-    _compile(_c_source(_integrator(name, rhs, times, start, opts)), library, cc, flags)
+    compile_library(_c_source(_integrator(name, rhs, times, start, opts)), library, cc, flags)
     return CompiledIntegrator(ca.external(name, str(library)), times, compiled=True,
                               cache_hit=False, library=library)
 
