@@ -48,20 +48,3 @@ templates_path: list[str] = []
 html_theme = "alabaster"
 html_title = f"rpgeom {release}"
 html_static_path: list[str] = []
-
-
-def _escape_bars(app, what, name, obj, options, lines):  # noqa: ARG001
-    """Docstrings write norms in plain text (``align_tol |Γ|``); in reST ``|Γ|`` would be a
-    substitution reference, so escape such bars outside literals and roles."""
-    import re
-
-    bare = re.compile(r"(?<![\\`])\|(\w+)\|(?!`)")
-    protected = re.compile(r"(``.*?``|:\w+:`[^`]*`|`[^`]*`)")
-    for k, line in enumerate(lines):
-        parts = protected.split(line)
-        lines[k] = "".join(p if i % 2 else bare.sub(r"\\|\1\\|", p)
-                           for i, p in enumerate(parts))
-
-
-def setup(app):
-    app.connect("autodoc-process-docstring", _escape_bars)

@@ -15,7 +15,7 @@ and the top is linearly (asymptotically, on the level set) stable iff κL*Γ* > 
 (L*)² > 4Γ*I1ξ. For C = λx this is the paper's formula. For C = λ log x (κL*Γ* = λ) the paper
 prints 16Γ*I1³ξ where 16(Γ*)³I1³ξ is needed (after its multiplication by Γ*), and from it the
 criterion Γ*(L*)² > 4I1ξ, which is wrong; the right one is (L*)² > 4Γ*I1ξ (for λ > 0), the
-same as for C = λx. See docs/errata_findings.md.
+same as for C = λx. See docs/errata.rst.
 """
 
 from __future__ import annotations
@@ -310,7 +310,7 @@ PAPER_CLAIMS = [
 
 
 def _paper_claim_rows():
-    """The rows of the table in docs/errata_findings.md (computed, not typed)."""
+    """The rows of the table in docs/errata.rst (computed, not typed)."""
     rows = []
     for entropy, lam, L0, G0, nominal, printed in PAPER_CLAIMS:
         system = cached_system("heavy_top", entropy=entropy, lam=lam, I1=1.0, I3=2.0, xi=1.0)
