@@ -432,7 +432,8 @@ def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[floa
         :func:`rpgeom.batch.simulate_batch` (default RK4 with ``dt = 0.02``: the outcome
         class, not 1e-10 accuracy, is what a map needs; see benchmarks/bench_batch.py)
     field_tol : "converged" threshold on :math:`|f|` at ``t_final``
-    align_tol : "upright" needs :math:`\\sqrt{\\Gamma_1^2+\\Gamma_2^2} <` align_tol :math:`|\\Gamma|`
+    align_tol : "upright" needs
+        :math:`\\sqrt{\\Gamma_1^2+\\Gamma_2^2} <` align_tol :math:`|\\Gamma|`
     linear_tol : ``tol`` of the linear classification (as in ``linearize``)
     family_options : overrides of the family's defaults (e.g. ``{"gamma": 2.0}``)
 

@@ -90,6 +90,12 @@ class MetriplecticSystem:
         Those with :math:`(C,S)\\ne 0` are reported as driven, not conserved.
     state_constraints, parameter_constraints : sequences of Constraint
         Domains, e.g. :math:`\\Gamma\\cdot L > 0` for a logarithmic entropy, :math:`I_1 > 0`.
+    blocks : mapping name -> state indices, optional
+        Named blocks of the state, e.g. ``{"L": (0, 1, 2), "Gamma": (3, 4, 5)}``.
+    controls : mapping name -> block name, optional
+        Controls exported to C: ``{"torque": "L"}`` exports ``<name>_torque(L, Gamma, p)``,
+        the dissipative part of the rate of that block (for the heavy top, the
+        energy-conserving torque that aligns the body), with one input per block.
     """
 
     name: str
@@ -103,7 +109,8 @@ class MetriplecticSystem:
     state_constraints: tuple[Constraint, ...] = ()
     parameter_constraints: tuple[Constraint, ...] = ()
     description: str = ""
-    state_labels: tuple[str, ...] = ()
+    blocks: Mapping[str, Sequence[int]] = field(default_factory=dict)
+    controls: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         params = {str(k): float(v) for k, v in dict(self.parameters).items()}
@@ -141,6 +148,18 @@ class MetriplecticSystem:
         if self.metric.dim != self.poisson.dim:
             raise ValueError(f"metric dimension {self.metric.dim} != state dimension "
                              f"{self.poisson.dim}")
+        blocks = {str(k): tuple(int(i) for i in v) for k, v in dict(self.blocks).items()}
+        covered = sorted(i for v in blocks.values() for i in v)
+        if blocks and covered != list(range(self.poisson.dim)):
+            raise ValueError(f"state blocks {blocks} must cover the indices 0..{self.dim - 1} "
+                             "exactly once")
+        object.__setattr__(self, "blocks", blocks)
+        controls = {str(k): str(v) for k, v in dict(self.controls).items()}
+        for k, v in controls.items():
+            if v not in blocks:
+                raise ValueError(f"control {k!r} refers to an unknown state block {v!r} "
+                                 f"(blocks: {', '.join(blocks) or 'none'})")
+        object.__setattr__(self, "controls", controls)
         self.check_parameters(params)
 
     # -- names and parameters --------------------------------------------------------
@@ -403,11 +422,31 @@ class MetriplecticSystem:
         return {"step_rk4": rk4_step(self.rhs),
                 "step_midpoint": midpoint_step(self.rhs, self.jac, newton_iterations)}
 
+    def control_function(self, name: str) -> ca.Function:
+        """``<control>(block_1, ..., block_m, p)``: the dissipative rate of the control's block.
+
+        The inputs are the state blocks in declaration order (e.g. ``L``, ``Gamma``), so a
+        controller passes its measured quantities directly.
+        """
+        if name not in self.controls:
+            raise KeyError(f"system {self.name!r} has no control {name!r} "
+                           f"(controls: {', '.join(self.controls) or 'none'})")
+        ins = {b: ca.SX.sym(b, len(idx)) for b, idx in self.blocks.items()}
+        z: list[Any] = [None] * self.dim
+        for b, idx in self.blocks.items():
+            for k, i in enumerate(idx):
+                z[i] = ins[b][k]
+        p = ca.SX.sym("p", len(self.parameters))
+        zd = self.dissipative_part(ca.vertcat(*z), p)
+        out = ca.vertcat(*[zd[i] for i in self.blocks[self.controls[name]]])
+        return ca.Function(name, [*ins.values(), p], [out], [*ins, "p"], [name])
+
     def export_functions(self, newton_iterations: int = 4) -> dict[str, ca.Function]:
-        """Every function exported to C, keyed by suffix."""
+        """Every function exported to C, keyed by suffix (controls included)."""
         return {"rhs": self.rhs, "jac": self.jac, "hamiltonian_part": self.hamiltonian_part,
                 "dissipative_part": self.dissipative_part, "invariants": self.invariants,
-                **self.step_functions(newton_iterations)}
+                **self.step_functions(newton_iterations),
+                **{c: self.control_function(c) for c in self.controls}}
 
     def codegen(self, out_dir: Any, *, precision: str = "double", force: bool = False,
                 newton_iterations: int = 4) -> list[Any]:

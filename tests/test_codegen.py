@@ -506,9 +506,11 @@ def parse_controller_output(text):
 
 @needs_gcc
 def test_c_controller_example(tmp_path):
-    system = heavy_top()
-    funs = full_functions(system)
-    paths = export_c("heavy_top", funs, tmp_path, metadata=metadata_of(system, HEAVY_TOP_P))
+    """examples/c_controller/main.c on the real heavy-top export, against Python."""
+    import rpgeom.systems
+
+    system = rpgeom.systems.get("heavy_top", entropy="linear", I1=1, I3=2, xi=1, lam=0.1)
+    paths = system.codegen(tmp_path)
     exe = tmp_path / "controller"
     cc = shutil.which("cc") or GCC
     cmd = [cc, *STRICT, *EXTRA, str(EXAMPLE), str(paths[0]), "-lm", f"-I{tmp_path}",
@@ -522,20 +524,21 @@ def test_c_controller_example(tmp_path):
     reports, z_c, drift = parse_controller_output(run.stdout)
     assert len(reports) == 4
 
-    f = system["functions"]
+    p = system.parameter_vector
+    step = system.step_functions()["step_midpoint"]
     z = ca.DM(HEAVY_TOP_Z0)
-    h0 = float(f["invariants"](z, HEAVY_TOP_P)[0])
+    h0 = float(system.invariants(z, p)[0])
     expected = []
     for k in range(1, steps + 1):
-        z = funs["step_midpoint"](z, HEAVY_TOP_P, dt)
+        z = step(z, p, dt)
         if k % 250 == 0:
-            torque = np.array(f["dissipative_part"](z, HEAVY_TOP_P)).ravel()[:3]
-            expected.append([k * dt, float(f["invariants"](z, HEAVY_TOP_P)[0]), *torque])
+            torque = np.array(system.dissipative_part(z, p)).ravel()[:3]
+            expected.append([k * dt, float(system.invariants(z, p)[0]), *torque])
     z_py = np.array(z).ravel()
     assert np.abs(z_c - z_py).max() <= 1e-12 * np.abs(z_py).max()
     np.testing.assert_allclose(np.array(reports), np.array(expected), rtol=1e-12, atol=1e-14)
     assert drift < 1e-12
-    assert abs(float(f["invariants"](z_c, HEAVY_TOP_P)[0]) - h0) < 1e-12 * abs(h0)
+    assert abs(float(system.invariants(z_c, p)[0]) - h0) < 1e-12 * abs(h0)
     # The torque is the dissipative part of dL/dt: it does no work against omega.
     assert abs(np.dot(np.array(reports)[-1, 2:], z_py[:3] / [1, 1, 2])) < 1e-12
 
@@ -550,5 +553,5 @@ def test_example_readme_export_snippet_runs(tmp_path, monkeypatch):
     assert names == ["heavy_top.c", "heavy_top.h", "manifest.json"]
     macros = header_macros(tmp_path / "build" / "heavy_top.h")
     for needed in ("HEAVY_TOP_MAX_SZ_W", "HEAVY_TOP_N_STATE", "HEAVY_TOP_INVARIANTS_N_OUT",
-                   "HEAVY_TOP_STEP_MIDPOINT_NNZ_OUT_0", "HEAVY_TOP_DISSIPATIVE_PART_NNZ_OUT_0"):
+                   "HEAVY_TOP_STEP_MIDPOINT_NNZ_OUT_0", "HEAVY_TOP_TORQUE_NNZ_OUT_0"):
         assert needed in macros

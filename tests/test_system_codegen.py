@@ -124,3 +124,43 @@ def test_steps_in_c_reproduce_python_steps(exported):
             a = np.asarray(c(z, p, 0.01)).ravel()
             b = np.asarray(steps[name](z, p, 0.01)).ravel()
             assert np.allclose(a, b, rtol=1e-13, atol=1e-13)
+
+
+def test_controls_in_c_equal_the_dissipative_block(exported):
+    system, so = exported
+    p = system.parameter_vector
+    rng = np.random.default_rng(5)
+    for name, block in system.controls.items():
+        c = load(so, f"{system.name}_{name}")
+        idx = list(system.blocks[block])
+        for z in _states(system, rng, 20):
+            ins = [z[list(system.blocks[b])] for b in system.blocks]
+            got = np.asarray(c(*ins, p)).ravel()
+            ref = np.asarray(system.dissipative_part(z, p)).ravel()[idx]
+            assert np.allclose(got, ref, rtol=1e-13, atol=1e-13)
+
+
+def test_heavy_top_exports_a_torque_of_L_and_Gamma():
+    system = systems.get("heavy_top")
+    f = system.control_function("torque")
+    assert f.name_in() == ["L", "Gamma", "p"] and f.size_out(0) == (3, 1)
+    # the torque does no work: omega . torque = 0 (energy conserving), at random states
+    rng = np.random.default_rng(6)
+    for _ in range(20):
+        z = rng.normal(size=6)
+        tau = np.asarray(f(z[:3], z[3:], system.parameter_vector)).ravel()
+        omega = z[:3] / np.array([1.0, 1.0, 2.0])
+        assert abs(omega @ tau) < 1e-12 * max(1.0, np.abs(tau).max())
+
+
+@pytest.mark.parametrize("blocks, controls, fragment", [
+    ({"L": (0, 1, 2), "Gamma": (3, 4)}, {}, "cover the indices"),
+    ({"L": (0, 1, 2), "Gamma": (2, 3, 4, 5)}, {}, "cover the indices"),
+    ({"L": (0, 1, 2), "Gamma": (3, 4, 5)}, {"torque": "X"}, "unknown state block 'X'"),
+])
+def test_bad_blocks_and_controls_are_refused(blocks, controls, fragment):
+    from dataclasses import replace
+
+    base = systems.get("heavy_top")
+    with pytest.raises(ValueError, match=fragment):
+        replace(base, blocks=blocks, controls=controls)

@@ -4,9 +4,9 @@
  * State z = (L1, L2, L3, G1, G2, G3), parameters p = (I1, I3, xi, lam).  Each
  * step advances z by the implicit midpoint rule (heavy_top_step_midpoint: a
  * fixed number of Newton iterations, so each call has a bounded cost), then
- * evaluates the dissipative part of the vector field -- for the heavy top its
- * L-component lam (|w|^2 G - (w.G) w) is the control torque -- and the
- * invariants (H, S, Casimirs).  The midpoint rule conserves the quadratic
+ * evaluates the control torque heavy_top_torque(L, Gamma, p) -- the dissipative
+ * part of dL/dt, 4 C'(Gamma.L) M (Gamma), which aligns the body without spending
+ * energy -- and the invariants (H, S, Casimirs).  The midpoint rule conserves the quadratic
  * energy H, so the printed energy drift is at rounding level.
  *
  * No dynamic memory: every array is static and sized by the header macros.
@@ -28,7 +28,7 @@ static casadi_real *res[HEAVY_TOP_MAX_SZ_RES];
 static casadi_real z[HEAVY_TOP_N_STATE] = {1.0, 0.0, 4.2, 1.0, 0.0, 2.8};
 static const casadi_real p[HEAVY_TOP_N_PARAM] = {1.0, 2.0, 1.0, 0.1};
 static casadi_real z_next[HEAVY_TOP_STEP_MIDPOINT_NNZ_OUT_0];
-static casadi_real zdot_d[HEAVY_TOP_DISSIPATIVE_PART_NNZ_OUT_0];
+static casadi_real tau[HEAVY_TOP_TORQUE_NNZ_OUT_0];
 static casadi_real inv[HEAVY_TOP_INVARIANTS_N_OUT];
 
 /* Output 0 of the invariants function is the energy H. */
@@ -41,12 +41,14 @@ static int invariants(void)
     return heavy_top_invariants(arg, res, iw, w, 0);
 }
 
+/* The controller's inputs: the measured L = z[0..2] and Gamma = z[3..5]. */
 static int torque(void)
 {
-    arg[0] = z;
-    arg[1] = p;
-    res[0] = zdot_d;
-    return heavy_top_dissipative_part(arg, res, iw, w, 0);
+    arg[0] = &z[0];
+    arg[1] = &z[3];
+    arg[2] = p;
+    res[0] = tau;
+    return heavy_top_torque(arg, res, iw, w, 0);
 }
 
 /* The generated code may read inputs after writing outputs: never alias them. */
@@ -85,7 +87,7 @@ int main(int argc, char **argv)
         if (fabs((double)inv[0] - h0) > drift) drift = fabs((double)inv[0] - h0);
         if (k % every == 0 || k == steps) {
             printf("t %.17g H %.17g torque %.17g %.17g %.17g\n", (double)k * (double)dt,
-                   (double)inv[0], (double)zdot_d[0], (double)zdot_d[1], (double)zdot_d[2]);
+                   (double)inv[0], (double)tau[0], (double)tau[1], (double)tau[2]);
         }
     }
     printf("final_state");

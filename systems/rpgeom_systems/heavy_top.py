@@ -49,5 +49,6 @@ def build(entropy: str = "linear", I1: float = 1.0, I3: float = 2.0, xi: float =
         parameters=dict(zip(names, values, strict=True)), dissipation_scale=4,
         casimirs={"Gamma^2": g1**2 + g2**2 + g3**2, "Gamma.L": x},
         state_constraints=domain, parameter_constraints=positive,
+        blocks={"L": (0, 1, 2), "Gamma": (3, 4, 5)}, controls={"torque": "L"},
         description=f"metriplectic heavy top on so(3)xR3, S = C(Gamma.L), C {entropy}",
     )

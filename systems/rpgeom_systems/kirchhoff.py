@@ -32,6 +32,7 @@ def build(I1: float = 1.0, I2: float = 2.0, I3: float = 3.0, m1: float = 1.0, m2
         entropy=lam_s * pl,
         parameters=dict(zip(NAMES, [I1, I2, I3, m1, m2, m3, lam], strict=True)),
         dissipation_scale=4, casimirs={"P^2": p1**2 + p2**2 + p3**2, "P.L": pl},
+        blocks={"L": (0, 1, 2), "P": (3, 4, 5)}, controls={"torque": "L"},
         parameter_constraints=tuple(Constraint(s, f"{s} > 0 (inertia / added mass)")
                                     for s in (i1, i2, i3, ma, mb, mc)),
         description="rigid body in an ideal fluid (Kirchhoff) on se(3), S = lam P.L",
