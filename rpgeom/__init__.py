@@ -10,10 +10,12 @@ from . import algebras
 from .brackets import AbstractFourBracket, FourBracket, KulkarniNomizuBracket, MetriplecticBracket
 from .checks import CheckResult
 from .connection import ContravariantConnection, ContravariantLeviCivita
+from .contraction import LiePoissonContraction
 from .curvature import Curvature
 from .lie_algebra import LieAlgebra, LieAlgebraError
 from .metric import ConstantMetric, EuclideanMetric, KillingMetric, Metric, MetricField
 from .poisson import LiePoisson, PoissonStructure, PoissonTensor
+from .system import MetriplecticSystem
 
 __version__ = "0.1.0"
 
@@ -22,5 +24,5 @@ __all__ = [
     "PoissonTensor", "Metric", "EuclideanMetric", "ConstantMetric", "KillingMetric",
     "MetricField", "ContravariantConnection", "ContravariantLeviCivita", "Curvature",
     "AbstractFourBracket", "FourBracket", "KulkarniNomizuBracket", "MetriplecticBracket",
-    "CheckResult",
+    "CheckResult", "LiePoissonContraction", "MetriplecticSystem",
 ]
