@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -172,8 +171,8 @@ def maps_section(out: Path, resolution: int) -> list[dict[str, Any]]:
 
 
 def reproduce(out_dir: Any = "rpgeom-results", *, t_final: float = 200.0, n_out: int = 2000,
-              progress: bool = True, figures: bool = True, map_resolution: int = 96,
-              log: Callable[[str], None] | None = None) -> dict[str, Any]:
+              progress: bool = True, figures: bool = True,
+              map_resolution: int = 96) -> dict[str, Any]:
     """Regenerate the thesis' results into ``out_dir``; returns the report dictionary.
 
     Writes ``figure<N>.png`` (six state panels), ``figure<N>_invariants.png``, one

@@ -101,10 +101,6 @@ class SparseRational:
             out[idx] = r
         return out
 
-    def to_fraction_dict(self) -> dict[tuple[int, ...], Fraction]:
-        return {tuple(i): Fraction(v, self.denominator)
-                for i, v in zip(self.coords.tolist(), self.values.tolist(), strict=True)}
-
     def max_abs(self) -> int:
         return int(np.abs(self.values).max()) if self.values.size else 0
 
