@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -144,7 +145,8 @@ MAP_LAMBDA = {"linear": 1.0, "log": 1.0, "quadratic": 0.1}
 MAP_T_FINAL = 100.0
 
 
-def maps_section(out: Path, resolution: int) -> list[dict[str, Any]]:
+def maps_section(out: Path, resolution: int, tick: Callable[[], Any] = lambda: None
+                 ) -> list[dict[str, Any]]:
     """One stability map per entropy: equilibria (0,0,L3*,0,0,Γ3*) perturbed, over a grid.
 
     Each cell is integrated (RK4, dt = 0.02) to t = 100 and its end state classified; the
@@ -167,6 +169,7 @@ def maps_section(out: Path, resolution: int) -> list[dict[str, Any]]:
                      "nonlinear_vs_linear_disagreements": int(smap.nonlinear_vs_linear().sum()),
                      "printed_criterion_disagreements": disagree,
                      "files": [p.name for p in files], "summary": smap.summary()})
+        tick()
     return rows
 
 
@@ -196,8 +199,9 @@ def reproduce(out_dir: Any = "rpgeom-results", *, t_final: float = 200.0, n_out:
         "equations": {n: str(e) for n, e in zip(base.state_names, base.equations, strict=True)},
     }
     rows = []
-    bar = tqdm(SCENARIOS, desc="rpgeom reproduce", disable=not progress, unit="figure")
-    for sc in bar:
+    bar = tqdm(total=len(SCENARIOS) + (3 if map_resolution > 0 else 0), desc="rpgeom reproduce",
+               disable=not progress, unit="step")
+    for sc in SCENARIOS:
         sysm = systems.get("heavy_top", entropy=sc.entropy, lam=sc.lam)
         traj = sysm.simulate(sc.z0, t_final, n_out=n_out)
         entry: dict[str, Any] = {
@@ -231,9 +235,11 @@ def reproduce(out_dir: Any = "rpgeom-results", *, t_final: float = 200.0, n_out:
                                                                         sc.printed_eigenvalues)])
         entry["verdict"] = _verdict(entry)
         rows.append(entry)
+        bar.update(1)
     report["figures"] = rows
     if map_resolution > 0:
-        report["maps"] = maps_section(out, map_resolution)
+        report["maps"] = maps_section(out, map_resolution, lambda: bar.update(1))
+    bar.close()
     report["errata"] = [{"topic": t, "text": x} for t, x in ERRATA]
     _write_atomic(out / "report.json", json.dumps(report, indent=2, sort_keys=True) + "\n")
     _write_atomic(out / "report.md", _markdown(report))
