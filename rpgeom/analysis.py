@@ -474,7 +474,7 @@ def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[floa
     at = z_eq if z_eq is not None else zf
     use = np.ones(zf.shape[0], dtype=bool) if z_eq is not None else converged.copy()
     if system.state_constraints:
-        for f in system._constraint_functions:
+        for f in system.constraint_functions:
             use &= np.asarray(f.map(at.shape[0])(at.T, res.params.T)).reshape(-1) > 0
     linear = np.full(zf.shape[0], NOT_AVAILABLE, dtype="<U60")
     max_real = np.full(zf.shape[0], np.nan)

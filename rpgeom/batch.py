@@ -266,7 +266,7 @@ def _monitor(system: MetriplecticSystem, n_p: int, max_norm: float, dt_check: fl
     if has_cmin:
         in_domain: ca.SX | int = cmin > 0
     else:
-        cons = [f(z1, p) for f in system._constraint_functions]
+        cons = [f(z1, p) for f in system.constraint_functions]
         in_domain = 1
         for c in cons:
             in_domain = ca.logic_and(in_domain, c > 0)
@@ -290,7 +290,7 @@ def _monitor(system: MetriplecticSystem, n_p: int, max_norm: float, dt_check: fl
 
 
 def _cmin_expr(system: MetriplecticSystem, z: Any, p: Any) -> Any:
-    cons = [f(z, p) for f in system._constraint_functions]
+    cons = [f(z, p) for f in system.constraint_functions]
     if not cons:
         return None
     c = cons[0]
@@ -602,7 +602,7 @@ def _parameters(system: MetriplecticSystem, params: Any, n_traj: int) -> np.ndar
 
 def _in_domain(system: MetriplecticSystem, z: np.ndarray, p: np.ndarray) -> np.ndarray:
     ok = np.ones(z.shape[0], dtype=bool)
-    for f in system._constraint_functions:
+    for f in system.constraint_functions:
         val = np.asarray(f.map(z.shape[0])(z.T, p.T)).reshape(-1)
         ok &= val > 0
     return ok

@@ -175,7 +175,7 @@ def _check_rows(system: MetriplecticSystem, ts: np.ndarray, zs: np.ndarray, p: n
         if not np.all(np.isfinite(row)) or float(np.linalg.norm(row)) > max_norm:
             return r, "diverged", (f"the state diverged (|z| > {max_norm:g} or not finite) "
                                    f"at t = {ts[r]:.6g}")
-        for c, f in zip(system.state_constraints, system._constraint_functions, strict=True):
+        for c, f in zip(system.state_constraints, system.constraint_functions, strict=True):
             if not float(f(row, p)) > 0:
                 return r, "left_domain", (f"the trajectory left the domain ({c.description}) "
                                           f"at t = {ts[r]:.6g}")
@@ -191,8 +191,8 @@ def _classify_stop(system: MetriplecticSystem, z0: np.ndarray, z: np.ndarray, p:
     that the flow drives to zero within a few time ``scale`` s (``c / |dc/dt|``) counts.
     """
     f_here = np.asarray(system.rhs(z, p)).reshape(-1)
-    zs, ps = system._sx[0], system._sx[1]
-    for c, f in zip(system.state_constraints, system._constraint_functions, strict=True):
+    zs, ps = system.sx_symbols[0], system.sx_symbols[1]
+    for c, f in zip(system.state_constraints, system.constraint_functions, strict=True):
         v0, v = float(f(z0, p)), float(f(z, p))
         grad = np.asarray(ca.Function("g", [zs, ps], [ca.gradient(f(zs, ps), zs)])(z, p))
         rate = float(grad.reshape(-1) @ f_here)

@@ -71,7 +71,7 @@ class Linearization:
 
 
 def _conserved_function(system: MetriplecticSystem) -> ca.Function:
-    z, p, table = system._sx
+    z, p, table = system.sx_symbols
     from .casadi_bridge import to_casadi
 
     vals = [to_casadi(e, table) for e in system.conserved.values()]
@@ -106,8 +106,8 @@ def relax(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, *, t_max
         z = traj.final
         t += chunk
     jf = system.jac
-    jc = ca.Function("jc", [system._sx[0], system._sx[1]],
-                     [ca.jacobian(cons(system._sx[0], system._sx[1]), system._sx[0])])
+    zs, ps, _ = system.sx_symbols
+    jc = ca.Function("jc", [zs, ps], [ca.jacobian(cons(zs, ps), zs)])
     scale = np.maximum(1.0, np.abs(target))
 
     def residual(x: np.ndarray) -> np.ndarray:
@@ -146,7 +146,7 @@ def linearize(system: MetriplecticSystem, z_eq: Sequence[float] | np.ndarray, *,
     order = np.lexsort((ev.imag, ev.real))
     ev = ev[order]
     cons = _conserved_function(system)
-    zs, ps = system._sx[0], system._sx[1]
+    zs, ps = system.sx_symbols[0], system.sx_symbols[1]
     grads = np.asarray(ca.Function("g", [zs, ps], [ca.jacobian(cons(zs, ps), zs)])(z, p))
     expected = int(np.linalg.matrix_rank(grads, tol=1e-9 * max(1.0, np.abs(grads).max())))
     scale = max(1.0, float(np.abs(ev).max()))

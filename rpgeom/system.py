@@ -47,8 +47,8 @@ __all__ = ["MetriplecticSystem", "Constraint", "parameter_symbols"]
 _PARAMETER_FREE_CACHES = (
     "parameter_symbols", "connection", "bracket", "dissipation_matrix", "hamiltonian_field",
     "dissipative_field", "equations", "entropy_production", "conserved", "driven",
-    "source_hash", "_sx", "rhs", "jac", "hamiltonian_part", "dissipative_part",
-    "invariant_names", "invariants", "_constraint_functions",
+    "source_hash", "sx_symbols", "rhs", "jac", "hamiltonian_part", "dissipative_part",
+    "invariant_names", "invariants", "constraint_functions",
 )
 
 
@@ -226,7 +226,7 @@ class MetriplecticSystem:
         bad = [n for n, v in zip(self.state_names, arr, strict=True) if not math.isfinite(v)]
         if bad:
             raise ValueError(f"state entry {bad[0]} is not finite")
-        for c, f in zip(self.state_constraints, self._constraint_functions, strict=True):
+        for c, f in zip(self.state_constraints, self.constraint_functions, strict=True):
             val = float(f(arr, self.parameter_vector))
             if not val > 0:
                 raise ValueError(f"state outside the domain of {self.name}: {c.description} "
@@ -316,7 +316,8 @@ class MetriplecticSystem:
 
     # -- CasADi ------------------------------------------------------------------------------
     @cached_property
-    def _sx(self) -> tuple[ca.SX, ca.SX, dict[sympy.Symbol, ca.SX]]:
+    def sx_symbols(self) -> tuple[ca.SX, ca.SX, dict[sympy.Symbol, ca.SX]]:
+        """The CasADi symbols ``(z, p, table)`` of every function, ``table`` mapping sympy -> SX."""
         z = ca.SX.sym("z", self.dim)
         p = ca.SX.sym("p", len(self.parameters))
         table = {s: z[i] for i, s in enumerate(self.coords)}
@@ -324,7 +325,7 @@ class MetriplecticSystem:
         return z, p, table
 
     def _function(self, fname: str, exprs: Sequence[Any], out_name: str) -> ca.Function:
-        z, p, table = self._sx
+        z, p, table = self.sx_symbols
         out = ca.vertcat(*[to_casadi(e, table) for e in exprs])
         return ca.Function(fname, [z, p], [out], ["z", "p"], [out_name])
 
@@ -336,7 +337,7 @@ class MetriplecticSystem:
     @cached_property
     def jac(self) -> ca.Function:
         """``jac(z, p) -> d zdot / d z`` (dense)."""
-        z, p, _ = self._sx
+        z, p, _ = self.sx_symbols
         zdot = self.rhs(z, p)
         return ca.Function("rhs_jacobian", [z, p], [ca.densify(ca.jacobian(zdot, z))], ["z", "p"],
                            ["dzdot_dz"])
@@ -357,14 +358,15 @@ class MetriplecticSystem:
     @cached_property
     def invariants(self) -> ca.Function:
         """``invariants(z, p) -> (H, S, C_1, ...)`` (S = 0 without an entropy)."""
-        z, p, table = self._sx
+        z, p, table = self.sx_symbols
         exprs = [self.hamiltonian, self.entropy if self.entropy is not None else 0,
                  *(self.casimirs or {}).values()]
         outs = [to_casadi(sympy.sympify(e), table) for e in exprs]
         return ca.Function("invariants", [z, p], outs, ["z", "p"], self.invariant_names)
 
     @cached_property
-    def _constraint_functions(self) -> list[ca.Function]:
+    def constraint_functions(self) -> list[ca.Function]:
+        """``c(z, p)`` of each state constraint (the state is inside where all are > 0)."""
         return [self._function(f"constraint{i}", [c.expression], "value")
                 for i, c in enumerate(self.state_constraints)]
 

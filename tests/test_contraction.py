@@ -68,7 +68,7 @@ def test_vector_field_equals_registered_systems(system_name):
     s = systems.get(system_name)
     alg = s.poisson.algebra
     lc = LiePoissonContraction(alg)
-    z, p = s._sx[0], s._sx[1]
+    z, p = s.sx_symbols[0], s.sx_symbols[1]
     grads = ca.Function("g", [z, p], [ca.gradient(s.invariants(z, p)[0], z),
                                       ca.gradient(s.invariants(z, p)[1], z)])
     rng = np.random.default_rng(8)
