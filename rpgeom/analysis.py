@@ -50,7 +50,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, final
 
-import casadi as ca
 import numpy as np
 
 from .batch import CONVERGED, NOT_CONVERGED, simulate_batch
@@ -118,14 +117,6 @@ FAMILIES: dict[str, Family] = {
 
 
 # -- linear stability, vectorised ---------------------------------------------------------------
-def _conserved_gradient(system: MetriplecticSystem) -> ca.Function:
-    z, p = ca.SX.sym("z", system.dim), ca.SX.sym("p", len(system.parameter_names))
-    inv = system.invariants(z, p)
-    names = system.invariant_names
-    vals = ca.vertcat(*[inv[names.index(k)] for k in system.conserved])
-    return ca.Function("conserved_gradient", [z, p], [ca.densify(ca.jacobian(vals, z))])
-
-
 def linear_classification(system: MetriplecticSystem, z: np.ndarray, p: np.ndarray | None = None,
                           *, tol: float = 1e-8) -> tuple[np.ndarray, np.ndarray]:
     """Classify many points like :func:`rpgeom.stability.linearize` does one.
@@ -146,7 +137,7 @@ def linear_classification(system: MetriplecticSystem, z: np.ndarray, p: np.ndarr
         p = np.tile(system.parameter_vector, (N, 1))
     jac = np.asarray(system.jac.map(N)(z.T, p.T)).reshape(n, N, n).transpose(1, 0, 2)
     ev = np.linalg.eigvals(jac)
-    grad_f = _conserved_gradient(system)
+    grad_f = system.conserved_jacobian
     k = len(system.conserved)
     grads = np.asarray(grad_f.map(N)(z.T, p.T)).reshape(k, N, n).transpose(1, 0, 2)
     gtol = 1e-9 * np.maximum(1.0, np.abs(grads).max(axis=(1, 2)))

@@ -251,8 +251,8 @@ class Curvature:
         gam = conn.internal_christoffel()
         out = (einsum("ijka,mal->mijkl", e, gam) - einsum("mia,ajkl->mijkl", gam, e)
                - einsum("mja,iakl->mijkl", gam, e) - einsum("mka,ijal->mijkl", gam, e))
-        if not _is_constant(self.endomorphism_array()):
-            out = out + einsum("mb,bijkl->mijkl", conn.internal_poisson, sc.derivative(e))
+        # the transport term J^{mb} d_b R (zero for constant R, where it costs little)
+        out = out + einsum("mb,bijkl->mijkl", conn.internal_poisson, sc.derivative(e))
         return sc.canonical(out)
 
     def sparse_covariant_derivative(self) -> SparseRational | None:
@@ -292,10 +292,6 @@ class Curvature:
 def _canon(e: Any) -> Any:
     e = sympy.sympify(e)
     return e if e.is_Number else sympy.cancel(sympy.expand(e))
-
-
-def _is_constant(a: np.ndarray) -> bool:
-    return all(sympy.sympify(v).is_number for v in a.flat)
 
 
 def _dense(s: SparseRational, n: int) -> np.ndarray:

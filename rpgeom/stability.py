@@ -23,7 +23,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, final
 
-import casadi as ca
 import numpy as np
 from scipy.optimize import least_squares
 
@@ -70,14 +69,6 @@ class Linearization:
     tolerance: float
 
 
-def _conserved_function(system: MetriplecticSystem) -> ca.Function:
-    z, p, table = system.sx_symbols
-    from .casadi_bridge import to_casadi
-
-    vals = [to_casadi(e, table) for e in system.conserved.values()]
-    return ca.Function("conserved", [z, p], [ca.vertcat(*vals)])
-
-
 def relax(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, *, t_max: float = 5000.0,
           chunk: float = 50.0, field_tol: float = 1e-6, polish_tol: float = 1e-11,
           rtol: float = 1e-10, atol: float = 1e-12) -> Equilibrium:
@@ -89,7 +80,7 @@ def relax(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, *, t_max
     """
     z = system.check_state(z0)
     p = system.parameter_vector
-    cons = _conserved_function(system)
+    cons = system.conserved_function
     target = np.asarray(cons(z, p)).reshape(-1)
     t = 0.0
     while True:
@@ -106,8 +97,7 @@ def relax(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, *, t_max
         z = traj.final
         t += chunk
     jf = system.jac
-    zs, ps, _ = system.sx_symbols
-    jc = ca.Function("jc", [zs, ps], [ca.jacobian(cons(zs, ps), zs)])
+    jc = system.conserved_jacobian
     scale = np.maximum(1.0, np.abs(target))
 
     def residual(x: np.ndarray) -> np.ndarray:
@@ -145,9 +135,7 @@ def linearize(system: MetriplecticSystem, z_eq: Sequence[float] | np.ndarray, *,
     ev = np.linalg.eigvals(m)
     order = np.lexsort((ev.imag, ev.real))
     ev = ev[order]
-    cons = _conserved_function(system)
-    zs, ps = system.sx_symbols[0], system.sx_symbols[1]
-    grads = np.asarray(ca.Function("g", [zs, ps], [ca.jacobian(cons(zs, ps), zs)])(z, p))
+    grads = np.asarray(system.conserved_jacobian(z, p))
     expected = int(np.linalg.matrix_rank(grads, tol=1e-9 * max(1.0, np.abs(grads).max())))
     scale = max(1.0, float(np.abs(ev).max()))
     thr = tol * scale

@@ -48,7 +48,8 @@ _PARAMETER_FREE_CACHES = (
     "parameter_symbols", "connection", "bracket", "dissipation_matrix", "hamiltonian_field",
     "dissipative_field", "equations", "entropy_production", "conserved", "driven",
     "source_hash", "sx_symbols", "rhs", "jac", "hamiltonian_part", "dissipative_part",
-    "invariant_names", "invariants", "constraint_functions",
+    "invariant_names", "invariants", "constraint_functions", "conserved_function",
+    "conserved_jacobian",
 )
 
 
@@ -363,6 +364,22 @@ class MetriplecticSystem:
                  *(self.casimirs or {}).values()]
         outs = [to_casadi(sympy.sympify(e), table) for e in exprs]
         return ca.Function("invariants", [z, p], outs, ["z", "p"], self.invariant_names)
+
+    @cached_property
+    def conserved_function(self) -> ca.Function:
+        """``(z, p) -> (I_1, ..., I_m)``: the conserved invariants (order of :attr:`conserved`)."""
+        z, p, _ = self.sx_symbols
+        inv = self.invariants(z, p)
+        names = self.invariant_names
+        vals = ca.vertcat(*[inv[names.index(k)] for k in self.conserved])
+        return ca.Function("conserved", [z, p], [vals], ["z", "p"], ["I"])
+
+    @cached_property
+    def conserved_jacobian(self) -> ca.Function:
+        """``(z, p) -> dI/dz`` (dense, one row per conserved invariant)."""
+        z, p, _ = self.sx_symbols
+        jac = ca.densify(ca.jacobian(self.conserved_function(z, p), z))
+        return ca.Function("conserved_jacobian", [z, p], [jac], ["z", "p"], ["dI_dz"])
 
     @cached_property
     def constraint_functions(self) -> list[ca.Function]:
