@@ -2,8 +2,8 @@
 
 Prints, for each n, the dimension, the nonzero structure constants, the time of one
 evaluation of the dissipative field R^{ijkl} dH_j dS_k dH_l by the contraction path
-(rpgeom.contraction), and -- where R is still affordable -- the time to materialize the
-exact sparse R (rpgeom.curvature fast path), one evaluation by contracting that R, and the
+(rpgeom.geometry.contraction), and -- where R is still affordable -- the time to materialize the
+exact sparse R (rpgeom.geometry.curvature fast path), one evaluation by contracting that R, and the
 maximal difference between the two fields. Run: python benchmarks/bench_contraction.py
 """
 
@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from rpgeom import ContravariantLeviCivita, EuclideanMetric, LiePoisson, algebras
-from rpgeom.contraction import LiePoissonContraction
+from rpgeom.geometry.contraction import LiePoissonContraction
 
 
 def best(f, repeat=5):

@@ -7,7 +7,7 @@ run; times are the best of several repetitions.
 Part 1, ns per call of the metriplectic heavy-top vector field
     (a) plain numpy (``np.cross``, as one would write it), (b) the CasADi SX
     Function from Python, both ``f(z, p)`` and the preallocated
-    ``f.buffer()`` call, (c) the C exported by :func:`rpgeom.codegen.export_c`
+    ``f.buffer()`` call, (c) the C exported by :func:`rpgeom.compile.codegen.export_c`
     called in a C loop, (d) a hand-written C RHS in the same driver.  The
     driver is compiled with ``gcc -O2``, the RHS in its own translation unit
     so that neither variant can be inlined and hoisted out of the loop, and
@@ -21,7 +21,7 @@ Part 2, the figure-1 trajectory
     compiled path's construction time is printed separately).
 
 The heavy top is built directly in CasADi here, so the benchmark depends only
-on rpgeom.codegen and rpgeom.compiled.
+on rpgeom.compile.codegen and rpgeom.compile.compiled.
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from rpgeom.codegen import export_c  # noqa: E402
-from rpgeom.compiled import compiled_integrator  # noqa: E402
+from rpgeom.compile.codegen import export_c  # noqa: E402
+from rpgeom.compile.compiled import compiled_integrator  # noqa: E402
 
 Z0 = np.array([1.0, 0.0, 4.2, 1.0, 0.0, 2.8])
 P = np.array([1.0, 2.0, 1.0, 0.1])  # I1, I3, xi, lam

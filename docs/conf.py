@@ -32,7 +32,7 @@ extensions = [
 napoleon_google_docstring = False
 napoleon_numpy_docstring = True
 napoleon_use_rtype = False
-# A "Warnings" heading in a module docstring (rpgeom.codegen) is an ordinary section of
+# A "Warnings" heading in a module docstring (rpgeom.compile.codegen) is an ordinary section of
 # prose there; render it as a rubric instead of an admonition that would swallow the
 # section titles that follow it.
 napoleon_custom_sections = ["Warnings"]

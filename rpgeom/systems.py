@@ -3,7 +3,7 @@
 Systems live outside the library, in modules registered under the entry-point
 group ``rpgeom.systems`` (rpgeom's own: the ``rpgeom_systems`` package); a factory
 takes keyword options and parameters and returns a
-:class:`~rpgeom.system.MetriplecticSystem`. ``register`` adds one at run time.
+:class:`~rpgeom.dynamics.system.MetriplecticSystem`. ``register`` adds one at run time.
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from .registry import Registry, RegistryEntry
-from .system import MetriplecticSystem
+from rpgeom.core.registry import Registry, RegistryEntry
+from rpgeom.dynamics.system import MetriplecticSystem
 
 __all__ = ["get", "names", "register", "entries", "REGISTRY"]
 

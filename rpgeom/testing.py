@@ -11,11 +11,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from .brackets import MetriplecticBracket
-from .checks import CheckResult
-from .connection import ContravariantConnection
-from .curvature import Curvature
-from .poisson import PoissonStructure
+from rpgeom.core.checks import CheckResult
+from rpgeom.geometry.brackets import MetriplecticBracket
+from rpgeom.geometry.connection import ContravariantConnection
+from rpgeom.geometry.curvature import Curvature
+from rpgeom.geometry.poisson import PoissonStructure
 
 __all__ = ["assert_holds", "assert_poisson", "assert_torsion_free", "assert_metric_compatible",
            "assert_bianchi", "assert_metriplectic"]

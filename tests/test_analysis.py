@@ -1,4 +1,4 @@
-"""Tests of rpgeom.analysis.stability_map: classes vs relax, linear boundary vs linearize,
+"""Tests of rpgeom.app.analysis.stability_map: classes vs relax, linear boundary vs linearize,
 printed criteria, fractions, files, determinism."""
 
 from __future__ import annotations
@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from rpgeom import systems
-from rpgeom.analysis import (
+from rpgeom.app.analysis import (
     NOT_AVAILABLE,
     OUTCOMES,
     linear_classification,
     printed_criteria,
     stability_map,
 )
-from rpgeom.stability import STABLE, UNSTABLE, linearize
+from rpgeom.dynamics.stability import STABLE, UNSTABLE, linearize
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None,
                                 reason="stability maps run compiled batches: need gcc or cc")

@@ -1,4 +1,4 @@
-"""Tests of rpgeom.batch.simulate_batch: accuracy against CVODES, statuses, parameter
+"""Tests of rpgeom.batch.run.simulate_batch: accuracy against CVODES, statuses, parameter
 batches, interrupts, threads/chunks, the uncompiled reference and the dask path."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from rpgeom import systems
-from rpgeom.batch import (
+from rpgeom.batch.run import (
     CONVERGED,
     DIVERGED,
     INTERRUPTED,
@@ -188,7 +188,7 @@ def test_input_validation(linear):
     with pytest.raises(ValueError, match="t_final"):
         simulate_batch(linear, [FIG1], -1.0)
     with pytest.raises(ValueError, match="relax IEEE"):
-        from rpgeom.batch import batch_function
+        from rpgeom.batch.run import batch_function
 
         batch_function(linear, 1.0, flags=("-O3", "-ffast-math"))
 
@@ -217,8 +217,7 @@ def test_interrupt_keeps_finished_chunks(linear):
 
 
 def test_interrupt_inside_a_chunk_via_monkeypatch(linear, monkeypatch):
-    from rpgeom import batch
-
+    from rpgeom.batch import run as batch
     z0 = states(30, seed=6)
     calls = {"n": 0}
     original = batch.BatchFunction.run

@@ -1,4 +1,4 @@
-"""Tests of rpgeom.codegen: C export, compilation, numerical agreement, file handling.
+"""Tests of rpgeom.compile.codegen: C export, compilation, numerical agreement, file handling.
 
 Compiled checks use the machine's gcc and are skipped only when gcc is not on
 PATH.  Tolerances: double precision results must agree with the Python-side
@@ -33,9 +33,9 @@ from test_steps import (
     rigid_body,
 )
 
-from rpgeom import codegen
-from rpgeom.codegen import c_identifier, compile_shared, export_c, load
-from rpgeom.steps import midpoint_step, rk4_step
+from rpgeom.compile import codegen as codegen
+from rpgeom.compile.codegen import c_identifier, compile_shared, export_c, load
+from rpgeom.dynamics.steps import midpoint_step, rk4_step
 
 GCC = shutil.which("gcc")
 needs_gcc = pytest.mark.skipif(GCC is None, reason="gcc not on PATH: compiled-C tests need it")

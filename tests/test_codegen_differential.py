@@ -22,7 +22,7 @@ stable, even at 1e6).
 
 Tolerances
 ----------
-Double (loaded with ``rpgeom.codegen.load``, i.e. ``casadi.external``):
+Double (loaded with ``rpgeom.compile.codegen.load``, i.e. ``casadi.external``):
 ``|c - py| <= 1e-12 * max_i |py_i| + 1e-300`` per output and input point, the maximum
 taken over the entries of that output; the absolute floor 1e-300 only matters for
 outputs that are identically zero. (C and CasADi's virtual machine execute the same
@@ -69,8 +69,8 @@ from hypothesis import strategies as st
 from strategies import constant_metrics, lie_algebras, small_rationals
 
 from rpgeom import LiePoisson
-from rpgeom.codegen import c_identifier, compile_shared, load
-from rpgeom.system import MetriplecticSystem, parameter_symbols
+from rpgeom.compile.codegen import c_identifier, compile_shared, load
+from rpgeom.dynamics.system import MetriplecticSystem, parameter_symbols
 
 GCC = shutil.which("gcc")
 pytestmark = pytest.mark.skipif(GCC is None, reason="gcc not on PATH: the C differential "

@@ -1,4 +1,4 @@
-"""Tests of rpgeom.compiled: compiled erk integration, the on-disk cache, the fallback."""
+"""Tests of rpgeom.compile.compiled: compiled erk integration, the on-disk cache, the fallback."""
 
 from __future__ import annotations
 
@@ -16,8 +16,8 @@ from test_steps import (
     rigid_body,
 )
 
-from rpgeom import compiled
-from rpgeom.compiled import cache_directory, compiled_integrator
+from rpgeom.compile import compiled as compiled
+from rpgeom.compile.compiled import cache_directory, compiled_integrator
 
 needs_gcc = pytest.mark.skipif(shutil.which("gcc") is None,
                                reason="gcc not on PATH: compiled integration needs it")

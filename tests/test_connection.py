@@ -37,8 +37,8 @@ from rpgeom import (
     PoissonTensor,
 )
 from rpgeom.algebras import get
-from rpgeom.metric import Metric
-from rpgeom.poisson import PoissonStructure
+from rpgeom.geometry.metric import Metric
+from rpgeom.geometry.poisson import PoissonStructure
 from rpgeom.testing import assert_metric_compatible, assert_torsion_free
 
 HALF = sympy.Rational(1, 2)

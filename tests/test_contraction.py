@@ -7,7 +7,7 @@ import pytest
 import sympy
 
 from rpgeom import ConstantMetric, ContravariantLeviCivita, EuclideanMetric, LiePoisson, algebras
-from rpgeom.contraction import LiePoissonContraction
+from rpgeom.geometry.contraction import LiePoissonContraction
 
 CASES = ["so3", "heavy_top", "sl2", "heisenberg", "e2", "bianchi_IV", "bianchi_VIII", "se3"]
 

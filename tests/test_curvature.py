@@ -1,6 +1,6 @@
 r"""Curvature: the endomorphism R^{ijk}_l, the 4-bracket tensor R^{ijkl}, identities, orbits.
 
-Sign conventions locked here (see rpgeom.curvature):
+Sign conventions locked here (see rpgeom.geometry.curvature):
 * R(α,β)γ = D_αD_βγ − D_βD_αγ − D_{[α,β]}γ, R(dz^i,dz^j)dz^k = R^{ijk}_l dz^l — checked
   against the composition of covariant derivatives and the Koszul bracket;
 * R^{ijkl} := R^{ijl}_a g^{ak} = g(R(dz^i,dz^j)dz^l, dz^k), so that so3 with the Euclidean
@@ -46,8 +46,8 @@ from rpgeom import (
     PoissonTensor,
 )
 from rpgeom.algebras import get
-from rpgeom.curvature import canonical_index, generic_independent_components
-from rpgeom.sparse_exact import SparseRational
+from rpgeom.core.sparse_rational import SparseRational
+from rpgeom.geometry.curvature import canonical_index, generic_independent_components
 from rpgeom.testing import assert_bianchi, assert_holds
 
 Q = sympy.Rational(1, 4)

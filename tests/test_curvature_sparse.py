@@ -4,7 +4,7 @@ import pytest
 import sympy
 
 from rpgeom import ConstantMetric, ContravariantLeviCivita, EuclideanMetric, LiePoisson, algebras
-from rpgeom.tensor_ops import nonzero_dict
+from rpgeom.core.tensor_ops import nonzero_dict
 
 
 def _metric(n):

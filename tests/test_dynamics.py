@@ -18,7 +18,7 @@ from test_systems import cached_system
 
 import rpgeom.systems as rs
 from rpgeom import EuclideanMetric, LiePoisson, algebras
-from rpgeom.system import Constraint, MetriplecticSystem, parameter_symbols
+from rpgeom.dynamics.system import Constraint, MetriplecticSystem, parameter_symbols
 
 Z0 = np.array([1.0, 0.0, 4.2, 1.0, 0.0, 2.8])  # the paper's L(0) = (1,0,4.2), Γ(0) = (1,0,2.8)
 ENTROPIES = ("linear", "log", "quadratic")

@@ -1,4 +1,4 @@
-"""Tests of the restricted expression parser :mod:`rpgeom.expressions`."""
+"""Tests of the restricted expression parser :mod:`rpgeom.io.expressions`."""
 
 import builtins
 import pickle
@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 import sympy
 
-from rpgeom import expressions
-from rpgeom.expressions import ExpressionError, parse_expression
+from rpgeom.io import expressions as expressions
+from rpgeom.io.expressions import ExpressionError, parse_expression
 
 L1, L2, L3, I1, x = sympy.symbols("L1 L2 L3 I1 x")
 NAMES = {"L1": L1, "L2": L2, "L3": L3, "I1": I1}

@@ -27,7 +27,7 @@ import pytest
 import sympy
 from test_systems import cached_system
 
-from rpgeom.stability import MARGINAL, STABLE, UNSTABLE
+from rpgeom.dynamics.stability import MARGINAL, STABLE, UNSTABLE
 
 BLOCK = [0, 1, 3, 4]  # δL1, δL2, δΓ1, δΓ2
 

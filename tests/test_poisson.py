@@ -300,7 +300,7 @@ def test_lie_poisson_jacobiator_sign_matches_general_formula():
     A valid LieAlgebra always has zero Jacobiator, so compare on an invalid table by
     bypassing validation: the sparse formula is fed the raw constants.
     """
-    from rpgeom.lie_algebra import LieAlgebra
+    from rpgeom.algebras.lie_algebra import LieAlgebra
 
     alg = object.__new__(LieAlgebra)
     table = {(0, 1, 2): 1, (1, 0, 2): -1, (1, 2, 0): 1, (2, 1, 0): -1, (0, 2, 0): 1,

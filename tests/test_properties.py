@@ -72,7 +72,7 @@ from rpgeom import (
     LiePoisson,
     MetriplecticBracket,
 )
-from rpgeom.system import MetriplecticSystem
+from rpgeom.dynamics.system import MetriplecticSystem
 from rpgeom.testing import assert_holds
 
 

@@ -9,9 +9,9 @@ import sympy
 
 from rpgeom import LieAlgebra
 from rpgeom import algebras as alg_registry
-from rpgeom import registry as registry_module
 from rpgeom.algebras import get, names, parse_spec, register
-from rpgeom.registry import Registry
+from rpgeom.core import registry as registry_module
+from rpgeom.core.registry import Registry
 
 EXPECTED_NAMES = {
     "so3",

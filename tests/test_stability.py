@@ -30,7 +30,7 @@ from test_paper_formulas import (
 )
 from test_systems import cached_system
 
-from rpgeom.stability import STABLE, UNSTABLE
+from rpgeom.dynamics.stability import STABLE, UNSTABLE
 
 I1, I3, XI = 1.0, 2.0, 1.0
 

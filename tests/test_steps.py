@@ -1,4 +1,4 @@
-"""Tests of rpgeom.steps: RK4 and unrolled-Newton implicit midpoint as SX graphs.
+"""Tests of rpgeom.dynamics.steps: RK4 and unrolled-Newton implicit midpoint as SX graphs.
 
 This file also defines the two test systems (metriplectic heavy top and free
 rigid body) built directly in CasADi; tests/test_codegen.py and
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from rpgeom.steps import midpoint_step, rk4_step
+from rpgeom.dynamics.steps import midpoint_step, rk4_step
 
 # Figure-1 initial state and parameters of the heavy top: L, Gamma; (I1, I3, xi, lam).
 HEAVY_TOP_Z0 = np.array([1.0, 0.0, 4.2, 1.0, 0.0, 2.8])

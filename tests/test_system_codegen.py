@@ -15,7 +15,7 @@ import pytest
 import sympy
 
 import rpgeom.systems as systems
-from rpgeom.codegen import compile_shared, load
+from rpgeom.compile.codegen import compile_shared, load
 
 GCC = shutil.which("gcc")
 pytestmark = pytest.mark.skipif(GCC is None, reason="no C compiler (gcc) on PATH")

@@ -1,4 +1,4 @@
-"""Tests of TOML system files, :mod:`rpgeom.system_file` and its CLI use."""
+"""Tests of TOML system files, :mod:`rpgeom.io.system_file` and its CLI use."""
 
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ import pytest
 import sympy
 
 from rpgeom import ConstantMetric, EuclideanMetric, LiePoisson, algebras
-from rpgeom.cli import main as cli_main
-from rpgeom.metric import MetricField
-from rpgeom.system import MetriplecticSystem, parameter_symbols
-from rpgeom.system_file import SystemFileError, load_system
+from rpgeom.app.cli import main as cli_main
+from rpgeom.dynamics.system import MetriplecticSystem, parameter_symbols
+from rpgeom.geometry.metric import MetricField
+from rpgeom.io.system_file import SystemFileError, load_system
 
 DATA = Path(__file__).parent / "data" / "system_files"
 REPO = Path(__file__).resolve().parents[1]

@@ -24,7 +24,7 @@ import sympy
 
 import rpgeom.systems as rs
 from rpgeom import EuclideanMetric, LiePoisson, algebras
-from rpgeom.system import MetriplecticSystem
+from rpgeom.dynamics.system import MetriplecticSystem
 
 ENTROPIES = ("linear", "log", "quadratic")
 SYSTEMS = ("heavy_top", "rigid_body", "kirchhoff", "so4_top")

@@ -19,7 +19,7 @@ from __future__ import annotations
 import sympy
 
 from rpgeom import EuclideanMetric, LiePoisson, algebras
-from rpgeom.system import Constraint, MetriplecticSystem, parameter_symbols
+from rpgeom.dynamics.system import Constraint, MetriplecticSystem, parameter_symbols
 
 ENTROPIES = ("linear", "log", "quadratic")
 

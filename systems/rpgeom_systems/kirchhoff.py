@@ -14,7 +14,7 @@ heavy top (the curvature bracket again lives on the L block only).
 from __future__ import annotations
 
 from rpgeom import EuclideanMetric, LiePoisson, algebras
-from rpgeom.system import Constraint, MetriplecticSystem, parameter_symbols
+from rpgeom.dynamics.system import Constraint, MetriplecticSystem, parameter_symbols
 
 NAMES = ["I1", "I2", "I3", "m1", "m2", "m3", "lam"]
 

@@ -12,7 +12,7 @@ largest moment of inertia (:math:`|L|^2` grows), with :math:`\lambda < 0` to the
 from __future__ import annotations
 
 from rpgeom import EuclideanMetric, LiePoisson, algebras
-from rpgeom.system import Constraint, MetriplecticSystem, parameter_symbols
+from rpgeom.dynamics.system import Constraint, MetriplecticSystem, parameter_symbols
 
 
 def build(I1: float = 1.0, I2: float = 2.0, I3: float = 3.0, lam: float = 0.1

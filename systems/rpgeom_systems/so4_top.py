@@ -11,7 +11,7 @@ rpgeom (:attr:`MetriplecticSystem.conserved`), not assumed.
 from __future__ import annotations
 
 from rpgeom import EuclideanMetric, LiePoisson, algebras
-from rpgeom.system import Constraint, MetriplecticSystem, parameter_symbols
+from rpgeom.dynamics.system import Constraint, MetriplecticSystem, parameter_symbols
 
 NAMES = ["I12", "I13", "I14", "I23", "I24", "I34", "lam"]
 

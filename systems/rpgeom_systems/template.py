@@ -20,7 +20,7 @@ energy and the Casimir as entropy; it is not registered.
 from __future__ import annotations
 
 from rpgeom import EuclideanMetric, LiePoisson, algebras
-from rpgeom.system import MetriplecticSystem, parameter_symbols
+from rpgeom.dynamics.system import MetriplecticSystem, parameter_symbols
 
 
 def build(a: float = 1.0, b: float = 2.0, lam: float = 0.1) -> MetriplecticSystem:

@@ -20,10 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from . import algebras
-from .connection import ContravariantLeviCivita
-from .metric import EuclideanMetric
-from .poisson import LiePoisson
+from rpgeom import algebras
+from rpgeom.geometry.connection import ContravariantLeviCivita
+from rpgeom.geometry.metric import EuclideanMetric
+from rpgeom.geometry.poisson import LiePoisson
 
 __all__ = ["SCENARIOS", "ERRATA", "reproduce"]
 
@@ -152,8 +152,8 @@ def maps_section(out: Path, resolution: int, tick: Callable[[], Any] = lambda: N
     Each cell is integrated (RK4, dt = 0.02) to t = 100 and its end state classified; the
     linear stability at z* and the thesis' printed criteria are drawn beside it.
     """
-    from . import systems
-    from .analysis import stability_map
+    from rpgeom import systems
+    from rpgeom.app.analysis import stability_map
 
     rows = []
     ga = np.linspace(*MAP_RANGES["L3"], resolution)
@@ -185,8 +185,8 @@ def reproduce(out_dir: Any = "rpgeom-results", *, t_final: float = 200.0, n_out:
     """
     from tqdm import tqdm
 
-    from . import systems
-    from .plotting import plot_invariants, plot_states
+    from rpgeom import systems
+    from rpgeom.app.plotting import plot_invariants, plot_states
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

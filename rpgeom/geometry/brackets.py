@@ -1,7 +1,7 @@
 r"""4-brackets and the metriplectic 2-bracket derived from them.
 
 * :class:`FourBracket`: :math:`(F,K;G,N) = R^{ijkl}\,F_i K_j G_k N_l` from a curvature
-  (convention of :mod:`rpgeom.curvature`).
+  (convention of :mod:`rpgeom.geometry.curvature`).
 * :class:`KulkarniNomizuBracket`:
   :math:`(F,K;G,N) = \sigma(dF,dG)\mu(dK,dN) - \sigma(dF,dN)\mu(dK,dG)
   + \mu(dF,dG)\sigma(dK,dN) - \mu(dF,dN)\sigma(dK,dG)` (Morrison & Updike 2024).
@@ -21,9 +21,9 @@ from typing import Any, final
 import numpy as np
 import sympy
 
-from .checks import CheckResult
-from .curvature import Curvature
-from .exact import is_zero
+from rpgeom.core.checks import CheckResult
+from rpgeom.core.exact import is_zero
+from rpgeom.geometry.curvature import Curvature
 
 __all__ = ["AbstractFourBracket", "FourBracket", "KulkarniNomizuBracket", "MetriplecticBracket"]
 

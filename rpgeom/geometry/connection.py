@@ -15,7 +15,7 @@ misprints :math:`\partial/\partial z^j` here). For a Lie–Poisson :math:`J^{ij}
 a constant metric :math:`\Gamma` is constant,
 :math:`\Gamma^{ij}_l = \tfrac12(c^{ij}_l - g^{ai}c^{jm}_a g_{ml} + g^{aj}c^{mi}_a g_{ml})`,
 which for :math:`g=\delta` is :math:`\tfrac12(c^{ij}_l - c^{jl}_i + c^{li}_j)`;
-it is computed exactly on sparse integer arrays (:mod:`rpgeom.sparse_exact`).
+it is computed exactly on sparse integer arrays (:mod:`rpgeom.core.sparse_rational`).
 """
 
 from __future__ import annotations
@@ -29,15 +29,15 @@ from typing import TYPE_CHECKING, Any, final
 import numpy as np
 import sympy
 
-from .checks import CheckResult
-from .exact import is_rational
-from .metric import Metric
-from .poisson import LiePoisson, PoissonStructure
-from .sparse_exact import SparseRational
-from .tensor_ops import ExprScalars, FieldScalars, einsum, nonzero_dict, scalars_for
+from rpgeom.core.checks import CheckResult
+from rpgeom.core.exact import is_rational
+from rpgeom.core.sparse_rational import SparseRational
+from rpgeom.core.tensor_ops import ExprScalars, FieldScalars, einsum, nonzero_dict, scalars_for
+from rpgeom.geometry.metric import Metric
+from rpgeom.geometry.poisson import LiePoisson, PoissonStructure
 
 if TYPE_CHECKING:
-    from .curvature import Curvature
+    from rpgeom.geometry.curvature import Curvature
 
 __all__ = ["ContravariantConnection", "ContravariantLeviCivita"]
 
@@ -146,8 +146,8 @@ class ContravariantConnection(ABC):
                            formula)
 
     def curvature(self) -> Curvature:
-        """The curvature of this connection (see :class:`rpgeom.curvature.Curvature`)."""
-        from .curvature import Curvature
+        """The curvature of this connection (see :class:`rpgeom.geometry.curvature.Curvature`)."""
+        from rpgeom.geometry.curvature import Curvature
 
         return Curvature(self)
 

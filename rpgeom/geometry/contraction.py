@@ -18,7 +18,7 @@ and for constant covectors :math:`R(u,w)u = \Gamma(u,\Gamma(w,u)) - \Gamma(w,\Ga
 Each :math:`\Gamma` is three sparse contractions with the structure constants, so one
 evaluation of the dissipative field costs :math:`O(\mathrm{nnz}(c))` (plus :math:`O(n^2)` for a
 non-diagonal metric) instead of :math:`O(\mathrm{nnz}(R))`: the route to so(n) and su(N) with
-dimensions in the thousands. The exact sparse tensors of :mod:`rpgeom.curvature` remain the
+dimensions in the thousands. The exact sparse tensors of :mod:`rpgeom.geometry.curvature` remain the
 reference; tests check that both agree.
 """
 
@@ -29,7 +29,7 @@ from typing import Any, final
 
 import numpy as np
 
-from .lie_algebra import LieAlgebra
+from rpgeom.algebras.lie_algebra import LieAlgebra
 
 __all__ = ["LiePoissonContraction"]
 

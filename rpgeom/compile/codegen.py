@@ -264,7 +264,7 @@ def _casadi_version() -> str:
 
 def _marker(precision: str) -> str:
     return (
-        f"{MARKER} (rpgeom.codegen.export_c, {precision} precision) from CasADi "
+        f"{MARKER} (rpgeom.compile.codegen.export_c, {precision} precision) from CasADi "
         f"{_casadi_version()}. Do not edit: re-export instead. */\n"
     )
 

@@ -22,9 +22,9 @@ from typing import Any, cast, final
 
 import sympy
 
-from .checks import CheckResult
-from .exact import is_zero
-from .lie_algebra import LieAlgebra
+from rpgeom.algebras.lie_algebra import LieAlgebra
+from rpgeom.core.checks import CheckResult
+from rpgeom.core.exact import is_zero
 
 __all__ = ["PoissonStructure", "LiePoisson", "PoissonTensor"]
 

@@ -16,8 +16,8 @@ r"""TOML system files: a metriplectic system on a Lie–Poisson space, without P
     [metric]
     kind = "euclidean"
 
-and returns a :class:`~rpgeom.system.MetriplecticSystem`.  Every expression string is
-parsed by :func:`rpgeom.expressions.parse_expression` (a whitelisted syntax-tree walk);
+and returns a :class:`~rpgeom.dynamics.system.MetriplecticSystem`.  Every expression string is
+parsed by :func:`rpgeom.io.expressions.parse_expression` (a whitelisted syntax-tree walk);
 nothing in a file is ever evaluated, executed or passed to sympy's string conversion.
 
 Top-level keys
@@ -49,7 +49,7 @@ Top-level keys
     grammar (``sin``, ``exp``, ...).
 ``sign`` (optional, -1 or 1; default -1)
     The Lie–Poisson sign, :math:`J^{ij} = \mathrm{sign}\,C^{ij}_k z^k` (see
-    :class:`~rpgeom.poisson.LiePoisson`).
+    :class:`~rpgeom.geometry.poisson.LiePoisson`).
 ``dissipation_scale`` (optional; default 1)
     A number or an expression string (in coordinates and parameters).
 ``description`` (optional, str)
@@ -93,12 +93,18 @@ from typing import Any
 
 import sympy
 
-from . import algebras
-from .expressions import FUNCTIONS, ExpressionError, parse_expression
-from .lie_algebra import LieAlgebra, LieAlgebraError
-from .metric import ConstantMetric, EuclideanMetric, KillingMetric, Metric, MetricField
-from .poisson import LiePoisson
-from .system import MetriplecticSystem, parameter_symbols
+from rpgeom import algebras
+from rpgeom.algebras.lie_algebra import LieAlgebra, LieAlgebraError
+from rpgeom.dynamics.system import MetriplecticSystem, parameter_symbols
+from rpgeom.geometry.metric import (
+    ConstantMetric,
+    EuclideanMetric,
+    KillingMetric,
+    Metric,
+    MetricField,
+)
+from rpgeom.geometry.poisson import LiePoisson
+from rpgeom.io.expressions import FUNCTIONS, ExpressionError, parse_expression
 
 try:  # Python >= 3.11
     import tomllib as _toml

@@ -32,10 +32,10 @@ from typing import Any, cast, final
 import numpy as np
 import sympy
 
-from .checks import CheckResult
-from .connection import ContravariantConnection, _matrix_dict
-from .sparse_exact import SparseRational
-from .tensor_ops import einsum, nonzero_dict
+from rpgeom.core.checks import CheckResult
+from rpgeom.core.sparse_rational import SparseRational
+from rpgeom.core.tensor_ops import einsum, nonzero_dict
+from rpgeom.geometry.connection import ContravariantConnection, _matrix_dict
 
 __all__ = ["Curvature", "canonical_index", "generic_independent_components"]
 

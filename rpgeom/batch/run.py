@@ -2,9 +2,9 @@ r"""Many trajectories at compiled speed: :func:`simulate_batch`.
 
 Holds :func:`simulate_batch`, its result :class:`BatchResult`, the statuses
 (:data:`STATUSES`) and the validation of the inputs. The compiled single-trajectory
-function is built in :mod:`rpgeom.batch_function` (:func:`batch_function` and
+function is built in :mod:`rpgeom.batch.function` (:func:`batch_function` and
 :class:`BatchFunction` are re-exported here); the dask runner is
-:mod:`rpgeom.batch_dask`.
+:mod:`rpgeom.batch.dask_runner`.
 
 The batch runs chunk by chunk, so an interrupt (Ctrl-C, or a ``progress`` callback
 raising :class:`KeyboardInterrupt`) keeps every finished chunk.
@@ -48,12 +48,14 @@ from typing import TYPE_CHECKING, Any, final
 
 import numpy as np
 
-from .batch_dask import _fresh_copy as _fresh_copy  # re-exported (used by the tests)
-from .batch_dask import _run_dask
-from .batch_function import DEFAULT_DT, METHODS, BatchFunction, batch_function
+from rpgeom.batch.dask_runner import (
+    _fresh_copy as _fresh_copy,  # re-exported (used by the tests)
+)
+from rpgeom.batch.dask_runner import _run_dask
+from rpgeom.batch.function import DEFAULT_DT, METHODS, BatchFunction, batch_function
 
 if TYPE_CHECKING:
-    from .system import MetriplecticSystem
+    from rpgeom.dynamics.system import MetriplecticSystem
 
 __all__ = ["simulate_batch", "BatchResult", "BatchFunction", "batch_function", "STATUSES",
            "CONVERGED", "NOT_CONVERGED", "LEFT_DOMAIN", "DIVERGED", "FAILED", "INTERRUPTED",
@@ -243,12 +245,12 @@ def simulate_batch(system: MetriplecticSystem, z0s: Any, t_final: float, *, para
         Parameters per trajectory (order ``system.parameter_names``); default the
         system's. Rows violating the parameter constraints are refused.
     method : {"rk4", "erk", "midpoint"}
-        Fixed-step RK4 (:func:`rpgeom.steps.rk4_step`), CasADi's adaptive RK 5(4) with
+        Fixed-step RK4 (:func:`rpgeom.dynamics.steps.rk4_step`), CasADi's adaptive RK 5(4) with
         ``rtol``/``atol``, or the unrolled-Newton implicit midpoint rule
-        (:func:`rpgeom.steps.midpoint_step`, ``newton_iterations``), which keeps the
+        (:func:`rpgeom.dynamics.steps.midpoint_step`, ``newton_iterations``), which keeps the
         quadratic invariants.
     dt : float, optional
-        Fixed step (default :data:`~rpgeom.batch_function.DEFAULT_DT`), shortened so that
+        Fixed step (default :data:`~rpgeom.batch.function.DEFAULT_DT`), shortened so that
         each check interval holds a whole number of steps; the step used is ``result.dt``.
     n_samples : int
         If > 0, also return the states at ``n_samples + 1`` equally spaced times.
@@ -273,7 +275,7 @@ def simulate_batch(system: MetriplecticSystem, z0s: Any, t_final: float, *, para
     compile : bool
         False: evaluate the CasADi graph uncompiled (a reference; slow).
     cache_dir : path-like, optional
-        Where compiled libraries are kept (default :func:`rpgeom.compiled.cache_directory`).
+        Where compiled libraries are kept (default :func:`rpgeom.compile.compiled.cache_directory`).
     dask : None, ``distributed.Client``, scheduler address, or ``"local"``
         Run the chunks on dask workers (``pip install "dask[distributed]"``); ``"local"``
         starts a one-worker in-process cluster for the call. Workers rebuild the system

@@ -1,11 +1,11 @@
-"""The dask runner of :func:`rpgeom.batch.simulate_batch` (``dask=...``).
+"""The dask runner of :func:`rpgeom.batch.run.simulate_batch` (``dask=...``).
 
 The chunks of a batch are submitted to dask workers (``pip install
 "dask[distributed]"``); ``"local"`` starts a one-worker in-process cluster for the call.
 Each worker rebuilds the system from a recipe ``(name, options)`` for
 :func:`rpgeom.systems.get` if one is given, else from a pickled fresh copy of the system
 (``_fresh_copy``, without the CasADi caches, which do not pickle), and compiles (or
-loads from its cache) the same C through :func:`rpgeom.batch_function.batch_function`,
+loads from its cache) the same C through :func:`rpgeom.batch.function.batch_function`,
 so the results equal the in-process ones bit for bit. The worker function
 ``_worker_chunk`` stays at module level: dask pickles it by reference.
 """
@@ -18,10 +18,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .batch_function import batch_function
+from rpgeom.batch.function import batch_function
 
 if TYPE_CHECKING:
-    from .system import MetriplecticSystem
+    from rpgeom.dynamics.system import MetriplecticSystem
 
 __all__: list[str] = []
 
@@ -35,7 +35,7 @@ def _worker_chunk(spec: Any, settings: dict, z: np.ndarray, p: np.ndarray, chunk
                   threads: int) -> dict[str, np.ndarray]:
     """Run on a dask worker: rebuild the system, fetch the compiled function, run a chunk."""
     if isinstance(spec, tuple):
-        from .systems import get
+        from rpgeom.systems import get
 
         key = ("recipe", spec[0], tuple(sorted(spec[1].items())))
         system = _WORKER_SYSTEMS.get(key)

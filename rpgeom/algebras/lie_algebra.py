@@ -21,8 +21,8 @@ from typing import Any, cast, final
 
 import sympy
 
-from .exact import is_rational, to_exact, to_fraction
-from .sparse_exact import SparseRational
+from rpgeom.core.exact import is_rational, to_exact, to_fraction
+from rpgeom.core.sparse_rational import SparseRational
 
 __all__ = ["LieAlgebra", "LieAlgebraError"]
 

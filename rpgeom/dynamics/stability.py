@@ -27,7 +27,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 if TYPE_CHECKING:
-    from .system import MetriplecticSystem
+    from rpgeom.dynamics.system import MetriplecticSystem
 
 __all__ = ["Equilibrium", "Linearization", "relax", "linearize", "STABLE", "UNSTABLE", "MARGINAL"]
 

@@ -14,8 +14,8 @@ from typing import Any, final
 
 import sympy
 
-from .exact import is_zero, to_exact
-from .lie_algebra import LieAlgebra
+from rpgeom.algebras.lie_algebra import LieAlgebra
+from rpgeom.core.exact import is_zero, to_exact
 
 __all__ = ["Metric", "EuclideanMetric", "ConstantMetric", "KillingMetric", "MetricField"]
 

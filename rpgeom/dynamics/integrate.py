@@ -7,7 +7,7 @@ Methods
     stiff; BDF is slower and less accurate there), adaptive to ``rtol``/``atol``.
 ``"erk"``
     CasADi's adaptive Runge–Kutta 5(4) integrator, generated as C for the whole
-    integration loop and compiled (cached by source hash; see :mod:`rpgeom.compiled`).
+    integration loop and compiled (cached by source hash; see :mod:`rpgeom.compile.compiled`).
     Falls back, with a warning, to the same integrator uncompiled when no C compiler is
     found.
 ``"midpoint"``
@@ -33,7 +33,7 @@ import casadi as ca
 import numpy as np
 
 if TYPE_CHECKING:
-    from .system import MetriplecticSystem
+    from rpgeom.dynamics.system import MetriplecticSystem
 
 __all__ = ["Trajectory", "simulate", "METHODS"]
 
@@ -326,7 +326,7 @@ def _run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid:
 def _run_erk(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
              rtol: float, atol: float, segments: int, max_norm: float
              ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
-    from .compiled import compiled_integrator
+    from rpgeom.compile.compiled import compiled_integrator
 
     stats: dict[str, Any] = {"method": "erk", "rtol": rtol, "atol": atol}
 

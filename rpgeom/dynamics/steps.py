@@ -3,7 +3,7 @@ r"""Fixed-step integrator steps as CasADi SX graphs.
 A *step* maps ``(z, p, dt) -> z_next`` for the autonomous ODE
 :math:`\dot z = f(z, p)`.  Each step is a plain :class:`casadi.Function` built
 from SX expressions, so it has a fixed instruction count: it can be evaluated
-from Python, differentiated, or exported to C (see :mod:`rpgeom.codegen`) where
+from Python, differentiated, or exported to C (see :mod:`rpgeom.compile.codegen`) where
 it runs in bounded time without dynamic memory.
 
 This module depends only on :mod:`casadi`.

@@ -1,8 +1,8 @@
 r"""Stability maps: where trajectories of a two-parameter family of initial states end.
 
 :func:`stability_map` integrates every cell of a grid ``grid_a x grid_b`` of initial
-states with :func:`rpgeom.batch.simulate_batch`, classifies the end state, computes the
-linear stability (same rule as :func:`rpgeom.stability.linearize`, vectorised) and
+states with :func:`rpgeom.batch.run.simulate_batch`, classifies the end state, computes the
+linear stability (same rule as :func:`rpgeom.dynamics.stability.linearize`, vectorised) and
 evaluates the source paper's printed stability criteria beside it.
 
 Families (heavy top; state :math:`(L_1, L_2, L_3, \Gamma_1, \Gamma_2, \Gamma_3)`)
@@ -52,11 +52,11 @@ from typing import TYPE_CHECKING, Any, final
 
 import numpy as np
 
-from .batch import CONVERGED, NOT_CONVERGED, simulate_batch
-from .stability import MARGINAL, STABLE, UNSTABLE
+from rpgeom.batch.run import CONVERGED, NOT_CONVERGED, simulate_batch
+from rpgeom.dynamics.stability import MARGINAL, STABLE, UNSTABLE
 
 if TYPE_CHECKING:
-    from .system import MetriplecticSystem
+    from rpgeom.dynamics.system import MetriplecticSystem
 
 __all__ = ["StabilityMap", "stability_map", "Family", "FAMILIES", "OUTCOMES",
            "linear_classification", "printed_criteria"]
@@ -119,7 +119,7 @@ FAMILIES: dict[str, Family] = {
 # -- linear stability, vectorised ---------------------------------------------------------------
 def linear_classification(system: MetriplecticSystem, z: np.ndarray, p: np.ndarray | None = None,
                           *, tol: float = 1e-8) -> tuple[np.ndarray, np.ndarray]:
-    """Classify many points like :func:`rpgeom.stability.linearize` does one.
+    """Classify many points like :func:`rpgeom.dynamics.stability.linearize` does one.
 
     Parameters
     ----------
@@ -420,7 +420,7 @@ def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[floa
     grid_a, grid_b : 1-D increasing sequences
     t_final : integration time
     method, dt, threads, chunk_size, progress, batch_options : passed to
-        :func:`rpgeom.batch.simulate_batch` (default RK4 with ``dt = 0.02``: the outcome
+        :func:`rpgeom.batch.run.simulate_batch` (default RK4 with ``dt = 0.02``: the outcome
         class, not 1e-10 accuracy, is what a map needs; see benchmarks/bench_batch.py)
     field_tol : "converged" threshold on :math:`|f|` at ``t_final``
     align_tol : "upright" needs

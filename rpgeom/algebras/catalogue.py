@@ -35,9 +35,9 @@ from typing import Any
 
 import sympy
 
-from .exact import to_exact
-from .lie_algebra import LieAlgebra
-from .registry import Registry
+from rpgeom.algebras.lie_algebra import LieAlgebra
+from rpgeom.core.exact import to_exact
+from rpgeom.core.registry import Registry
 
 __all__ = ["get", "names", "register", "entries", "REGISTRY", "parse_spec"]
 

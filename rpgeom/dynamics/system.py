@@ -11,8 +11,8 @@ and a dissipation scale :math:`s`. From these it derives, exactly (sympy):
 * the entropy production :math:`\dot S = s\,(S,S) \ge 0` where :math:`M` is semi-definite;
 
 and, numerically (CasADi SX), ``rhs(z, p)``, ``jac(z, p)``, both parts, the invariants.
-Simulation, relaxation and linearization are in :mod:`rpgeom.integrate` and
-:mod:`rpgeom.stability`; C export in :mod:`rpgeom.codegen`.
+Simulation, relaxation and linearization are in :mod:`rpgeom.dynamics.integrate` and
+:mod:`rpgeom.dynamics.stability`; C export in :mod:`rpgeom.compile.codegen`.
 """
 
 from __future__ import annotations
@@ -28,17 +28,17 @@ import casadi as ca
 import numpy as np
 import sympy
 
-from .brackets import MetriplecticBracket
-from .casadi_bridge import to_casadi
-from .connection import ContravariantLeviCivita
-from .exact import is_zero
-from .metric import Metric
-from .poisson import PoissonStructure
+from rpgeom.compile.casadi_bridge import to_casadi
+from rpgeom.core.exact import is_zero
+from rpgeom.geometry.brackets import MetriplecticBracket
+from rpgeom.geometry.connection import ContravariantLeviCivita
+from rpgeom.geometry.metric import Metric
+from rpgeom.geometry.poisson import PoissonStructure
 
 if TYPE_CHECKING:
-    from .batch import BatchResult
-    from .integrate import Trajectory
-    from .stability import Equilibrium, Linearization
+    from rpgeom.batch.run import BatchResult
+    from rpgeom.dynamics.integrate import Trajectory
+    from rpgeom.dynamics.stability import Equilibrium, Linearization
 
 __all__ = ["MetriplecticSystem", "Constraint", "parameter_symbols"]
 
@@ -405,38 +405,38 @@ class MetriplecticSystem:
     # -- dynamics (delegated) -------------------------------------------------------------
     def simulate(self, z0: Sequence[float] | np.ndarray, t_final: float,
                  **options: Any) -> Trajectory:
-        """Integrate from ``z0``; see :func:`rpgeom.integrate.simulate`."""
-        from .integrate import simulate
+        """Integrate from ``z0``; see :func:`rpgeom.dynamics.integrate.simulate`."""
+        from rpgeom.dynamics.integrate import simulate
 
         return simulate(self, z0, t_final, **options)
 
     def simulate_batch(self, z0s: Any, t_final: float, **options: Any) -> BatchResult:
         """Integrate many initial states at compiled speed.
 
-        See :func:`rpgeom.batch.simulate_batch`.
+        See :func:`rpgeom.batch.run.simulate_batch`.
         """
-        from .batch import simulate_batch
+        from rpgeom.batch.run import simulate_batch
 
         return simulate_batch(self, z0s, t_final, **options)
 
     def relax(self, z0: Sequence[float] | np.ndarray, **options: Any) -> Equilibrium:
         """The equilibrium the trajectory from ``z0`` reaches.
 
-        See :func:`rpgeom.stability.relax`.
+        See :func:`rpgeom.dynamics.stability.relax`.
         """
-        from .stability import relax
+        from rpgeom.dynamics.stability import relax
 
         return relax(self, z0, **options)
 
     def linearize(self, z_eq: Sequence[float] | np.ndarray, **options: Any) -> Linearization:
-        """Linearization at an equilibrium; see :func:`rpgeom.stability.linearize`."""
-        from .stability import linearize
+        """Linearization at an equilibrium; see :func:`rpgeom.dynamics.stability.linearize`."""
+        from rpgeom.dynamics.stability import linearize
 
         return linearize(self, z_eq, **options)
 
     def step_functions(self, newton_iterations: int = 4) -> dict[str, ca.Function]:
         """Fixed-step integrator steps ``(z, p, dt) -> z_next``: RK4 and implicit midpoint."""
-        from .steps import midpoint_step, rk4_step
+        from rpgeom.dynamics.steps import midpoint_step, rk4_step
 
         return {"step_rk4": rk4_step(self.rhs),
                 "step_midpoint": midpoint_step(self.rhs, self.jac, newton_iterations)}
@@ -471,9 +471,9 @@ class MetriplecticSystem:
                 newton_iterations: int = 4) -> list[Any]:
         """Write ``<name>.c``, ``<name>.h``, ``manifest.json``.
 
-        See :func:`rpgeom.codegen.export_c`.
+        See :func:`rpgeom.compile.codegen.export_c`.
         """
-        from .codegen import export_c
+        from rpgeom.compile.codegen import export_c
 
         meta = {"state": self.state_names, "parameters": self.parameter_names,
                 "parameter_values": dict(self.parameters), "source_hash": self.source_hash,

@@ -44,10 +44,10 @@ def _sets(items: Sequence[str] | None) -> dict[str, float]:
 
 
 def _system(args: argparse.Namespace) -> Any:
-    from . import systems
+    from rpgeom import systems
 
     if getattr(args, "file", None):
-        from .system_file import load_system
+        from rpgeom.io.system_file import load_system
 
         return load_system(args.file).with_parameters(**_sets(args.set))
     if not args.system:
@@ -69,7 +69,7 @@ def _emit(args: argparse.Namespace, data: dict[str, Any], text: str) -> None:
 
 # -- subcommands -------------------------------------------------------------------------
 def cmd_algebras(args: argparse.Namespace) -> None:
-    from . import algebras
+    from rpgeom import algebras
 
     rows: list[dict[str, Any]] = []
     for e in algebras.entries():
@@ -90,7 +90,7 @@ def cmd_algebras(args: argparse.Namespace) -> None:
 
 
 def cmd_systems(args: argparse.Namespace) -> None:
-    from . import systems
+    from rpgeom import systems
 
     rows: list[dict[str, Any]] = []
     for e in systems.entries():
@@ -105,14 +105,14 @@ def cmd_systems(args: argparse.Namespace) -> None:
 
 
 def _metric(spec: str, dim: int, algebra: Any) -> Any:
-    from .metric import ConstantMetric, EuclideanMetric, KillingMetric
+    from rpgeom.geometry.metric import ConstantMetric, EuclideanMetric, KillingMetric
 
     if spec == "euclidean":
         return EuclideanMetric(dim)
     if spec == "killing":
         return KillingMetric(algebra)
     if spec.startswith("diag:"):
-        from .exact import to_exact
+        from rpgeom.core.exact import to_exact
 
         vals = [to_exact(v.strip(), "metric entry") for v in spec[5:].split(",")]
         if len(vals) != dim:
@@ -124,10 +124,10 @@ def _metric(spec: str, dim: int, algebra: Any) -> Any:
 
 
 def cmd_curvature(args: argparse.Namespace) -> None:
-    from .algebras import parse_spec
-    from .connection import ContravariantLeviCivita
-    from .curvature import generic_independent_components
-    from .poisson import LiePoisson
+    from rpgeom.algebras.catalogue import parse_spec
+    from rpgeom.geometry.connection import ContravariantLeviCivita
+    from rpgeom.geometry.curvature import generic_independent_components
+    from rpgeom.geometry.poisson import LiePoisson
 
     if args.file:
         sysm = _system(args)
@@ -199,7 +199,7 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     if args.out:
         traj.to_csv(args.out)
     if args.plot:
-        from .plotting import plot_states
+        from rpgeom.app.plotting import plot_states
 
         plot_states(traj, args.plot, f"{s.name}")
     inv = {n: {"initial": float(traj.invariants[n][0]), "max_abs_drift": traj.drift(n),
@@ -253,7 +253,7 @@ def cmd_codegen(args: argparse.Namespace) -> None:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> None:
-    from .reproduce import reproduce
+    from rpgeom.app.reproduce import reproduce
 
     rep = reproduce(args.out, t_final=args.t_final, n_out=args.n_out, progress=not args.json,
                     map_resolution=args.map_resolution)
@@ -274,7 +274,7 @@ def _range(text: str, what: str) -> Any:
 
 
 def cmd_map(args: argparse.Namespace) -> None:
-    from .analysis import stability_map
+    from rpgeom.app.analysis import stability_map
 
     s = _system(args)
     ga, gb = _range(args.a, "--a"), _range(args.b, "--b")
@@ -294,7 +294,7 @@ def cmd_map(args: argparse.Namespace) -> None:
 
 
 def cmd_check(args: argparse.Namespace) -> None:
-    from .system_file import load_system
+    from rpgeom.io.system_file import load_system
 
     s = load_system(args.path)
     data = {"system": s.name, "state": s.state_names, "parameters": s.parameters,

@@ -1,4 +1,4 @@
-r"""The compiled single-trajectory function of :func:`rpgeom.batch.simulate_batch`.
+r"""The compiled single-trajectory function of :func:`rpgeom.batch.run.simulate_batch`.
 
 Holds :class:`BatchFunction` and :func:`batch_function`, which builds it (or fetches it
 from the in-process memo or the on-disk cache), with the method names :data:`METHODS`
@@ -6,7 +6,7 @@ and the default fixed step :data:`DEFAULT_DT`.
 
 One trajectory over :math:`[0, t_f]` is built as a single CasADi graph
 
-* ``"rk4"`` / ``"midpoint"``: the fixed-step SX step of :mod:`rpgeom.steps` with the
+* ``"rk4"`` / ``"midpoint"``: the fixed-step SX step of :mod:`rpgeom.dynamics.steps` with the
   step size baked in, folded ``m`` times per *check interval* (CasADi ``fold``), and
   the check intervals folded (or, with samples, ``mapaccum``-ed) ``K`` times. The
   parameters ride along in the accumulated state, so nothing is repeated per step;
@@ -17,7 +17,7 @@ followed, at each of the ``K`` check times :math:`t_k = k\,t_f/K`, by a *monitor
 keeps the last good state and the maximal drift of every conserved invariant. The
 graph is generated as C, compiled once with ``gcc -O3 -fno-semantic-interposition``
 (never ``-ffast-math``: the finiteness test is ``x - x == 0``) into the cache directory
-of :mod:`rpgeom.compiled` under the SHA-256 of its source and flags, loaded with
+of :mod:`rpgeom.compile.compiled` under the SHA-256 of its source and flags, loaded with
 :func:`casadi.external` and mapped over the batch with
 ``Function.map(chunk, "thread", threads)``.
 """
@@ -38,10 +38,10 @@ from typing import TYPE_CHECKING, Any, final
 import casadi as ca
 import numpy as np
 
-from .compiled import DEFAULT_FLAGS, cache_directory, compile_library
+from rpgeom.compile.compiled import DEFAULT_FLAGS, cache_directory, compile_library
 
 if TYPE_CHECKING:
-    from .system import MetriplecticSystem
+    from rpgeom.dynamics.system import MetriplecticSystem
 
 __all__ = ["BatchFunction", "batch_function", "METHODS", "DEFAULT_DT"]
 
@@ -234,7 +234,7 @@ def _graph(system: MetriplecticSystem, t_final: float, method: str, dt: float | 
            n_checks: int, with_samples: bool, max_norm: float, rtol: float, atol: float,
            newton_iterations: int, max_num_steps: int) -> tuple[ca.Function, float | None]:
     """The single-trajectory function (uncompiled) and the effective step."""
-    from .steps import midpoint_step, rk4_step
+    from rpgeom.dynamics.steps import midpoint_step, rk4_step
 
     n, n_p = system.dim, len(system.parameter_names)
     idx = _conserved_indices(system)
@@ -359,7 +359,7 @@ def batch_function(system: MetriplecticSystem, t_final: float, *, method: str = 
                    ) -> BatchFunction:
     """Build (or fetch from the in-process memo / on-disk cache) the trajectory function.
 
-    See :func:`~rpgeom.batch.simulate_batch` for the parameters. The compiled library is
+    See :func:`~rpgeom.batch.run.simulate_batch` for the parameters. The compiled library is
     keyed by the SHA-256 of its C source and the flags; identical requests in one process
     reuse the loaded function.
     """

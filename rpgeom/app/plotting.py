@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .integrate import Trajectory
+from rpgeom.dynamics.integrate import Trajectory
 
 __all__ = ["plot_states", "plot_invariants"]
 

@@ -1,0 +1,12 @@
+"""Lie algebras: the exact structure-constant table (:class:`LieAlgebra`), its
+constructions, and the registry of built-in algebras.
+
+``rpgeom.algebras.get(name, **params)`` builds one, ``names()`` lists them,
+``register(name, factory)`` adds one.
+"""
+
+from rpgeom.algebras.catalogue import REGISTRY, entries, get, names, parse_spec, register
+from rpgeom.algebras.lie_algebra import LieAlgebra, LieAlgebraError
+
+__all__ = ["get", "names", "register", "entries", "REGISTRY", "parse_spec", "LieAlgebra",
+           "LieAlgebraError"]

@@ -1,0 +1,1 @@
+"""Reading systems from text: the safe expression parser and TOML system files."""
