@@ -16,13 +16,13 @@ import os
 import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import IO, Union
+from typing import IO
 
 __all__ = ["OutputPathError", "atomic_write", "atomic_write_all", "check_output_path", "umask"]
 
 #: What can be written: bytes, text (UTF-8), or a callable that writes to a binary handle
 #: (for writers that stream, e.g. ``fig.savefig`` or ``numpy.savetxt``).
-Content = Union[bytes, str, Callable[[IO[bytes]], None]]
+Content = bytes | str | Callable[[IO[bytes]], None]
 
 
 class OutputPathError(ValueError):
