@@ -13,7 +13,7 @@ import random
 import numpy as np
 import pytest
 import sympy
-from conftest import delta
+from helpers import delta
 
 from rpgeom import (
     AbstractFourBracket,

@@ -24,7 +24,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
-from test_steps import (
+from helpers import (
     HEAVY_TOP_P,
     HEAVY_TOP_Z0,
     RIGID_BODY_P,

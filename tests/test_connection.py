@@ -12,13 +12,13 @@ bracket implemented here from its definition.
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
 import sympy
-from conftest import (
+from helpers import (
     METRIC_KINDS,
+    GivenConnection,
     algebra,
     algebra_params,
     connection,
@@ -37,7 +37,6 @@ from rpgeom import (
     PoissonTensor,
 )
 from rpgeom.algebras import get
-from rpgeom.geometry.metric import Metric
 from rpgeom.geometry.poisson import PoissonStructure
 from rpgeom.testing import assert_metric_compatible, assert_torsion_free
 
@@ -280,26 +279,10 @@ def test_covariant_derivative_rules():
 
 
 # -- failing checks and the assertion helpers ------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class _GivenConnection(ContravariantConnection):
-    """A connection with prescribed (possibly wrong) symbols, to make the checks fail."""
-
-    poisson: PoissonStructure
-    metric: Metric
-    gamma: dict
-
-    def christoffel_array(self):
-        n = self.poisson.dim
-        out = np.full((n, n, n), sympy.Integer(0), dtype=object)
-        for idx, v in self.gamma.items():
-            out[idx] = sympy.sympify(v)
-        return out
-
-
 def test_zero_connection_has_torsion():
     """Γ = 0 on so3: T^{ij}_k = −∂_k J^{ij} = −c^{ij}_k; first residual T^{01}_2 = −c^{01}_2 = 1."""
     lp = LiePoisson(get("so3"))
-    conn = _GivenConnection(lp, EuclideanMetric(3), {})
+    conn = GivenConnection(lp, EuclideanMetric(3), {})
     res = conn.check_torsion_free()
     expected = {(i, j, k): -lp.coefficients()[(i, j, k)] for (i, j, k) in lp.coefficients()}
     assert res.residuals == expected
@@ -318,7 +301,7 @@ def test_symmetric_perturbation_breaks_only_compatibility():
     gamma = {kk: HALF * v for kk, v in lp.coefficients().items()}
     for i in range(3):
         gamma[(i, i, 0)] = gamma.get((i, i, 0), 0) + 1
-    conn = _GivenConnection(lp, EuclideanMetric(3), gamma)
+    conn = GivenConnection(lp, EuclideanMetric(3), gamma)
     assert_torsion_free(conn)
     res = conn.check_metric_compatibility()
     expected = {}

@@ -23,8 +23,9 @@ from math import comb
 import numpy as np
 import pytest
 import sympy
-from conftest import (
+from helpers import (
     METRIC_KINDS,
+    GivenConnection,
     algebra,
     algebra_params,
     as_array,
@@ -403,7 +404,7 @@ def test_scaling_the_metric_scales_the_four_tensor(name):
 @pytest.mark.parametrize("k", algebra_params())
 def test_curvature_does_not_see_the_poisson_sign(k, metric_kind):
     alg = algebra(k)
-    from conftest import make_metric
+    from helpers import make_metric
 
     plus = ContravariantLeviCivita(LiePoisson(alg, sign=1), make_metric(metric_kind, alg.dim))
     assert plus.curvature().components() == connection(k, metric_kind).curvature().components()
@@ -448,22 +449,6 @@ def test_fast_path_equals_general_path(k, metric_kind):
 
 
 @dataclass(frozen=True, eq=False)
-class _GivenConnection(ContravariantConnection):
-    """A connection with prescribed constant symbols (not Levi-Civita), dense path only."""
-
-    poisson: LiePoisson
-    metric: EuclideanMetric
-    gamma: dict
-
-    def christoffel_array(self):
-        n = self.poisson.dim
-        out = np.full((n, n, n), sympy.Integer(0), dtype=object)
-        for idx, v in self.gamma.items():
-            out[idx] = v
-        return out
-
-
-@dataclass(frozen=True, eq=False)
 class _GivenSparseConnection(ContravariantConnection):
     """The same symbols, also given as an exact sparse tensor (Curvature takes its fast path)."""
 
@@ -472,7 +457,7 @@ class _GivenSparseConnection(ContravariantConnection):
     gamma: dict
 
     def christoffel_array(self):
-        return _GivenConnection(self.poisson, self.metric, self.gamma).christoffel_array()
+        return GivenConnection(self.poisson, self.metric, self.gamma).christoffel_array()
 
     def sparse_christoffel(self):
         n = self.poisson.dim
@@ -490,7 +475,7 @@ def test_fast_identity_checks_agree_with_dense_ones_when_they_fail(name):
     for _ in range(3 * n):
         idx = (rng.randrange(n), rng.randrange(n), rng.randrange(n))
         gamma[idx] = sympy.Rational(rng.randint(1, 3), rng.randint(1, 3)) * rng.choice((-1, 1))
-    dense = _GivenConnection(lp, EuclideanMetric(n), gamma).curvature()
+    dense = GivenConnection(lp, EuclideanMetric(n), gamma).curvature()
     fast = _GivenSparseConnection(lp, EuclideanMetric(n), gamma).curvature()
     assert fast.sparse_tensor() is not None and dense.sparse_tensor() is None
     assert fast.components() == dense.components()

@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 import pytest
 import sympy
-from test_systems import cached_system
+from helpers import cached_system
 
 import rpgeom.systems as rs
 from rpgeom import EuclideanMetric, LiePoisson, algebras

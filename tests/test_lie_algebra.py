@@ -13,7 +13,7 @@ import random
 import numpy as np
 import pytest
 import sympy
-from conftest import algebra, algebra_params, eps, transform
+from helpers import algebra, algebra_params, eps, transform
 
 from rpgeom import (
     ConstantMetric,

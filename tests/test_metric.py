@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 import sympy
-from conftest import indefinite_matrix, leading_minors_tridiagonal, tridiagonal_matrix
+from helpers import indefinite_matrix, leading_minors_tridiagonal, tridiagonal_matrix
 
 from rpgeom import (
     ConstantMetric,

@@ -20,29 +20,26 @@ same as for C = λx. See docs/errata.rst.
 
 from __future__ import annotations
 
-import cmath
-
 import numpy as np
 import pytest
 import sympy
-from test_systems import cached_system
+from helpers import (
+    cached_system,
+    corrected_ab,
+    corrected_stable,
+    kappa,
+    match_multiset,
+    paper_ab_linear,
+    paper_ab_log,
+)
 
 from rpgeom.dynamics.stability import MARGINAL, STABLE, UNSTABLE
 
 BLOCK = [0, 1, 3, 4]  # δL1, δL2, δΓ1, δΓ2
 
 
-# -- the formulas as printed in the paper (typed from the tex) -----------------------------
-def paper_ab_linear(L, G, lam, I1, xi):
-    r = cmath.sqrt(-4 * I1**2 * L**2 + G**2 * L**2 * lam**2 + 16 * G * I1**3 * xi)
-    return (-G * L * lam - r) / (4 * I1**2), (-G * L * lam + r) / (4 * I1**2)
-
-
-def paper_ab_log(L, G, lam, I1, xi):
-    r = cmath.sqrt(-4 * G**2 * I1**2 * L**2 + G**2 * lam**2 + 16 * G * I1**3 * xi)
-    return (-G * lam - r) / (4 * I1**2 * G), (-G * lam + r) / (4 * I1**2 * G)
-
-
+# -- the paper's printed criteria and the corrected discriminant -----------------------------
+# (the printed and corrected eigenvalue formulas are in helpers.py, shared with test_stability)
 def paper_criterion_linear(L, G, I1, xi):
     """Printed: 'When the root is real, the system is linearly stable iff (L*)² ≥ 4Γ*I1ξ'."""
     return L**2 >= 4 * G * I1 * xi
@@ -53,36 +50,9 @@ def paper_criterion_log(L, G, I1, xi):
     return G * L**2 > 4 * I1 * xi
 
 
-# -- corrected (derived in test_block_characteristic_polynomial) ---------------------------
-def kappa(entropy, L, G, lam):
-    """C'(x*) at x* = L*Γ*."""
-    return {"linear": lam, "log": lam / (L * G), "quadratic": lam * L * G}[entropy]
-
-
-def corrected_ab(entropy, L, G, lam, I1, xi):
-    b = kappa(entropy, L, G, lam) * L * G
-    r = cmath.sqrt(b**2 - 4 * I1**2 * L**2 + 16 * G * I1**3 * xi)
-    return (-b - r) / (4 * I1**2), (-b + r) / (4 * I1**2)
-
-
-def corrected_stable(entropy, L, G, lam, I1, xi):
-    return kappa(entropy, L, G, lam) * L * G > 0 and L**2 > 4 * G * I1 * xi
-
-
 def discriminant(entropy, L, G, lam, I1, xi):
     b = kappa(entropy, L, G, lam) * L * G
     return b**2 - 4 * I1**2 * L**2 + 16 * G * I1**3 * xi
-
-
-def match_multiset(got, want, atol):
-    """Greedy nearest matching of two lists of complex numbers; returns the max distance."""
-    got = list(got)
-    worst = 0.0
-    for w in want:
-        k = int(np.argmin([abs(g - w) for g in got]))
-        worst = max(worst, abs(got[k] - w))
-        got.pop(k)
-    return worst
 
 
 def nonzero_eigenvalues(lin, scale):

@@ -12,7 +12,7 @@ import itertools
 
 import pytest
 import sympy
-from conftest import algebra, algebra_params, eps, polynomial_span_equal
+from helpers import algebra, algebra_params, eps, polynomial_span_equal
 
 from rpgeom import LiePoisson, PoissonTensor
 from rpgeom.algebras import get

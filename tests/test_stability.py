@@ -21,14 +21,14 @@ import math
 
 import numpy as np
 import pytest
-from test_paper_formulas import (
+from helpers import (
+    cached_system,
     corrected_ab,
     corrected_stable,
     match_multiset,
     paper_ab_linear,
     paper_ab_log,
 )
-from test_systems import cached_system
 
 from rpgeom.dynamics.stability import STABLE, UNSTABLE
 

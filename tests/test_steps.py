@@ -1,9 +1,8 @@
 """Tests of rpgeom.dynamics.steps: RK4 and unrolled-Newton implicit midpoint as SX graphs.
 
-This file also defines the two test systems (metriplectic heavy top and free
-rigid body) built directly in CasADi; tests/test_codegen.py and
-tests/test_compiled.py import them from here so that all three files test the
-same expressions.
+The two test systems (metriplectic heavy top and free rigid body) are built directly
+in CasADi in tests/helpers.py, shared with tests/test_codegen.py and
+tests/test_compiled.py so that all three files test the same expressions.
 """
 
 from __future__ import annotations
@@ -11,102 +10,19 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from helpers import (
+    HEAVY_TOP_P,
+    HEAVY_TOP_Z0,
+    RIGID_BODY_P,
+    RIGID_BODY_Z0,
+    heavy_top,
+    random_points,
+    reference,
+    rigid_body,
+    run_steps,
+)
 
 from rpgeom.dynamics.steps import midpoint_step, rk4_step
-
-# Figure-1 initial state and parameters of the heavy top: L, Gamma; (I1, I3, xi, lam).
-HEAVY_TOP_Z0 = np.array([1.0, 0.0, 4.2, 1.0, 0.0, 2.8])
-HEAVY_TOP_P = np.array([1.0, 2.0, 1.0, 0.1])
-RIGID_BODY_Z0 = np.array([1.0, 0.5, 2.0])
-RIGID_BODY_P = np.array([1.0, 2.0, 3.0, 0.05])
-
-
-def _system(name, z, p, zdot_h, zdot_d, invariants, state, parameters):
-    """The function set of a system, as documented for rpgeom systems: inputs (z, p)."""
-    zdot = zdot_h + zdot_d
-    io = (["z", "p"],)
-    inv_names = list(invariants)
-    return {
-        "name": name,
-        "state": state,
-        "parameters": parameters,
-        "functions": {
-            "rhs": ca.Function("rhs", [z, p], [zdot], *io, ["zdot"]),
-            # "jac" itself is a reserved CasADi function name.
-            "jac": ca.Function("jacobian", [z, p], [ca.densify(ca.jacobian(zdot, z))], *io, ["J"]),
-            "hamiltonian_part": ca.Function("ham", [z, p], [zdot_h], *io, ["zdot_H"]),
-            "dissipative_part": ca.Function("dis", [z, p], [zdot_d], *io, ["zdot_D"]),
-            "invariants": ca.Function(
-                "invariants", [z, p], [invariants[k] for k in inv_names], *io, inv_names
-            ),
-        },
-    }
-
-
-def heavy_top():
-    r"""Metriplectic heavy top, z = (L, Gamma), p = (I1, I3, xi, lam).
-
-    omega = (L1/I1, L2/I1, L3/I3), C(x) = lam x with x = Gamma.L, and
-    dL/dt = L x omega + xi (G2, -G1, 0) + lam (|omega|^2 Gamma - (omega.Gamma) omega),
-    dGamma/dt = Gamma x omega.
-    """
-    z = ca.SX.sym("z", 6)
-    p = ca.SX.sym("p", 4)
-    L, G = z[0:3], z[3:6]
-    i1, i3, xi, lam = p[0], p[1], p[2], p[3]
-    w = ca.vertcat(L[0] / i1, L[1] / i1, L[2] / i3)
-    dl_h = ca.cross(L, w) + xi * ca.vertcat(G[1], -G[0], 0)
-    dl_d = lam * (ca.dot(w, w) * G - ca.dot(w, G) * w)
-    zdot_h = ca.vertcat(dl_h, ca.cross(G, w))
-    zdot_d = ca.vertcat(dl_d, ca.SX.zeros(3))
-    H = 0.5 * (L[0] ** 2 / i1 + L[1] ** 2 / i1 + L[2] ** 2 / i3) + xi * G[2]
-    inv = {"H": H, "S": lam * ca.dot(G, L), "C1": ca.dot(G, G), "C2": ca.dot(G, L)}
-    return _system(
-        "heavy_top", z, p, zdot_h, zdot_d, inv,
-        ["L1", "L2", "L3", "G1", "G2", "G3"], ["I1", "I3", "xi", "lam"],
-    )
-
-
-def rigid_body():
-    r"""Free rigid body with double-bracket dissipation, z = L, p = (I1, I2, I3, lam).
-
-    dL/dt = L x omega + lam (|omega|^2 L - (omega.L) omega); H conserved, |L|^2 grows.
-    """
-    z = ca.SX.sym("z", 3)
-    p = ca.SX.sym("p", 4)
-    w = z / p[0:3]
-    zdot_h = ca.cross(z, w)
-    zdot_d = p[3] * (ca.dot(w, w) * z - ca.dot(w, z) * w)
-    inv = {"H": 0.5 * ca.dot(z, w), "S": p[3] * ca.dot(z, z), "C1": ca.dot(z, z)}
-    return _system("rigid_body", z, p, zdot_h, zdot_d, inv, ["L1", "L2", "L3"],
-                   ["I1", "I2", "I3", "lam"])
-
-
-def random_points(system, count, seed):
-    """Random states and physically sensible parameters (positive inertias, |lam| small)."""
-    rng = np.random.default_rng(seed)
-    n = len(system["state"])
-    zs = rng.normal(size=(count, n)) * 2
-    ps = rng.uniform(0.5, 3.0, size=(count, 4))
-    ps[:, 3] = rng.uniform(-0.3, 0.3, size=count)
-    return zs, ps
-
-
-def run_steps(step, z0, p, dt, n):
-    z = ca.DM(z0)
-    for _ in range(n):
-        z = step(z, p, dt)
-    return np.array(z).ravel()
-
-
-def reference(system, z0, p, t_end):
-    rhs = system["functions"]["rhs"]
-    sol = solve_ivp(lambda t, z: np.array(rhs(z, p)).ravel(), (0, t_end), z0,
-                    method="DOP853", rtol=1e-13, atol=1e-14)
-    assert sol.success
-    return sol.y[:, -1]
-
 
 SYSTEMS = {
     "heavy_top": (heavy_top, HEAVY_TOP_Z0, HEAVY_TOP_P),

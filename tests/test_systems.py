@@ -14,31 +14,27 @@ Expected values come from outside the library:
 
 from __future__ import annotations
 
-import functools
 import itertools
 import math
 
 import numpy as np
 import pytest
 import sympy
+from helpers import cached_system
 
 import rpgeom.systems as rs
 from rpgeom import EuclideanMetric, LiePoisson, algebras
 from rpgeom.dynamics.system import MetriplecticSystem
 
 ENTROPIES = ("linear", "log", "quadratic")
-SYSTEMS = ("heavy_top", "rigid_body", "kirchhoff", "so4_top")
+#: Every registered plug-in (a new one is tested by the registry-wide laws here and in
+#: tests/test_laws.py); the heavy top also runs with each entropy kind.
+SYSTEMS = tuple(rs.names())
+OTHER_SYSTEMS = tuple(n for n in SYSTEMS if n != "heavy_top")
 
 
 def _eps(i: int, j: int, k: int) -> int:
     return (i - j) * (j - k) * (k - i) // 2
-
-
-@functools.cache
-def cached_system(name: str, **options):
-    """One instance per (name, options) for the whole session: the exact derivation is cached
-    on the instance and costs seconds for so4_top. Also imported by the other test modules."""
-    return rs.get(name, **options)
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +45,7 @@ def heavy():
 
 @pytest.fixture(scope="module")
 def systems(heavy):
-    return {"heavy_top": heavy["linear"], **{n: cached_system(n) for n in SYSTEMS[1:]}}
+    return {"heavy_top": heavy["linear"], **{n: cached_system(n) for n in OTHER_SYSTEMS}}
 
 
 # -- the paper's printed equations of motion -------------------------------------------------
@@ -380,7 +376,8 @@ def test_entropy_production_nonnegative_at_random_states(systems, name):
     for _ in range(200):
         zr = rng.normal(0, 2, system.dim)
         pr = rng.uniform(0.3, 3, len(system.parameter_names))
-        pr[system.parameter_names.index("lam")] *= rng.choice([-1, 1])
+        if "lam" in system.parameter_names:  # the dissipation strength, either sign
+            pr[system.parameter_names.index("lam")] *= rng.choice([-1, 1])
         val = float(sdot(*zr, *pr))
         assert val >= -1e-12 * (1 + abs(val))
         # second method: Ṡ = ∇S · (dissipative part of the CasADi field)
@@ -400,7 +397,7 @@ def _random_point(system, rng):
     return z, p
 
 
-@pytest.mark.parametrize("name", [*(f"heavy_top-{e}" for e in ENTROPIES), *SYSTEMS[1:]])
+@pytest.mark.parametrize("name", [*(f"heavy_top-{e}" for e in ENTROPIES), *OTHER_SYSTEMS])
 def test_casadi_rhs_and_jac_match_sympy(heavy, systems, name):
     system = heavy[name.split("-")[1]] if name.startswith("heavy_top") else systems[name]
     args = (*system.coords, *system.parameter_symbols)
