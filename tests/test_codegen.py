@@ -35,7 +35,7 @@ from helpers import (
 
 from rpgeom.compile import codegen as codegen
 from rpgeom.compile.codegen import c_identifier, compile_shared, export_c, load
-from rpgeom.dynamics.steps import midpoint_step, rk4_step
+from rpgeom.dynamics.steps import midpoint_unrolled_step, rk4_step
 
 GCC = shutil.which("gcc")
 needs_gcc = pytest.mark.skipif(GCC is None, reason="gcc not on PATH: compiled-C tests need it")
@@ -50,7 +50,7 @@ N_POINTS = 200
 def full_functions(system):
     f = dict(system["functions"])
     f["step_rk4"] = rk4_step(f["rhs"])
-    f["step_midpoint"] = midpoint_step(f["rhs"], f["jac"], newton_iterations=4)
+    f["step_midpoint"] = midpoint_unrolled_step(f["rhs"], f["jac"], newton_iterations=4)
     return f
 
 

@@ -16,7 +16,8 @@ from helpers import (
     rigid_body,
 )
 
-from rpgeom.compile import compiled as compiled
+from rpgeom.compile import toolchain
+from rpgeom.compile.cache import digest_path
 from rpgeom.compile.compiled import cache_directory, compiled_integrator
 
 needs_gcc = pytest.mark.skipif(shutil.which("gcc") is None,
@@ -50,7 +51,7 @@ def test_compiled_erk_equals_uncompiled_and_is_cached(cache):
     assert not plain.compiled and plain.library is None
     first = compiled_integrator(rhs, grid=GRID)
     assert first.compiled and not first.cache_hit
-    assert files(cache) == [first.library.name]
+    assert files(cache) == sorted([first.library.name, digest_path(first.library).name])
     stamp = first.library.stat().st_mtime_ns
 
     z_plain, z_first = plain(HEAVY_TOP_Z0, HEAVY_TOP_P), first(HEAVY_TOP_Z0, HEAVY_TOP_P)
@@ -64,13 +65,13 @@ def test_compiled_erk_equals_uncompiled_and_is_cached(cache):
     # A rebuilt (not the same Python object) system hits the cache: nothing compiled.
     second = compiled_integrator(heavy_top()["functions"]["rhs"], grid=GRID)
     assert second.compiled and second.cache_hit and second.library == first.library
-    assert files(cache) == [first.library.name]
+    assert files(cache) == sorted([first.library.name, digest_path(first.library).name])
     assert first.library.stat().st_mtime_ns == stamp
     np.testing.assert_array_equal(second(HEAVY_TOP_Z0, HEAVY_TOP_P), z_first)
 
     # Other tolerances are other machine code: a second library.
     third = compiled_integrator(rhs, grid=GRID, rtol=1e-8)
-    assert not third.cache_hit and len(files(cache)) == 2
+    assert not third.cache_hit and len(files(cache)) == 4  # two libraries, two digests
 
 
 @needs_gcc
@@ -114,7 +115,7 @@ def test_falls_back_without_compiler(cache, tmp_path, monkeypatch, backend):
     empty = tmp_path / "empty-bin"
     empty.mkdir()
     monkeypatch.setenv("PATH", str(empty))
-    assert compiled._find_compiler(None) is None
+    assert toolchain.find_compiler(None) is None
     rhs = rigid_body()["functions"]["rhs"]
     with pytest.warns(RuntimeWarning, match="no C compiler"):
         result = compiled_integrator(rhs, grid=GRID, backend=backend)

@@ -291,5 +291,5 @@ def test_midpoint_handles_large_states(heavy, capfd):
     z0 = Z0 * np.array([100, 100, 100, 1, 1, 1])
     traj = system.simulate(z0, 0.1, method="midpoint", dt=0.001, n_out=10)
     capfd.readouterr()
-    assert traj.status == "ok", f"status {traj.status!r}: {traj.message[:200]}"
+    assert traj.status == "completed", f"status {traj.status!r}: {traj.message[:200]}"
     assert traj.drift("H", relative=True) < 1e-12

@@ -22,7 +22,7 @@ from helpers import (
     run_steps,
 )
 
-from rpgeom.dynamics.steps import midpoint_step, rk4_step
+from rpgeom.dynamics.steps import midpoint_unrolled_step, rk4_step
 
 SYSTEMS = {
     "heavy_top": (heavy_top, HEAVY_TOP_Z0, HEAVY_TOP_P),
@@ -57,7 +57,7 @@ def test_rk4_is_fourth_order(case):
 def test_midpoint_is_second_order(case):
     system, z0, p = case
     f = system["functions"]
-    step = midpoint_step(f["rhs"], f["jac"], newton_iterations=4)
+    step = midpoint_unrolled_step(f["rhs"], f["jac"], newton_iterations=4)
     ratio = _convergence_ratio(step, system, z0, p, t_end=2.0, n=100)
     assert 3.7 < ratio < 4.3, ratio
 
@@ -72,7 +72,7 @@ def test_midpoint_conserves_quadratic_invariants_per_step(dt):
     """H and |Gamma|^2 are quadratic first integrals, conserved by the exact midpoint root."""
     system = heavy_top()
     f = system["functions"]
-    step = midpoint_step(f["rhs"], f["jac"], newton_iterations=4)
+    step = midpoint_unrolled_step(f["rhs"], f["jac"], newton_iterations=4)
     zs, ps = random_points(system, 50, seed=1)
     worst = {"H": 0.0, "C1": 0.0}
     for z, p in zip(zs, ps, strict=True):
@@ -87,7 +87,7 @@ def test_midpoint_conserves_quadratic_invariants_per_step(dt):
 def test_midpoint_trajectory_drift_and_dissipation():
     system = heavy_top()
     f = system["functions"]
-    step = midpoint_step(f["rhs"], f["jac"], newton_iterations=4)
+    step = midpoint_unrolled_step(f["rhs"], f["jac"], newton_iterations=4)
     z = run_steps(step, HEAVY_TOP_Z0, HEAVY_TOP_P, 0.01, 500)
     before = _invariants(system, HEAVY_TOP_Z0, HEAVY_TOP_P)
     after = _invariants(system, z, HEAVY_TOP_P)
@@ -101,8 +101,8 @@ def test_conservation_depends_on_newton_convergence():
     """One Newton iteration is not the midpoint root: the energy error is visible."""
     system = heavy_top()
     f = system["functions"]
-    coarse = midpoint_step(f["rhs"], f["jac"], newton_iterations=1)
-    fine = midpoint_step(f["rhs"], f["jac"], newton_iterations=6)
+    coarse = midpoint_unrolled_step(f["rhs"], f["jac"], newton_iterations=1)
+    fine = midpoint_unrolled_step(f["rhs"], f["jac"], newton_iterations=6)
     dt = 0.1
     h0 = _invariants(system, HEAVY_TOP_Z0, HEAVY_TOP_P)["H"]
     err = {}
@@ -116,7 +116,7 @@ def test_conservation_depends_on_newton_convergence():
 def test_midpoint_root_residual():
     system = heavy_top()
     f = system["functions"]
-    step = midpoint_step(f["rhs"], f["jac"], newton_iterations=4)
+    step = midpoint_unrolled_step(f["rhs"], f["jac"], newton_iterations=4)
     z0, p, dt = HEAVY_TOP_Z0, HEAVY_TOP_P, 0.05
     z1 = np.array(step(z0, p, dt)).ravel()
     residual = z1 - z0 - dt * np.array(f["rhs"]((z0 + z1) / 2, p)).ravel()
@@ -127,11 +127,11 @@ def test_step_rejects_bad_input():
     system = rigid_body()
     f = system["functions"]
     with pytest.raises(ValueError, match="newton_iterations"):
-        midpoint_step(f["rhs"], f["jac"], newton_iterations=0)
+        midpoint_unrolled_step(f["rhs"], f["jac"], newton_iterations=0)
     with pytest.raises(TypeError):
         rk4_step(lambda z, p: z)
     with pytest.raises(ValueError, match="jac"):
-        midpoint_step(f["rhs"], f["rhs"])
+        midpoint_unrolled_step(f["rhs"], f["rhs"])
 
 
 def test_mx_rhs_is_expanded():

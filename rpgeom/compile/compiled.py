@@ -16,21 +16,16 @@ so a second construction of the same integrator (same expressions, options,
 grid and CasADi version) loads it in about a millisecond.  ``backend="jit"``
 still selects CasADi's JIT, for comparison.
 
-The cache directory is ``$RPGEOM_CACHE_DIR`` if set, else ``~/.cache/rpgeom``.
-Libraries are written to a temporary file and renamed, so concurrent processes
-never load a half-written file.  Floating-point semantics are kept: flags that
-relax IEEE arithmetic (``-ffast-math``, ``-Ofast``, ...) are refused.
-
-This module depends only on casadi, numpy and the standard library.
+Compiling, caching, verifying and loading are :func:`rpgeom.compile.cache.cached_function`
+(the cache directory, the digest beside each library, the rebuild of a damaged one);
+the compiler and the flag policy (flags that relax IEEE arithmetic, ``-ffast-math``,
+``-Ofast``, ..., are refused) are :mod:`rpgeom.compile.toolchain`.  The ``erk``
+integrator itself is built by :func:`erk_integrator`, which the batches use too.
 """
 
 from __future__ import annotations
 
-import hashlib
 import os
-import shutil
-import subprocess
-import tempfile
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -40,18 +35,13 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-__all__ = ["CompiledIntegrator", "compiled_integrator", "cache_directory", "DEFAULT_FLAGS"]
+from rpgeom.compile.cache import cache_directory, cached_function
+from rpgeom.compile.toolchain import DEFAULT_FLAGS, check_flags, find_compiler
 
-DEFAULT_FLAGS = ("-O3", "-fno-semantic-interposition")
-_UNSAFE_FLAGS = ("-ffast-math", "-Ofast", "-funsafe-math-optimizations", "-ffinite-math-only",
-                 "-fassociative-math", "-freciprocal-math")
+__all__ = ["CompiledIntegrator", "compiled_integrator", "cache_directory", "DEFAULT_FLAGS",
+           "erk_integrator", "erk_options"]
+
 _FUNCTION_PREFIX = "rpgeom_integrator"
-
-
-def cache_directory() -> Path:
-    """The cache directory: ``$RPGEOM_CACHE_DIR``, else ``~/.cache/rpgeom``."""
-    env = os.environ.get("RPGEOM_CACHE_DIR")
-    return Path(env).expanduser() if env else Path.home() / ".cache" / "rpgeom"
 
 
 @dataclass(frozen=True)
@@ -88,17 +78,46 @@ class CompiledIntegrator:
         return np.array(xf).T
 
 
-def _integrator(name: str, rhs: ca.Function, grid: np.ndarray, t0: float, opts: dict):
+def erk_integrator(name: str, rhs: ca.Function, t0: float, grid: Sequence[float],
+                   opts: dict[str, Any]) -> ca.Function:
+    r"""CasADi's ``erk`` integrator of :math:`\dot z = f(z, p)` over the output ``grid``.
+
+    Parameters
+    ----------
+    name : str
+        Name of the CasADi function.
+    rhs : casadi.Function
+        ``rhs(z, p) -> zdot`` (SX or MX).
+    t0 : float
+        Initial time.
+    grid : sequence of float
+        Output times.
+    opts : dict
+        Integrator options, e.g. from :func:`erk_options`.
+
+    Returns
+    -------
+    casadi.Function
+        ``(x0, p, ...) -> (xf, ...)``, ``xf`` with one column per grid point.
+    """
     sym = rhs.sx_in() if rhs.is_a("SXFunction") else rhs.mx_in()
     # all SX or all MX, but the stubs' overloads cannot express "one of the two"
     dae: dict[str, Any] = {"x": sym[0], "p": sym[1], "ode": rhs.call(sym)[0]}
-    return ca.integrator(name, "erk", dae, t0, list(map(float, grid)), opts)
+    return ca.integrator(name, "erk", dae, float(t0), [float(t) for t in grid], opts)
 
 
-def _options(method, rtol, atol, step_size, max_num_steps) -> dict:
+def erk_options(method: str, rtol: float, atol: float, step_size: float | None,
+                max_num_steps: int) -> dict[str, Any]:
+    """Options of the ``erk`` plugin for the methods ``"erk"`` and ``"rk4"``.
+
+    ``"erk"``: the adaptive Runge–Kutta 5(4) pair (``method="rk45"``) with error control
+    ``|err_i| <= atol + rtol |z_i|`` and at most ``max_num_steps`` steps per output
+    interval (``step_size`` switches it to fixed steps); ``"rk4"``: classical RK4 with
+    fixed steps of at most ``step_size``.  See :mod:`rpgeom.dynamics.methods`.
+    """
     if method == "erk":
-        opts = {"method": "rk45", "reltol": float(rtol), "abstol": float(atol),
-                "max_num_steps": int(max_num_steps)}
+        opts: dict[str, Any] = {"method": "rk45", "reltol": float(rtol), "abstol": float(atol),
+                                "max_num_steps": int(max_num_steps)}
         if step_size is not None:
             opts["step_size"] = float(step_size)
         return opts
@@ -107,34 +126,6 @@ def _options(method, rtol, atol, step_size, max_num_steps) -> dict:
             raise ValueError("method='rk4' takes fixed steps: give step_size > 0")
         return {"method": "rk4", "step_size": float(step_size)}
     raise ValueError(f"method must be 'erk' (adaptive RK 5(4)) or 'rk4', got {method!r}")
-
-
-def _find_compiler(compiler: str | None) -> str | None:
-    for cc in ([compiler] if compiler else ["gcc", "cc"]):
-        path = shutil.which(cc)
-        if path:
-            return path
-    return None
-
-
-def _c_source(integrator: ca.Function) -> str:
-    gen = ca.CodeGenerator(integrator.name(), {"with_header": False})
-    gen.add(integrator)
-    return gen.dump()
-
-
-def compile_library(source: str, library: Path, cc: str, flags: Sequence[str]) -> None:
-    """Compile C ``source`` into the shared ``library``, atomically (temp dir, then rename)."""
-    library.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-") as tmp:
-        src = Path(tmp, library.stem + ".c")
-        src.write_text(source)
-        out = Path(tmp, library.name)
-        cmd = [cc, *flags, "-fPIC", "-shared", str(src), "-o", str(out), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(f"compilation failed: {' '.join(cmd)}\n{proc.stderr}")
-        os.replace(out, library)  # atomic: concurrent processes never see half a file
 
 
 def compiled_integrator(
@@ -196,55 +187,44 @@ def compiled_integrator(
         If no C compiler is found (and the library is not cached): the
         uncompiled integrator is returned instead, which gives the same
         results more slowly.
+
+    Raises
+    ------
+    rpgeom.compile.cache.CacheError
+        If the cache directory (or the library's path in it) cannot be used.
     """
     if not isinstance(rhs, ca.Function) or rhs.n_in() != 2:
         raise TypeError("rhs must be a casadi.Function rhs(z, p) -> zdot")
     if backend not in ("cache", "jit"):
         raise ValueError(f"backend must be 'cache' or 'jit', got {backend!r}")
-    unsafe = [f for f in flags if f in _UNSAFE_FLAGS]
-    if unsafe:
-        raise ValueError(f"flags {unsafe} relax IEEE arithmetic and are refused")
+    flags = check_flags(flags)
     times = np.asarray(grid, dtype=float).ravel()
     if times.size == 0 or np.any(np.diff(times) <= 0):
         raise ValueError("grid must be a non-empty increasing sequence of times")
     start = float(times[0] if t0 is None else t0)
-    opts = _options(method, rtol, atol, step_size, max_num_steps)
+    opts = erk_options(method, rtol, atol, step_size, max_num_steps)
 
     def uncompiled() -> CompiledIntegrator:
-        return CompiledIntegrator(_integrator(_FUNCTION_PREFIX, rhs, times, start, opts), times,
-                                  compiled=False, cache_hit=False, library=None)
+        return CompiledIntegrator(erk_integrator(_FUNCTION_PREFIX, rhs, start, times, opts),
+                                  times, compiled=False, cache_hit=False, library=None)
 
     if not compile:
         return uncompiled()
-    cc = _find_compiler(compiler)
     if backend == "jit":
+        cc = find_compiler(compiler)
         if cc is None:
             return _fallback(uncompiled, compiler)
         jit = {"jit": True, "compiler": "shell",
                "jit_options": {"compiler": cc, "flags": list(flags), "verbose": False}}
-        return CompiledIntegrator(_integrator(_FUNCTION_PREFIX, rhs, times, start, {**opts, **jit}),
+        return CompiledIntegrator(erk_integrator(_FUNCTION_PREFIX, rhs, start, times,
+                                                 {**opts, **jit}),
                                   times, compiled=True, cache_hit=False, library=None)
-
-    # The key covers everything that determines the machine code: the C text
-    # (expressions, options, grid, CasADi version) and the flags.
-    probe = _c_source(_integrator(_FUNCTION_PREFIX, rhs, times, start, opts))
-    key = hashlib.sha256("\0".join([probe, *flags]).encode()).hexdigest()[:32]
-    name = f"{_FUNCTION_PREFIX}_{key}"
-    library = Path(cache_dir).expanduser() if cache_dir else cache_directory()
-    library = library / f"{name}.so"
-    if library.is_file():
-        try:
-            return CompiledIntegrator(ca.external(name, str(library)), times, compiled=True,
-                                      cache_hit=True, library=library)
-        except RuntimeError:
-            pass  # unreadable or foreign library: rebuild it below
-    if cc is None:
+    cached = cached_function(uncompiled().function, cache_dir=cache_dir, compiler=compiler,
+                             flags=flags)
+    if cached is None:
         return _fallback(uncompiled, compiler)
-    # A distinct function name per key keeps symbols of different cached
-    # libraries apart when several are loaded in one process.
-    compile_library(_c_source(_integrator(name, rhs, times, start, opts)), library, cc, flags)
-    return CompiledIntegrator(ca.external(name, str(library)), times, compiled=True,
-                              cache_hit=False, library=library)
+    return CompiledIntegrator(cached.function, times, compiled=True,
+                              cache_hit=cached.cache_hit, library=cached.library)
 
 
 def _fallback(uncompiled, compiler: str | None) -> CompiledIntegrator:

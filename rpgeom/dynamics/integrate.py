@@ -1,120 +1,46 @@
-r"""Simulation of metriplectic systems: CasADi integrators and a structure-preserving step.
+r"""Simulation of metriplectic systems: :func:`simulate`, one trajectory at a time.
 
-Methods
--------
-``"cvodes"`` (default)
-    SUNDIALS CVODES through CasADi, Adams–Moulton multistep (the heavy top is not
-    stiff; BDF is slower and less accurate there), adaptive to ``rtol``/``atol``.
-``"erk"``
-    CasADi's adaptive Runge–Kutta 5(4) integrator, generated as C for the whole
-    integration loop and compiled (cached by source hash; see :mod:`rpgeom.compile.compiled`).
-    Falls back, with a warning, to the same integrator uncompiled when no C compiler is
-    found.
-``"midpoint"``
-    Implicit midpoint rule :math:`z_1 = z_0 + h f(\tfrac{z_0+z_1}{2})` with a fixed step
-    ``dt``, solved by CasADi's Newton rootfinder to ``newton_tol``. It conserves every
-    quadratic invariant of the flow up to the solver tolerance and rounding (for the
-    heavy top: :math:`H` and :math:`|\Gamma|^2`).
+The methods are those of :mod:`rpgeom.dynamics.methods` that ``simulate`` offers
+(:data:`METHODS`): ``"cvodes"`` (default; SUNDIALS CVODES, Adams–Moulton: the heavy
+top is not stiff, BDF is slower and less accurate there), ``"erk"`` and ``"rk4"``
+(CasADi's ``erk`` integrator generated as C for the whole integration loop, compiled
+and cached by :mod:`rpgeom.compile.cache`; with a warning, the same integrator
+uncompiled when no C compiler is found), ``"midpoint"`` (implicit midpoint rule
+:math:`z_1 = z_0 + h f(\tfrac{z_0+z_1}{2})`, step ``dt``, solved by CasADi's Newton
+rootfinder to ``newton_tol``: it conserves every quadratic invariant of the flow up to
+the solver tolerance and rounding, for the heavy top :math:`H` and :math:`|\Gamma|^2`)
+and ``"midpoint_unrolled"`` (the same rule with ``newton_iterations`` unrolled Newton
+iterations per step, the step the batches and the C export use).
 
 A trajectory that leaves the state domain (e.g. :math:`\Gamma\cdot L \le 0` for a
 logarithmic entropy), diverges (non-finite or :math:`|z| >` ``max_norm``) or whose
-integrator fails stops there: the result keeps the part computed, ``status`` says
-what happened and at which time, and no NaN is ever returned as a state.
+integrator fails stops there: the result keeps the part computed, ``status`` (one of
+:data:`rpgeom.dynamics.status.TRAJECTORY_STATUSES`) says what happened and at which
+time, and no NaN is ever returned as a state.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, final
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
 
+from rpgeom.compile.compiled import compiled_integrator
+from rpgeom.dynamics.methods import SIMULATE_METHODS, check_method
+from rpgeom.dynamics.status import COMPLETED, DIVERGED, FAILED, LEFT_DOMAIN
+from rpgeom.dynamics.steps import midpoint_unrolled_step
+from rpgeom.dynamics.trajectory import Trajectory
+
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["Trajectory", "simulate", "METHODS"]
+__all__ = ["Trajectory", "simulate", "midpoint_solver", "METHODS"]
 
-METHODS = ("cvodes", "erk", "midpoint")
-
-
-@final
-@dataclass(frozen=True, eq=False)
-class Trajectory:
-    """A computed trajectory.
-
-    Attributes
-    ----------
-    t : (m,) array
-    z : (m, n) array, rows are states at ``t``
-    state_names : list of str
-    invariants : dict name -> (m,) array (H, S and the monitored Casimirs)
-    conserved : list of str, the names the flow must keep
-    status : ``"ok"``, ``"left_domain"``, ``"diverged"`` or ``"failed"``
-    message : str, what happened (and when) if not ok
-    stats : dict, solver statistics
-    """
-
-    t: np.ndarray
-    z: np.ndarray
-    state_names: list[str]
-    invariants: dict[str, np.ndarray]
-    conserved: list[str]
-    status: str = "ok"
-    message: str = ""
-    stats: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def ok(self) -> bool:
-        return self.status == "ok"
-
-    @property
-    def final(self) -> np.ndarray:
-        return self.z[-1]
-
-    @property
-    def entropy(self) -> np.ndarray:
-        return self.invariants["S"]
-
-    def drift(self, name: str, relative: bool = False) -> float:
-        """Maximal :math:`|I(t) - I(0)|` along the trajectory.
-
-        Relative to :math:`|I(0)|` if ``relative`` (and :math:`I(0) \\ne 0`).
-        """
-        v = self.invariants[name]
-        d = float(np.max(np.abs(v - v[0])))
-        return d / abs(float(v[0])) if relative and v[0] != 0 else d
-
-    def max_drifts(self) -> dict[str, float]:
-        """Maximal absolute drift of each conserved invariant."""
-        return {n: self.drift(n) for n in self.conserved}
-
-    def entropy_monotone(self, tol: float = 1e-9) -> bool:
-        """Whether S never decreases by more than ``tol * max(1, |S|)`` between samples."""
-        s = self.entropy
-        return bool(np.all(np.diff(s) >= -tol * max(1.0, float(np.abs(s).max()))))
-
-    def to_csv(self, path: Any) -> None:
-        """Write t, states and invariants as CSV (atomically: temp file then rename)."""
-        import os
-        import tempfile
-
-        cols = ["t", *self.state_names, *self.invariants]
-        data = np.column_stack([self.t, self.z, *self.invariants.values()])
-        path = os.fspath(path)
-        d = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as fh:
-                fh.write(",".join(cols) + "\n")
-                np.savetxt(fh, data, delimiter=",", fmt="%.17g")
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+#: The method names :func:`simulate` accepts (see :mod:`rpgeom.dynamics.methods`).
+METHODS = SIMULATE_METHODS
 
 
 def _grid(t_final: float, n_out: int) -> np.ndarray:
@@ -124,23 +50,25 @@ def _grid(t_final: float, n_out: int) -> np.ndarray:
 def simulate(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, t_final: float, *,
              method: str = "cvodes", rtol: float = 1e-10, atol: float = 1e-12,
              n_out: int = 1000, dt: float | None = None, newton_tol: float = 1e-15,
-             max_norm: float = 1e8, segments: int = 20,
+             newton_iterations: int = 4, max_norm: float = 1e8, segments: int = 20,
              params: dict[str, float] | None = None) -> Trajectory:
     """Integrate ``system`` from ``z0`` over ``[0, t_final]``.
 
     Parameters
     ----------
-    method : {"cvodes", "erk", "midpoint"}
-    rtol, atol : tolerances of CVODES.
+    method : {"cvodes", "erk", "rk4", "midpoint", "midpoint_unrolled"}
+        See :mod:`rpgeom.dynamics.methods`.
+    rtol, atol : tolerances of ``"cvodes"`` and ``"erk"``.
     n_out : number of output intervals (``n_out + 1`` samples including t = 0).
-    dt : step of the midpoint rule (default ``t_final / n_out / 10``).
-    newton_tol : absolute tolerance of the midpoint rule's Newton solve.
+    dt : step of the fixed-step methods (default ``t_final / n_out / 10``).
+    newton_tol : absolute tolerance of the ``"midpoint"`` Newton solve.
+    newton_iterations : Newton iterations per ``"midpoint_unrolled"`` step.
     max_norm : a state with larger Euclidean norm counts as diverged.
-    segments : CVODES is run segment by segment so a failure keeps what was computed.
+    segments : the adaptive methods run segment by segment so a failure keeps what was
+        computed.
     params : parameter values overriding the system's.
     """
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r} (methods: {', '.join(METHODS)})")
+    check_method(method, "simulate")
     if not (isinstance(t_final, (int, float)) and math.isfinite(t_final) and t_final > 0):
         raise ValueError(f"t_final must be a positive finite number, got {t_final!r}")
     if not (rtol > 0 and atol > 0):
@@ -152,14 +80,25 @@ def simulate(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, t_fin
     z = system.check_state(z0)
     p = system.parameter_vector
     grid = _grid(float(t_final), int(n_out))
-    if method in ("cvodes", "erk"):
-        run = _run_cvodes if method == "cvodes" else _run_erk
-        ts, zs, status, msg, stats = run(system, z, p, grid, rtol, atol, segments, max_norm)
+    h = float(dt) if dt is not None else float(t_final) / n_out / 10
+    if method != "cvodes" and method != "erk" and not (h > 0 and math.isfinite(h)):
+        raise ValueError(f"dt must be positive, got {dt!r}")
+    if method == "cvodes":
+        ts, zs, status, msg, stats = _run_cvodes(system, z, p, grid, rtol, atol, segments,
+                                                 max_norm)
+    elif method in ("erk", "rk4"):
+        ts, zs, status, msg, stats = _run_compiled(system, z, p, grid, method, rtol, atol,
+                                                   h if method == "rk4" else None, segments,
+                                                   max_norm)
+    elif method == "midpoint":
+        stats = {"method": method, "newton_tol": newton_tol}
+        ts, zs, status, msg, stats = _run_midpoint(system, z, p, grid, h,
+                                                   midpoint_solver(system, newton_tol),
+                                                   stats, max_norm)
     else:
-        h = float(dt) if dt is not None else float(t_final) / n_out / 10
-        if not (h > 0 and math.isfinite(h)):
-            raise ValueError(f"dt must be positive, got {dt!r}")
-        ts, zs, status, msg, stats = _run_midpoint(system, z, p, grid, h, newton_tol, max_norm)
+        stats = {"method": method, "newton_iterations": int(newton_iterations)}
+        step = midpoint_unrolled_step(system.rhs, system.jac, newton_iterations)
+        ts, zs, status, msg, stats = _run_midpoint(system, z, p, grid, h, step, stats, max_norm)
     inv = system.invariants.map(len(ts))(np.asarray(zs).T, np.tile(p[:, None], (1, len(ts))))
     invariants = {n: np.asarray(v).reshape(-1) for n, v in zip(system.invariant_names, inv,
                                                                 strict=True)}
@@ -173,13 +112,13 @@ def _check_rows(system: MetriplecticSystem, ts: np.ndarray, zs: np.ndarray, p: n
     for r in range(zs.shape[0]):
         row = zs[r]
         if not np.all(np.isfinite(row)) or float(np.linalg.norm(row)) > max_norm:
-            return r, "diverged", (f"the state diverged (|z| > {max_norm:g} or not finite) "
+            return r, DIVERGED, (f"the state diverged (|z| > {max_norm:g} or not finite) "
                                    f"at t = {ts[r]:.6g}")
         for c, f in zip(system.state_constraints, system.constraint_functions, strict=True):
             if not float(f(row, p)) > 0:
-                return r, "left_domain", (f"the trajectory left the domain ({c.description}) "
+                return r, LEFT_DOMAIN, (f"the trajectory left the domain ({c.description}) "
                                           f"at t = {ts[r]:.6g}")
-    return zs.shape[0], "ok", ""
+    return zs.shape[0], COMPLETED, ""
 
 
 def _classify_stop(system: MetriplecticSystem, z0: np.ndarray, z: np.ndarray, p: np.ndarray,
@@ -198,14 +137,14 @@ def _classify_stop(system: MetriplecticSystem, z0: np.ndarray, z: np.ndarray, p:
         rate = float(grad.reshape(-1) @ f_here)
         if v <= 0 or (rate < 0 and v / -rate < 5 * scale):
             eta = "" if v <= 0 or rate >= 0 else f", reaching 0 at about t = {t + v / -rate:.6g}"
-            return "left_domain", (f"the trajectory runs into the boundary of the domain "
+            return LEFT_DOMAIN, (f"the trajectory runs into the boundary of the domain "
                                    f"({c.description}; value {v:.3g}, initially {v0:.3g}, "
                                    f"rate {rate:.3g}{eta}); stopped at t = {t:.6g}")
     n0, n = float(np.linalg.norm(z0)), float(np.linalg.norm(z))
     if n > 1e3 * max(1.0, n0):
-        return "diverged", (f"the state blows up (|z| = {n:.3g} at t = {t:.6g}; the solution "
+        return DIVERGED, (f"the state blows up (|z| = {n:.3g} at t = {t:.6g}; the solution "
                             "appears to escape in finite time)")
-    return "failed", f"the integrator failed at t = {t:.6g}: {reason}"
+    return FAILED, f"the integrator failed at t = {t:.6g}: {reason}"
 
 
 def _first_line(err: Exception, default: str) -> str:
@@ -269,7 +208,7 @@ def _run_segments(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
                     break
                 bad, status, msg = _check_rows(system, grid[k + q + 1:k + q + 2], zq[None, :],
                                                p, max_norm)
-                if status != "ok":
+                if status != COMPLETED:
                     return ts, zs, status, msg, stats
                 ts.append(float(grid[k + q + 1]))
                 zs.append(zq)
@@ -286,11 +225,11 @@ def _run_segments(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
         bad, status, msg = _check_rows(system, seg_t, out, p, max_norm)
         ts.extend(float(t) for t in seg_t[:bad])
         zs.extend(out[:bad])
-        if status != "ok":
+        if status != COMPLETED:
             return ts, zs, status, msg, stats
         z = out[-1]
         k += m
-    return ts, zs, "ok", "", stats
+    return ts, zs, COMPLETED, "", stats
 
 
 def _run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
@@ -323,26 +262,25 @@ def _run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid:
                          lambda local: make(local, fine))
 
 
-def _run_erk(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
-             rtol: float, atol: float, segments: int, max_norm: float
-             ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
-    from rpgeom.compile.compiled import compiled_integrator
+def _run_compiled(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+                  method: str, rtol: float, atol: float, step_size: float | None,
+                  segments: int, max_norm: float
+                  ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
+    """``"erk"`` (adaptive, ``step_size`` None) or ``"rk4"`` (fixed ``step_size``), compiled."""
+    stats: dict[str, Any] = ({"method": method, "rtol": rtol, "atol": atol} if step_size is None
+                             else {"method": method, "dt": step_size})
 
-    stats: dict[str, Any] = {"method": "erk", "rtol": rtol, "atol": atol}
-
-    def make(local: np.ndarray) -> Any:
-        ci = compiled_integrator(system.rhs, grid=list(local), t0=0.0, method="erk",
-                                 rtol=rtol, atol=atol)
-        stats["compiled"] = ci.compiled
-        stats["cache_hit"] = ci.cache_hit
+    def make(local: np.ndarray, compile: bool = True) -> Any:
+        ci = compiled_integrator(system.rhs, grid=list(local), t0=0.0, method=method,
+                                 rtol=rtol, atol=atol, step_size=step_size, compile=compile)
+        if compile:
+            stats["compiled"] = ci.compiled
+            stats["cache_hit"] = ci.cache_hit
         return lambda z, pp: np.asarray(ci.function(x0=z, p=pp)["xf"]).T
 
-    def make_fine(local: np.ndarray) -> Any:  # bisection: not worth compiling
-        ci = compiled_integrator(system.rhs, grid=list(local), t0=0.0, method="erk",
-                                 rtol=rtol, atol=atol, compile=False)
-        return lambda z, pp: np.asarray(ci.function(x0=z, p=pp)["xf"]).T
-
-    return _run_segments(system, z0, p, grid, segments, max_norm, make, stats, make_fine)
+    # bisection near a failure: not worth compiling
+    return _run_segments(system, z0, p, grid, segments, max_norm, make, stats,
+                         lambda local: make(local, compile=False))
 
 
 def midpoint_solver(system: MetriplecticSystem, newton_tol: float = 1e-15) -> ca.Function:
@@ -369,17 +307,16 @@ def midpoint_solver(system: MetriplecticSystem, newton_tol: float = 1e-15) -> ca
 
 
 def _run_midpoint(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
-                  h: float, newton_tol: float, max_norm: float
+                  h: float, step: ca.Function, stats: dict[str, Any], max_norm: float
                   ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
-    step = midpoint_solver(system, newton_tol)
+    """A fixed-step midpoint run: ``step(z, p, dt) -> z_next`` (either midpoint method)."""
     out_dt = grid[1] - grid[0]
     sub = max(1, int(round(out_dt / h)))
     h_eff = out_dt / sub
     # one output interval = `sub` midpoint steps, unrolled by mapaccum inside CasADi
     block = step.mapaccum("block", sub, [0], [0])
     ts, zs = [float(grid[0])], [z0.copy()]
-    stats: dict[str, Any] = {"method": "midpoint", "dt": h_eff, "n_steps": 0,
-                             "newton_tol": newton_tol}
+    stats.update({"dt": h_eff, "n_steps": 0})
     z = z0
     n = len(grid) - 1
     chunk = 50
@@ -400,7 +337,7 @@ def _run_midpoint(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
                                            p, max_norm)
             ts.extend(float(t) for t in seg_t[:bad])
             zs.extend(rows[:bad])
-            if status != "ok":
+            if status != COMPLETED:
                 return ts, zs, status, msg, stats
             # single steps from the last sample to the failing step
             zl, tl = zs[-1], ts[-1]
@@ -416,7 +353,8 @@ def _run_midpoint(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
                 ts.append(tl)
                 zs.append(zl)
             status, msg = _classify_stop(system, z0, zs[-1], p, ts[-1],
-                                         "midpoint Newton solve: " + _first_line(err, "failed"),
+                                         f"{stats['method']} Newton solve: "
+                                         + _first_line(err, "failed"),
                                          h_eff)
             return ts, zs, status, msg, stats
         seg_t = grid[k + 1:k + 1 + len(rows)]
@@ -425,7 +363,7 @@ def _run_midpoint(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
         ts.extend(float(t) for t in seg_t[:bad])
         zs.extend(arr[:bad])
         stats["n_steps"] += bad * sub
-        if status != "ok":
+        if status != COMPLETED:
             return ts, zs, status, msg, stats
         k += m
-    return ts, zs, "ok", "", stats
+    return ts, zs, COMPLETED, "", stats

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-__all__ = ["rk4_step", "midpoint_step"]
+__all__ = ["rk4_step", "midpoint_unrolled_step"]
 
 
 def _as_sx(fun: ca.Function, role: str) -> ca.Function:
@@ -86,10 +86,14 @@ def rk4_step(rhs: ca.Function) -> ca.Function:
     return _step_function("step_rk4", z, p, dt, z + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
 
 
-def midpoint_step(
+def midpoint_unrolled_step(
     rhs: ca.Function, jac: ca.Function, newton_iterations: int = 4
 ) -> ca.Function:
     r"""Implicit midpoint step solved by a fixed number of unrolled Newton iterations.
+
+    This is the method ``"midpoint_unrolled"`` of :mod:`rpgeom.dynamics.methods`; the
+    method ``"midpoint"`` solves the same equation to a tolerance instead
+    (:func:`rpgeom.dynamics.integrate.midpoint_solver`).
 
     The implicit midpoint rule defines :math:`z_1` by
 
@@ -137,7 +141,7 @@ def midpoint_step(
     Returns
     -------
     casadi.Function
-        ``step_midpoint(z, p, dt) -> z_next``.
+        ``step_midpoint_unrolled(z, p, dt) -> z_next``.
     """
     if int(newton_iterations) != newton_iterations or newton_iterations < 1:
         raise ValueError(f"newton_iterations must be a positive integer, got {newton_iterations!r}")
@@ -154,4 +158,4 @@ def midpoint_step(
         m = (z0 + z1) / 2
         residual = z1 - z0 - dt * f(m, p)
         z1 = z1 - ca.solve(eye - dt / 2 * J(m, p), residual)
-    return _step_function("step_midpoint", z0, p, dt, z1)
+    return _step_function("step_midpoint_unrolled", z0, p, dt, z1)

@@ -1,0 +1,69 @@
+r"""The one status vocabulary of single trajectories and batches.
+
+Every run reports *how it ended* with one of these words.  A single trajectory
+(:class:`rpgeom.dynamics.trajectory.Trajectory`, from ``simulate``) ends
+:data:`COMPLETED`, :data:`LEFT_DOMAIN`, :data:`DIVERGED` or :data:`FAILED`
+(:data:`TRAJECTORY_STATUSES`).  A batch (``simulate_batch``) also knows a field
+tolerance and can be interrupted, so it refines :data:`COMPLETED` into
+:data:`CONVERGED` / :data:`NOT_CONVERGED` and adds :data:`INTERRUPTED`
+(:data:`BATCH_STATUSES`); the other words mean the same in both.
+
+=================  ==========================================================================
+status             meaning
+=================  ==========================================================================
+``completed``      reached ``t_final``, finite, bounded and inside the domain at every check
+``converged``      completed, and :math:`|f(z(t_f))| <` ``field_tol`` (batches)
+``not_converged``  completed, but :math:`|f(z(t_f))| \ge` ``field_tol`` (batches)
+``left_domain``    a state constraint (e.g. :math:`\Gamma\cdot L > 0`) was violated
+``diverged``       a state became non-finite or :math:`|z| >` ``max_norm``
+``failed``         the integrator reported an error (step-size underflow, too many steps,
+                   Newton not converging)
+``interrupted``    not computed: the run was interrupted first (batches)
+=================  ==========================================================================
+
+The compiled batch graph carries the outcome as a number, :class:`StopCode`; the code
+is sticky (the first non-zero code at a check time is kept) and :data:`STATUS_OF_CODE`
+turns it into a status.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+__all__ = ["COMPLETED", "CONVERGED", "NOT_CONVERGED", "LEFT_DOMAIN", "DIVERGED", "FAILED",
+           "INTERRUPTED", "TRAJECTORY_STATUSES", "BATCH_STATUSES", "StopCode",
+           "STATUS_OF_CODE"]
+
+COMPLETED = "completed"
+CONVERGED = "converged"
+NOT_CONVERGED = "not_converged"
+LEFT_DOMAIN = "left_domain"
+DIVERGED = "diverged"
+FAILED = "failed"
+INTERRUPTED = "interrupted"
+
+#: The statuses of a single trajectory.
+TRAJECTORY_STATUSES = (COMPLETED, LEFT_DOMAIN, DIVERGED, FAILED)
+#: The statuses of a batch trajectory (``completed`` refined by the field tolerance).
+BATCH_STATUSES = (CONVERGED, NOT_CONVERGED, LEFT_DOMAIN, DIVERGED, FAILED, INTERRUPTED)
+
+
+class StopCode(IntEnum):
+    """Integer outcome codes of the compiled batch graph (its ``code`` output).
+
+    ``RUNNING`` (0) means finite, bounded and in the domain at every check so far;
+    a trajectory whose final code is 0 completed.  ``FAILED`` (3) is set outside the
+    graph, for a trajectory whose adaptive integrator raised.  ``NOT_COMPUTED`` (-1)
+    marks results never filled in (an interrupted batch).
+    """
+
+    NOT_COMPUTED = -1
+    RUNNING = 0
+    LEFT_DOMAIN = 1
+    DIVERGED = 2
+    FAILED = 3
+
+
+#: The status of a trajectory whose final code is not ``RUNNING``.
+STATUS_OF_CODE = {StopCode.LEFT_DOMAIN: LEFT_DOMAIN, StopCode.DIVERGED: DIVERGED,
+                  StopCode.FAILED: FAILED, StopCode.NOT_COMPUTED: INTERRUPTED}

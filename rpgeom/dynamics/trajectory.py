@@ -1,0 +1,85 @@
+"""A computed trajectory: :class:`Trajectory`, what :func:`rpgeom.dynamics.integrate.simulate`
+returns."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import IO, Any, final
+
+import numpy as np
+
+from rpgeom.core.files import atomic_write
+from rpgeom.dynamics.status import COMPLETED
+
+__all__ = ["Trajectory"]
+
+
+@final
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A computed trajectory.
+
+    Attributes
+    ----------
+    t : (m,) array
+    z : (m, n) array, rows are states at ``t``
+    state_names : list of str
+    invariants : dict name -> (m,) array (H, S and the monitored Casimirs)
+    conserved : list of str, the names the flow must keep
+    status : one of :data:`rpgeom.dynamics.status.TRAJECTORY_STATUSES`: ``"completed"``
+        (reached ``t_final``), ``"left_domain"``, ``"diverged"`` or ``"failed"``
+    message : str, what happened (and when) if not completed
+    stats : dict, solver statistics
+    """
+
+    t: np.ndarray
+    z: np.ndarray
+    state_names: list[str]
+    invariants: dict[str, np.ndarray]
+    conserved: list[str]
+    status: str = COMPLETED
+    message: str = ""
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """Whether the run reached ``t_final`` (status ``"completed"``)."""
+        return self.status == COMPLETED
+
+    @property
+    def final(self) -> np.ndarray:
+        return self.z[-1]
+
+    @property
+    def entropy(self) -> np.ndarray:
+        return self.invariants["S"]
+
+    def drift(self, name: str, relative: bool = False) -> float:
+        """Maximal :math:`|I(t) - I(0)|` along the trajectory.
+
+        Relative to :math:`|I(0)|` if ``relative`` (and :math:`I(0) \\ne 0`).
+        """
+        v = self.invariants[name]
+        d = float(np.max(np.abs(v - v[0])))
+        return d / abs(float(v[0])) if relative and v[0] != 0 else d
+
+    def max_drifts(self) -> dict[str, float]:
+        """Maximal absolute drift of each conserved invariant."""
+        return {n: self.drift(n) for n in self.conserved}
+
+    def entropy_monotone(self, tol: float = 1e-9) -> bool:
+        """Whether S never decreases by more than ``tol * max(1, |S|)`` between samples."""
+        s = self.entropy
+        return bool(np.all(np.diff(s) >= -tol * max(1.0, float(np.abs(s).max()))))
+
+    def to_csv(self, path: str | os.PathLike[str]) -> None:
+        """Write t, states and invariants as CSV (atomically, :mod:`rpgeom.core.files`)."""
+        cols = ["t", *self.state_names, *self.invariants]
+        data = np.column_stack([self.t, self.z, *self.invariants.values()])
+
+        def write(fh: IO[bytes]) -> None:
+            fh.write((",".join(cols) + "\n").encode())
+            np.savetxt(fh, data, delimiter=",", fmt="%.17g")
+
+        atomic_write(path, write)
