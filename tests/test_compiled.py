@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
 import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,7 +23,8 @@ from helpers import (
 )
 
 from rpgeom.compile import toolchain
-from rpgeom.compile.cache import digest_path
+from rpgeom.compile.cache import CacheError, digest_path
+from rpgeom.compile.codegen import compile_shared
 from rpgeom.compile.compiled import cache_directory, compiled_integrator
 
 needs_gcc = pytest.mark.skipif(shutil.which("gcc") is None,
@@ -149,3 +156,93 @@ def test_invalid_arguments():
         compiled_integrator(rhs, grid=GRID, backend="llvm")
     with pytest.raises(TypeError):
         compiled_integrator(lambda z, p: z, grid=GRID)
+
+
+# ------------------------------------------------------- the cache: digests, damage, paths
+
+
+@needs_gcc
+@pytest.mark.parametrize("damage", ["truncate", "flip", "no_digest"])
+def test_damaged_cache_entry_is_rebuilt_with_the_same_numbers(tmp_path, damage):
+    """A truncated or altered library (loading a truncated .so dies with SIGBUS) or one
+    without its digest is never loaded: it is rebuilt, and gives the same numbers."""
+    rhs = heavy_top()["functions"]["rhs"]
+    good = compiled_integrator(rhs, grid=GRID[:9], cache_dir=tmp_path / "a")
+    expected = good(HEAVY_TOP_Z0, HEAVY_TOP_P)
+    digest = digest_path(good.library)
+    assert digest.read_text().split() == [
+        hashlib.sha256(good.library.read_bytes()).hexdigest(), good.library.name]
+    # a copy at a path this process has not loaded yet (the loader caches by path)
+    (tmp_path / "b").mkdir()
+    lib = tmp_path / "b" / good.library.name
+    lib.write_bytes(good.library.read_bytes())
+    digest_path(lib).write_text(digest.read_text())
+    data = lib.read_bytes()
+    if damage == "truncate":
+        lib.write_bytes(data[: len(data) // 2])
+    elif damage == "flip":
+        lib.write_bytes(data[:-1] + bytes([data[-1] ^ 0xFF]))
+    else:
+        digest_path(lib).unlink()
+    again = compiled_integrator(rhs, grid=GRID[:9], cache_dir=tmp_path / "b")
+    assert again.compiled and not again.cache_hit and again.library == lib
+    assert lib.read_bytes() == good.library.read_bytes()  # the same inputs, the same bytes
+    assert digest_path(lib).read_text() == digest.read_text()
+    np.testing.assert_array_equal(again(HEAVY_TOP_Z0, HEAVY_TOP_P), expected)
+
+
+@needs_gcc
+def test_truncated_cache_does_not_kill_the_next_run(tmp_path):
+    """Issue 13 item 2 as a user meets it: two CLI runs, the cached .so truncated between."""
+    env = {**os.environ, "RPGEOM_CACHE_DIR": str(tmp_path / "cache")}
+    cmd = [sys.executable, "-m", "rpgeom", "simulate", "heavy_top", "--method", "erk",
+           "--z0", "1,0,4.2,1,0,2.8", "--t-final", "5", "--json"]
+    first = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    assert first.returncode == 0, first.stderr
+    (lib,) = (tmp_path / "cache").glob("*.so")
+    lib.write_bytes(lib.read_bytes()[: lib.stat().st_size // 2])
+    second = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    assert second.returncode == 0, second.stderr
+    assert json.loads(second.stdout)["final"] == json.loads(first.stdout)["final"]
+
+
+def test_unusable_cache_path_is_a_one_line_error(tmp_path):
+    rhs = rigid_body()["functions"]["rhs"]
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    for bad in (blocker, blocker / "sub"):
+        with pytest.raises(CacheError, match=str(bad)) as err:
+            compiled_integrator(rhs, grid=GRID[:3], cache_dir=bad)
+        assert "\n" not in str(err.value)
+
+
+@needs_gcc
+def test_directory_at_the_library_path_is_a_cache_error(tmp_path):
+    rhs = rigid_body()["functions"]["rhs"]
+    name = compiled_integrator(rhs, grid=GRID[:4], cache_dir=tmp_path / "a").library.name
+    (tmp_path / "b" / name).mkdir(parents=True)
+    with pytest.raises(CacheError, match=name):
+        compiled_integrator(rhs, grid=GRID[:4], cache_dir=tmp_path / "b")
+
+
+@needs_gcc
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
+def test_read_only_cache_is_a_cache_error(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        with pytest.raises(CacheError, match="cannot write"):
+            compiled_integrator(rigid_body()["functions"]["rhs"], grid=GRID[:3], cache_dir=ro)
+    finally:
+        ro.chmod(0o700)
+
+
+def test_flag_policy_is_shared():
+    """One flag policy: refused in the integrators, the batches and the C export alike."""
+    for flags in (("-ffast-math",), ("-O3 -Ofast",), ("-ffinite-math-only",)):
+        with pytest.raises(ValueError, match="IEEE"):
+            toolchain.check_flags(flags)
+    with pytest.raises(ValueError, match="IEEE"):
+        compile_shared([Path("x.c")], flags=["-ffast-math"])
+    assert toolchain.check_flags(toolchain.DEFAULT_FLAGS) == toolchain.DEFAULT_FLAGS

@@ -142,3 +142,47 @@ def test_mx_rhs_is_expanded():
     a = rk4_step(rhs)(RIGID_BODY_Z0, RIGID_BODY_P, 0.1)
     b = rk4_step(rhs_mx)(RIGID_BODY_Z0, RIGID_BODY_P, 0.1)
     assert np.array_equal(np.array(a), np.array(b))
+
+
+# ------------------------------------------------ one method vocabulary (simulate and batch)
+
+
+def test_method_table_names_each_algorithm_once():
+    from rpgeom.batch.function import METHODS as BATCH
+    from rpgeom.dynamics.integrate import METHODS as SIMULATE
+    from rpgeom.dynamics.methods import METHODS, check_method
+
+    assert set(BATCH) <= set(SIMULATE) == set(METHODS)
+    assert "midpoint" not in BATCH and "midpoint_unrolled" in BATCH
+    assert METHODS["midpoint"].meaning != METHODS["midpoint_unrolled"].meaning
+    with pytest.raises(ValueError, match="simulate only"):
+        check_method("midpoint", "batch")
+    with pytest.raises(ValueError, match="unknown method 'rk5'.*midpoint_unrolled"):
+        check_method("rk5", "simulate")
+
+
+@pytest.mark.parametrize("method", ["rk4", "midpoint_unrolled"])
+def test_a_method_name_means_the_same_in_simulate_and_in_batches(method):
+    """Same name, same step, same grid: simulate and simulate_batch agree to rounding."""
+    from rpgeom import simulate_batch, systems
+    from rpgeom.dynamics.status import COMPLETED, NOT_CONVERGED
+
+    top = systems.get("heavy_top", entropy="linear")
+    z0 = np.array([1.0, 0.0, 4.2, 1.0, 0.0, 2.8])
+    traj = top.simulate(z0, 2.0, method=method, dt=0.01, n_out=10)
+    assert traj.status == COMPLETED and traj.stats["dt"] == pytest.approx(0.01)
+    batch = simulate_batch(top, z0[None, :], 2.0, method=method, dt=0.01, n_samples=10,
+                           compile=False)
+    assert batch.status[0] == NOT_CONVERGED  # completed, still moving at t = 2
+    np.testing.assert_allclose(batch.samples[0], traj.z, rtol=1e-12, atol=1e-13)
+
+
+def test_midpoint_unrolled_in_simulate_conserves_quadratic_invariants():
+    from rpgeom import systems
+
+    top = systems.get("heavy_top", entropy="linear")
+    traj = top.simulate([1.0, 0.0, 4.2, 1.0, 0.0, 2.8], 20.0, method="midpoint_unrolled",
+                        dt=0.01, n_out=20)
+    assert traj.ok and traj.stats["newton_iterations"] == 4
+    assert traj.drift("H", relative=True) < 1e-12
+    assert traj.drift("Gamma^2", relative=True) < 1e-12

@@ -73,7 +73,13 @@ from rpgeom.compile.c_output import (
     size_macros,
 )
 from rpgeom.compile.identifiers import CASADI_API, c_identifier, check_suffixes
-from rpgeom.compile.toolchain import DEFAULT_FLAGS, build_shared, library_mode, require_compiler
+from rpgeom.compile.toolchain import (
+    DEFAULT_FLAGS,
+    build_shared,
+    check_flags,
+    library_mode,
+    require_compiler,
+)
 from rpgeom.core.files import atomic_write, atomic_write_all
 
 __all__ = ["c_identifier", "export_c", "compile_shared", "load", "MARKER", "GENERATOR"]
@@ -280,6 +286,7 @@ def compile_shared(
         Note that the dynamic loader caches libraries by path: to
         load a recompiled library into the same process, use a new path.
     """
+    all_flags = check_flags([*DEFAULT_FLAGS, "-std=c99", *flags])
     if isinstance(paths_or_c_file, (str, os.PathLike)):
         candidates = [Path(paths_or_c_file)]
     else:
@@ -292,7 +299,7 @@ def compile_shared(
     target_dir.mkdir(parents=True, exist_ok=True)
     defines = {} if casadi_int is None else {"casadi_int": casadi_int}
     data = build_shared({src.name: src.read_text()}, require_compiler(),
-                        flags=[*DEFAULT_FLAGS, "-std=c99", *flags],
+                        flags=all_flags,
                         include_dirs=[src.parent], defines=defines)
     return atomic_write(target_dir / (src.stem + ".so"), data, mode=library_mode())
 
