@@ -1,4 +1,4 @@
-"""Benchmark of rpgeom.batch.run.simulate_batch and rpgeom.app.analysis.stability_map.
+"""Benchmark of rpgeom.simulate_batch and rpgeom.app.stability_map.stability_map.
 
 Run ``python benchmarks/bench_batch.py`` (``--quick`` for a smaller run).
 
@@ -25,8 +25,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from rpgeom import systems  # noqa: E402
-from rpgeom.app.analysis import stability_map  # noqa: E402
-from rpgeom.batch.run import batch_function, simulate_batch  # noqa: E402
+from rpgeom.app.stability_map import stability_map  # noqa: E402
+from rpgeom.batch import batch_function, simulate_batch  # noqa: E402
 
 
 def timed(fn):

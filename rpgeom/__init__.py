@@ -11,7 +11,11 @@ from rpgeom import (
     systems,  # noqa: E402  (the plug-in registry; needs MetriplecticSystem)
 )
 from rpgeom.algebras.lie_algebra import LieAlgebra, LieAlgebraError
+from rpgeom.batch.run import simulate_batch
+from rpgeom.batch.settings import BatchSettings
 from rpgeom.core.checks import CheckResult
+from rpgeom.dynamics.declarations import Constraint, parameter_symbols
+from rpgeom.dynamics.families import Family
 from rpgeom.dynamics.system import MetriplecticSystem
 from rpgeom.geometry.brackets import (
     AbstractFourBracket,
@@ -38,5 +42,6 @@ __all__ = [
     "PoissonTensor", "Metric", "EuclideanMetric", "ConstantMetric", "KillingMetric",
     "MetricField", "ContravariantConnection", "ContravariantLeviCivita", "Curvature",
     "AbstractFourBracket", "FourBracket", "KulkarniNomizuBracket", "MetriplecticBracket",
-    "CheckResult", "LiePoissonContraction", "MetriplecticSystem",
+    "CheckResult", "LiePoissonContraction", "MetriplecticSystem", "Constraint",
+    "parameter_symbols", "Family", "simulate_batch", "BatchSettings",
 ]

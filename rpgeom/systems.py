@@ -4,6 +4,10 @@ Systems live outside the library, in modules registered under the entry-point
 group ``rpgeom.systems`` (rpgeom's own: the ``rpgeom_systems`` package); a factory
 takes keyword options and parameters and returns a
 :class:`~rpgeom.dynamics.system.MetriplecticSystem`. ``register`` adds one at run time.
+
+A system built by :func:`get` records its :class:`~rpgeom.dynamics.recipe.Recipe` (factory
+and options), so it pickles by reference to its factory: a dask worker rebuilds it by
+importing the plug-in module, without this registry.
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ from collections.abc import Callable
 from typing import Any
 
 from rpgeom.core.registry import Registry, RegistryEntry
+from rpgeom.dynamics.recipe import Recipe
 from rpgeom.dynamics.system import MetriplecticSystem
 
 __all__ = ["get", "names", "register", "entries", "REGISTRY"]
@@ -20,8 +25,12 @@ REGISTRY: Registry[MetriplecticSystem] = Registry("system", entry_point_group="r
 
 
 def get(name: str, **options: Any) -> MetriplecticSystem:
-    """Build the system ``name`` (e.g. ``get("heavy_top", entropy="linear", lam=0.1)``)."""
-    return REGISTRY.get(name, **options)
+    """Build the system ``name`` (e.g. ``get("heavy_top", entropy="linear", lam=0.1)``).
+
+    The result records how it was built (``system.origin``), see the module docstring.
+    """
+    system = REGISTRY.get(name, **options)
+    return system.with_origin(Recipe(REGISTRY.entry(name).factory, dict(options)))
 
 
 def names() -> list[str]:

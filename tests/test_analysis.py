@@ -1,4 +1,4 @@
-"""Tests of rpgeom.app.analysis.stability_map: classes vs relax, linear boundary vs linearize,
+"""Tests of rpgeom.app.stability_map.stability_map: classes vs relax, linear boundary vs linearize,
 printed criteria, fractions, files, determinism."""
 
 from __future__ import annotations
@@ -9,14 +9,8 @@ import numpy as np
 import pytest
 
 from rpgeom import systems
-from rpgeom.app.analysis import (
-    NOT_AVAILABLE,
-    OUTCOMES,
-    linear_classification,
-    printed_criteria,
-    stability_map,
-)
-from rpgeom.dynamics.stability import STABLE, UNSTABLE, linearize
+from rpgeom.app.stability_map import NOT_AVAILABLE, printed_criteria, stability_map
+from rpgeom.dynamics.stability import STABLE, UNSTABLE, linear_classification, linearize
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None,
                                 reason="stability maps run compiled batches: need gcc or cc")
@@ -52,7 +46,7 @@ def test_family_states_are_as_documented(tilt_map, eq_map):
 
 def test_classes_consistent_with_relax(linear, tilt_map):
     fr = tilt_map.fractions()
-    assert set(fr) == set(OUTCOMES) and sum(fr.values()) == pytest.approx(1.0, abs=1e-15)
+    assert set(fr) == set(tilt_map.outcomes) and sum(fr.values()) == pytest.approx(1.0, abs=1e-15)
     assert fr["upright"] > 0 and fr["inverted/other"] > 0
     rng = np.random.default_rng(0)
     relaxed = np.argwhere(np.isin(tilt_map.outcome, ("upright", "inverted/other")))
@@ -80,16 +74,22 @@ def test_linear_boundary_agrees_with_linearize(linear, eq_map, tilt_map):
     assert list(cls) == [STABLE, UNSTABLE] and mr[0] < 0 < mr[1]
 
 
+def at(L3, G3):
+    """Equilibria (0, 0, L3*, 0, 0, G3*) of the heavy top."""
+    z = np.zeros((len(L3), 6))
+    z[:, 2], z[:, 5] = L3, G3
+    return z
+
+
 def test_printed_criteria(linear, eq_map):
-    crit = printed_criteria(linear, np.array([5.0, 1.0]), np.array([3.0, 3.0]))
+    crit = printed_criteria(linear, at([5.0, 1.0], [3.0, 3.0]))
     ineq, applies = crit["(L3*)^2 >= 4 G3* I1 xi"]
     assert list(ineq) == [True, False] and applies.all()  # 25 >= 12, 1 < 12
     logsys = systems.get("heavy_top", entropy="log")
-    (val, app), = printed_criteria(logsys, np.array([1.0, 2.0, -2.0]),
-                                   np.array([5.0, 0.5, -1.0])).values()
+    (val, app), = printed_criteria(logsys, at([1.0, 2.0, -2.0], [5.0, 0.5, -1.0])).values()
     assert list(val) == [True, False, False] and list(app) == [True, True, False]
-    assert printed_criteria(systems.get("heavy_top", entropy="quadratic"), [1.0], [1.0]) == {}
-    assert printed_criteria(linear.with_parameters(I3=3.0), [1.0], [1.0]) == {}
+    assert printed_criteria(systems.get("heavy_top", entropy="quadratic"), at([1.0], [1.0])) == {}
+    assert printed_criteria(linear.with_parameters(I3=3.0), at([1.0], [1.0])) == {}
     # the map's disagreement count is recomputed from its own arrays
     d = eq_map.criterion_disagreements()["(L3*)^2 >= 4 G3* I1 xi"]
     expect = eq_map.criteria["(L3*)^2 >= 4 G3* I1 xi"] != (eq_map.linear == STABLE)
@@ -129,5 +129,35 @@ def test_log_entropy_cells_outside_the_domain_are_invalid():
 def test_bad_arguments(linear):
     with pytest.raises(ValueError, match="unknown family"):
         stability_map(linear, "spiral", [1], [1], 1.0)
+    with pytest.raises(ValueError, match="defines no state families"):
+        stability_map(systems.get("rigid_body"), "equilibrium", [1], [1], 1.0)
     with pytest.raises(ValueError, match="no option"):
         stability_map(linear, "tilt_spin", [1], [1], 1.0, family_options={"mass": 1})
+
+
+def test_families_and_criteria_are_hooks_of_the_system(linear):
+    """A system of one's own supplies families and criteria; the map uses only the hooks."""
+    import dataclasses
+
+    from rpgeom import Family
+
+    def states(a, b, *, spin=1.0):
+        z = np.zeros((a.size, 6))
+        z[:, 2], z[:, 3], z[:, 5] = spin * a, 0.1, b
+        return z, None
+
+    fam = Family(name="mine", a_label="a", b_label="b", states=states, description="test",
+                 aligned=lambda z, tol: np.ones(z.shape[0], dtype=bool),
+                 side=lambda z: np.ones(z.shape[0]), defaults={"spin": 1.0}, target="here")
+    calls = []
+
+    def criteria(system, z, p):
+        calls.append(z.shape)
+        return {"always": (np.ones(z.shape[0], dtype=bool), np.ones(z.shape[0], dtype=bool))}
+
+    mine = dataclasses.replace(linear, families={"mine": fam}, criteria=criteria,
+                               casimirs=linear.casimirs)
+    m = stability_map(mine, "mine", [1.0, 2.0], [3.0], 5.0, family_options={"spin": 2.0})
+    assert m.outcomes[0] == "here" and set(m.fractions()) == set(m.outcomes)
+    np.testing.assert_allclose(m.z0[1, 0, 2], 4.0)
+    assert calls == [(2, 6)] and list(m.criteria) == ["always"]

@@ -1,4 +1,4 @@
-"""Tests of rpgeom.batch.run.simulate_batch: accuracy against CVODES, statuses, parameter
+"""Tests of rpgeom.simulate_batch: accuracy against CVODES, statuses, parameter
 batches, interrupts, threads/chunks, the uncompiled reference and the dask path."""
 
 from __future__ import annotations
@@ -10,17 +10,17 @@ import warnings
 import numpy as np
 import pytest
 
-from rpgeom import systems
-from rpgeom.batch.run import (
+from rpgeom import simulate_batch, systems
+from rpgeom.batch import (
     CONVERGED,
     DIVERGED,
     INTERRUPTED,
     LEFT_DOMAIN,
     NOT_CONVERGED,
     STATUSES,
-    _fresh_copy,
-    simulate_batch,
+    BatchSettings,
 )
+from rpgeom.dynamics.system import MetriplecticSystem
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None,
                                 reason="simulate_batch compiles C: needs gcc or cc on PATH")
@@ -77,7 +77,7 @@ def test_final_states_and_samples_match_cvodes(linear, method, tol):
 
 def test_midpoint_keeps_quadratic_invariants(linear):
     z0 = np.vstack([FIG1, FIG2])
-    mid = simulate_batch(linear, z0, 20.0, method="midpoint", dt=0.02, n_samples=10)
+    mid = simulate_batch(linear, z0, 20.0, method="midpoint_unrolled", dt=0.02, n_samples=10)
     rk4 = simulate_batch(linear, z0, 20.0, method="rk4", dt=0.02, n_samples=10)
     for name in ("H", "Gamma^2"):
         assert np.all(mid.invariant_drift[name] < 1e-12)
@@ -188,7 +188,7 @@ def test_input_validation(linear):
     with pytest.raises(ValueError, match="t_final"):
         simulate_batch(linear, [FIG1], -1.0)
     with pytest.raises(ValueError, match="relax IEEE"):
-        from rpgeom.batch.run import batch_function
+        from rpgeom.batch import batch_function
 
         batch_function(linear, 1.0, flags=("-O3", "-ffast-math"))
 
@@ -237,12 +237,38 @@ def test_interrupt_inside_a_chunk_via_monkeypatch(linear, monkeypatch):
 
 
 # -- dask ---------------------------------------------------------------------------------------
-def test_fresh_copy_pickles_and_rebuilds_the_same_system(log):
-    log.rhs  # noqa: B018  (the CasADi caches of the original do not pickle)
-    copy = pickle.loads(pickle.dumps(_fresh_copy(log)))
-    assert copy.source_hash == log.source_hash
-    assert copy.parameter_vector.tolist() == log.parameter_vector.tolist()
-    np.testing.assert_array_equal(copy.vector_field(FIG1), log.vector_field(FIG1))
+def _without_origin(system):
+    """The same system built directly (no registry recipe): it pickles by its fields."""
+    declared = ("name", "poisson", "metric", "hamiltonian", "entropy", "parameters",
+                "dissipation_scale", "casimirs", "state_constraints", "parameter_constraints",
+                "blocks", "controls")
+    return MetriplecticSystem(**{k: getattr(system, k) for k in declared})
+
+
+@pytest.mark.parametrize("by", ["recipe", "fields"])
+def test_systems_pickle_and_rebuild_the_same_system(log, by):
+    system = log.with_parameters(lam=0.3)
+    if by == "fields":
+        system = _without_origin(system)
+    assert (system.origin is not None) == (by == "recipe")
+    system.rhs  # noqa: B018  (the CasADi caches do not pickle; pickling must skip them)
+    copy = pickle.loads(pickle.dumps(system))
+    assert copy.source_hash == system.source_hash
+    assert copy.parameter_vector.tolist() == system.parameter_vector.tolist()
+    np.testing.assert_array_equal(copy.vector_field(FIG1), system.vector_field(FIG1))
+
+
+def test_settings_object_equals_keywords(linear):
+    z0 = states(10, seed=3)
+    a = simulate_batch(linear, z0, 2.0, dt=0.01, n_samples=4, threads=1)
+    b = simulate_batch(linear, z0, 2.0, settings=BatchSettings(dt=0.01, n_samples=4, threads=1))
+    c = simulate_batch(linear, z0, 2.0, settings=BatchSettings(dt=0.5), dt=0.01, n_samples=4,
+                       threads=1)
+    for other in (b, c):
+        np.testing.assert_array_equal(other.samples, a.samples)
+        np.testing.assert_array_equal(other.status, a.status)
+    with pytest.raises(ValueError, match="unknown method"):
+        BatchSettings(method="euler")
 
 
 def test_dask_local_cluster_equals_in_process(linear):
@@ -255,10 +281,10 @@ def test_dask_local_cluster_equals_in_process(linear):
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
-        pickled = simulate_batch(linear, z0, 5.0, dt=0.01, n_samples=5, params=p,
-                                 chunk_size=7, dask=client)
+        pickled = simulate_batch(_without_origin(linear), z0, 5.0, dt=0.01, n_samples=5,
+                                 params=p, chunk_size=7, dask=client)
         recipe = simulate_batch(linear, z0, 5.0, dt=0.01, n_samples=5, params=p, chunk_size=7,
-                                dask=client, recipe=("heavy_top", {"entropy": "linear"}))
+                                dask=client)
     for other in (pickled, recipe):
         assert other.timing["backend"] == "dask" and other.completed == 24
         np.testing.assert_array_equal(other.z_final, local.z_final)

@@ -82,7 +82,7 @@ def test_curvature_parametrised_algebra_and_metrics():
 def test_simulate_json_conserves_and_reports():
     d = run_json("simulate", "heavy_top", "--entropy", "linear", "--z0", "1,0,4.2,1,0,2.8",
                  "--t-final", "20")
-    assert d["status"] == "ok" and len(d["final"]) == 6
+    assert d["status"] == "completed" and len(d["final"]) == 6
     assert d["invariants"]["H"]["max_abs_drift"] < 1e-7
     assert d["invariants"]["Gamma^2"]["max_abs_drift"] < 1e-7
     assert d["entropy"]["monotone"] and d["entropy"]["final"] > d["entropy"]["initial"]
@@ -120,6 +120,17 @@ def test_bracket_latex():
     assert r.returncode == 0 and r.stdout.count("\\begin{align}") == 2
 
 
+def test_option_passes_factory_options_and_entropy_is_its_shorthand():
+    common = ("--z0", "1,0,4.2,1,0,2.8", "--t-final", "2", "--n-out", "5")
+    a = run_json("simulate", "heavy_top", "--option", "entropy=log", *common)
+    b = run_json("simulate", "heavy_top", "--entropy", "log", *common)
+    c = run_json("simulate", "heavy_top", *common)
+    assert a["final"] == b["final"] and a["final"] != c["final"]
+    d = run_json("simulate", "heavy_top", "--option", "entropy=log", "--option", "I2=1.5",
+                 *common)
+    assert d["final"] != a["final"]
+
+
 @pytest.mark.parametrize("args, fragment", [
     (("simulate", "nosuch", "--z0", "1", "--t-final", "1"), "unknown system"),
     (("simulate", "heavy_topp", "--z0", "1", "--t-final", "1"), "did you mean"),
@@ -131,6 +142,12 @@ def test_bracket_latex():
      "I1 > 0"),
     (("simulate", "heavy_top", "--entropy", "log", "--z0", "1,0,-4,1,0,2", "--t-final", "1"),
      "Gamma.L > 0"),
+    (("simulate", "heavy_top", "--option", "entropy=cubic", "--z0", "1,0,4,1,0,2",
+      "--t-final", "1"), "unknown entropy 'cubic'"),
+    (("simulate", "heavy_top", "--option", "colour=red", "--z0", "1,0,4,1,0,2",
+      "--t-final", "1"), "no parameter 'colour'"),
+    (("simulate", "heavy_top", "--option", "entropy", "--z0", "1,0,4,1,0,2", "--t-final", "1"),
+     "NAME=VALUE"),
     (("curvature", "so:n=1"), "n >= 2"),
     (("curvature", "so3", "--metric", "diag:1,0,1"), "singular"),
     (("curvature", "heisenberg", "--metric", "killing"), "not semisimple"),

@@ -532,7 +532,7 @@ def test_c_controller_example(tmp_path):
     for k in range(1, steps + 1):
         z = step(z, p, dt)
         if k % 250 == 0:
-            torque = np.array(system.dissipative_part(z, p)).ravel()[:3]
+            torque = np.array(system.dissipative_field_function(z, p)).ravel()[:3]
             expected.append([k * dt, float(system.invariants(z, p)[0]), *torque])
     z_py = np.array(z).ravel()
     assert np.abs(z_c - z_py).max() <= 1e-12 * np.abs(z_py).max()

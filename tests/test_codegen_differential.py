@@ -12,7 +12,7 @@ Each example draws a random system from :mod:`strategies`:
 
 then exports it with ``system.codegen`` in double and single precision, compiles both with
 ``gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -fPIC -shared`` and compares every
-exported function (rhs, jac, hamiltonian_part, dissipative_part, invariants, step_rk4,
+exported function (rhs, jac, hamiltonian_field, dissipative_field, invariants, step_rk4,
 step_midpoint) with the Python-side CasADi function on 12 inputs: 4 moderate states
 (entries ~U(-2, 2)), the singular point ``z = 0`` of the Lie-Poisson tensor, tiny states
 (scale 1e-9 and 1e-100 in double, 1e-5 in single) and large ones (scale 1e6). Parameters

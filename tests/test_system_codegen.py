@@ -93,8 +93,8 @@ def test_jacobian_in_c_against_finite_differences(exported):
 def test_invariants_and_parts_in_c(exported):
     system, so = exported
     inv_c = load(so, f"{system.name}_invariants")
-    ham_c = load(so, f"{system.name}_hamiltonian_part")
-    dis_c = load(so, f"{system.name}_dissipative_part")
+    ham_c = load(so, f"{system.name}_hamiltonian_field")
+    dis_c = load(so, f"{system.name}_dissipative_field")
     p = system.parameter_vector
     syms = list(system.coords) + list(system.parameter_symbols)
     inv_exprs = [system.hamiltonian, system.entropy if system.entropy is not None else 0,
@@ -136,7 +136,7 @@ def test_controls_in_c_equal_the_dissipative_block(exported):
         for z in _states(system, rng, 20):
             ins = [z[list(system.blocks[b])] for b in system.blocks]
             got = np.asarray(c(*ins, p)).ravel()
-            ref = np.asarray(system.dissipative_part(z, p)).ravel()[idx]
+            ref = np.asarray(system.dissipative_field_function(z, p)).ravel()[idx]
             assert np.allclose(got, ref, rtol=1e-13, atol=1e-13)
 
 

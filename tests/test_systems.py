@@ -227,7 +227,7 @@ def test_rigid_body_bracket_is_matterasi_morrison(systems):
 
 def test_heavy_top_poisson_tensor_is_the_papers_bracket(heavy):
     system = heavy["linear"]
-    assert sympy.expand(system.poisson.tensor() - paper_heavy_top_poisson(system.coords)) \
+    assert sympy.expand(system.poisson.matrix() - paper_heavy_top_poisson(system.coords)) \
         == sympy.zeros(6, 6)
 
 
@@ -250,7 +250,7 @@ def test_so4_bracket_matches_independent_computation(systems):
     z = system.coords
     J = so4_poisson(z)
     # the library's so(4) is the same algebra up to the overall sign of J
-    lib = system.poisson.tensor()
+    lib = system.poisson.matrix()
     assert sympy.expand(lib - J) == sympy.zeros(6, 6) or sympy.expand(lib + J) == sympy.zeros(6, 6)
     m_hand = hand_bracket_matrix(J, z, system.hamiltonian)
     rng = np.random.default_rng(4)
@@ -297,7 +297,7 @@ def _poisson_matrix(system):
         return paper_heavy_top_poisson(system.coords)
     if system.name == "so4_top":
         return so4_poisson(system.coords)
-    return system.poisson.tensor()
+    return system.poisson.matrix()
 
 
 @pytest.mark.parametrize("name", SYSTEMS)
@@ -381,7 +381,7 @@ def test_entropy_production_nonnegative_at_random_states(systems, name):
         val = float(sdot(*zr, *pr))
         assert val >= -1e-12 * (1 + abs(val))
         # second method: Ṡ = ∇S · (dissipative part of the CasADi field)
-        dz = np.asarray(system.dissipative_part(zr, pr)).reshape(-1)
+        dz = np.asarray(system.dissipative_field_function(zr, pr)).reshape(-1)
         alt = float(np.dot(np.asarray(grad_s(*zr, *pr), float), dz))
         assert alt == pytest.approx(val, rel=1e-9, abs=1e-12)
 
@@ -410,8 +410,8 @@ def test_casadi_rhs_and_jac_match_sympy(heavy, systems, name):
         want = np.asarray(f(*z, *p), float)
         got = np.asarray(system.rhs(z, p)).reshape(-1)
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
-        parts = np.asarray(system.hamiltonian_part(z, p)).reshape(-1) + \
-            np.asarray(system.dissipative_part(z, p)).reshape(-1)
+        parts = np.asarray(system.hamiltonian_field_function(z, p)).reshape(-1) + \
+            np.asarray(system.dissipative_field_function(z, p)).reshape(-1)
         np.testing.assert_allclose(parts, got, rtol=1e-12, atol=1e-13 * np.abs(got).max())
         jac = np.asarray(system.jac(z, p))
         np.testing.assert_allclose(jac, np.asarray(jac_exact(*z, *p), float), rtol=1e-11,

@@ -11,8 +11,6 @@ used to steer a computation.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from rpgeom import algebras
+from rpgeom.core.files import atomic_write_all
 from rpgeom.geometry.connection import ContravariantLeviCivita
 from rpgeom.geometry.metric import EuclideanMetric
 from rpgeom.geometry.poisson import LiePoisson
@@ -85,17 +84,6 @@ ERRATA = (
 )
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 def _match(printed: tuple[complex, ...], ours: np.ndarray) -> list[dict[str, Any]]:
     """Pair printed and computed eigenvalues greedily by distance; relative deviations.
 
@@ -153,7 +141,7 @@ def maps_section(out: Path, resolution: int, tick: Callable[[], Any] = lambda: N
     linear stability at z* and the thesis' printed criteria are drawn beside it.
     """
     from rpgeom import systems
-    from rpgeom.app.analysis import stability_map
+    from rpgeom.app.stability_map import stability_map
 
     rows = []
     ga = np.linspace(*MAP_RANGES["L3"], resolution)
@@ -241,8 +229,8 @@ def reproduce(out_dir: Any = "rpgeom-results", *, t_final: float = 200.0, n_out:
         report["maps"] = maps_section(out, map_resolution, lambda: bar.update(1))
     bar.close()
     report["errata"] = [{"topic": t, "text": x} for t, x in ERRATA]
-    _write_atomic(out / "report.json", json.dumps(report, indent=2, sort_keys=True) + "\n")
-    _write_atomic(out / "report.md", _markdown(report))
+    atomic_write_all({out / "report.json": json.dumps(report, indent=2, sort_keys=True) + "\n",
+                      out / "report.md": _markdown(report)})
     return report
 
 

@@ -1,23 +1,21 @@
-"""Many trajectories at compiled speed: the compiled batch function, the batch driver and
-its Dask runner.
+"""Many trajectories at compiled speed: the settings, the compiled batch function, the batch
+driver, its result and its Dask runner.
 """
 
-from rpgeom.batch.run import (
+from rpgeom.batch.function import DEFAULT_DT, METHODS, BatchFunction, batch_function
+from rpgeom.batch.result import (
     CONVERGED,
-    DEFAULT_DT,
     DIVERGED,
     FAILED,
     INTERRUPTED,
     LEFT_DOMAIN,
-    METHODS,
     NOT_CONVERGED,
     STATUSES,
-    BatchFunction,
     BatchResult,
-    batch_function,
-    simulate_batch,
 )
+from rpgeom.batch.run import simulate_batch
+from rpgeom.batch.settings import BatchSettings
 
-__all__ = ["simulate_batch", "BatchResult", "BatchFunction", "batch_function", "STATUSES",
-           "CONVERGED", "NOT_CONVERGED", "LEFT_DOMAIN", "DIVERGED", "FAILED", "INTERRUPTED",
-           "METHODS", "DEFAULT_DT"]
+__all__ = ["simulate_batch", "BatchSettings", "BatchResult", "BatchFunction", "batch_function",
+           "STATUSES", "CONVERGED", "NOT_CONVERGED", "LEFT_DOMAIN", "DIVERGED", "FAILED",
+           "INTERRUPTED", "METHODS", "DEFAULT_DT"]

@@ -1,19 +1,19 @@
-"""The dask runner of :func:`rpgeom.batch.run.simulate_batch` (``dask=...``).
+"""The dask runner of :func:`rpgeom.simulate_batch` (``dask=...``).
 
 The chunks of a batch are submitted to dask workers (``pip install
 "dask[distributed]"``); ``"local"`` starts a one-worker in-process cluster for the call.
-Each worker rebuilds the system from a recipe ``(name, options)`` for
-:func:`rpgeom.systems.get` if one is given, else from a pickled fresh copy of the system
-(``_fresh_copy``, without the CasADi caches, which do not pickle), and compiles (or
-loads from its cache) the same C through :func:`rpgeom.batch.function.batch_function`,
-so the results equal the in-process ones bit for bit. The worker function
-``_worker_chunk`` stays at module level: dask pickles it by reference.
+The system is scattered to the workers once. It pickles by reference to the factory that
+built it (:mod:`rpgeom.dynamics.recipe`; every system from :func:`rpgeom.systems.get`
+records one) or, without one, by its declared fields; either way the worker re-derives
+the equations and compiles (or loads from its cache) the same C through
+:func:`rpgeom.batch.function.batch_function`, so the results equal the in-process ones bit
+for bit. The worker never consults the plug-in registry. :func:`worker_chunk` stays at
+module level: dask pickles it by reference.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import replace
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -23,81 +23,79 @@ from rpgeom.batch.function import batch_function
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__: list[str] = []
+__all__ = ["run_on_dask", "worker_chunk"]
 
 
-def _fresh_copy(system: MetriplecticSystem) -> MetriplecticSystem:
-    """A copy without the cached CasADi objects (which do not pickle)."""
-    return replace(system, casimirs=system.casimirs)
+def worker_chunk(system: MetriplecticSystem, options: dict[str, Any], z: np.ndarray,
+                 p: np.ndarray, chunk: int, threads: int) -> dict[str, np.ndarray]:
+    """Run on a dask worker: fetch the compiled function of ``system`` and run one chunk.
+
+    ``options`` are the keyword arguments of :func:`~rpgeom.batch.function.batch_function`.
+    """
+    return batch_function(system, **options).run(z, p, chunk, threads)
 
 
-def _worker_chunk(spec: Any, settings: dict, z: np.ndarray, p: np.ndarray, chunk: int,
-                  threads: int) -> dict[str, np.ndarray]:
-    """Run on a dask worker: rebuild the system, fetch the compiled function, run a chunk."""
-    if isinstance(spec, tuple):
-        from rpgeom.systems import get
-
-        key = ("recipe", spec[0], tuple(sorted(spec[1].items())))
-        system = _WORKER_SYSTEMS.get(key)
-        if system is None:
-            system = _WORKER_SYSTEMS[key] = get(spec[0], **dict(spec[1]))
-    else:
-        key = ("pickled", spec.source_hash, tuple(spec.parameter_vector))
-        system = _WORKER_SYSTEMS.setdefault(key, spec)
-    bf = batch_function(system, **settings)
-    return bf.run(z, p, chunk, threads)
-
-
-_WORKER_SYSTEMS: dict[tuple, Any] = {}
-
-
-def _run_dask(dask: Any, system: MetriplecticSystem, recipe: Any, settings: dict,
-              z: np.ndarray, p: np.ndarray, starts: list[int], chunk: int, threads: int,
-              store: Callable, bar: Any, callback: Any, n_traj: int, done: np.ndarray) -> None:
+def _client(dask: Any) -> tuple[Any, Callable[[], None]]:
+    """The client for ``dask`` and a function closing what this call opened."""
     try:
-        from distributed import Client, LocalCluster, as_completed
+        from distributed import Client, LocalCluster
     except ImportError as err:  # pragma: no cover - depends on the environment
         raise ImportError('the dask path needs distributed: pip install "dask[distributed]"'
                           ) from err
-    own: tuple[Client, LocalCluster | None] | None = None
-    if isinstance(dask, str):
-        if dask == "local":
-            cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                   dashboard_address=None)
-            own = (Client(cluster), cluster)
-        else:
-            own = (Client(dask), None)
-        client = own[0]
-    else:
-        client = dask
-    if recipe is not None:
-        name, opts = recipe
-        spec: Any = (str(name), dict(opts))
-        if spec[1] is None:
-            spec = (spec[0], {})
-    else:
-        spec = _fresh_copy(system)
-    futures = {}
+    if not isinstance(dask, str):
+        return dask, lambda: None
+    cluster = None
+    if dask == "local":
+        cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                               dashboard_address=None)
+    client = Client(cluster if cluster is not None else dask)
+
+    def close() -> None:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+    return client, close
+
+
+def run_on_dask(dask: Any, system: MetriplecticSystem, options: dict[str, Any], z: np.ndarray,
+                p: np.ndarray, starts: Sequence[int], chunk: int, threads: int,
+                on_chunk: Callable[[int, dict[str, np.ndarray]], None]) -> None:
+    """Run the chunks starting at ``starts`` on dask; ``on_chunk(start, result)`` as each ends.
+
+    Parameters
+    ----------
+    dask : ``distributed.Client``, scheduler address, or ``"local"``
+    system : MetriplecticSystem
+    options : dict
+        Keyword arguments of :func:`~rpgeom.batch.function.batch_function`.
+    z, p : (N, n), (N, n_p) arrays
+        States and parameter rows of the whole batch.
+    starts : sequence of int
+        First row of each chunk; a chunk holds ``chunk`` rows (the last one fewer).
+    chunk, threads : int
+        As for :meth:`BatchFunction.run <rpgeom.batch.function.BatchFunction.run>`.
+    on_chunk : callable
+        Called in the caller's process, in completion order. A
+        :class:`KeyboardInterrupt` (from it or the user) cancels the pending chunks.
+    """
+    from distributed import as_completed
+
+    client, close = _client(dask)
+    n_traj = z.shape[0]
+    futures: dict[Any, int] = {}
     try:
-        sp = client.scatter(spec, broadcast=True) if not isinstance(spec, tuple) else spec
+        shared = client.scatter(system, broadcast=True)
         for lo in starts:
             hi = min(lo + chunk, n_traj)
-            fut = client.submit(_worker_chunk, sp, settings, z[lo:hi], p[lo:hi], chunk, threads,
-                                pure=False)
+            fut = client.submit(worker_chunk, shared, options, z[lo:hi], p[lo:hi], chunk,
+                                threads, pure=False)
             futures[fut] = lo
         for fut in as_completed(list(futures)):
-            res = fut.result()
-            store(futures[fut], res)
-            if bar is not None:
-                bar.update(res["z"].shape[0])
-            if callback is not None:
-                callback(int(done.sum()), n_traj)
+            on_chunk(futures[fut], fut.result())
     except KeyboardInterrupt:
         for fut in futures:
             fut.cancel()
         raise
     finally:
-        if own is not None:
-            own[0].close()
-            if own[1] is not None:
-                own[1].close()
+        close()

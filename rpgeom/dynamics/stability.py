@@ -29,7 +29,8 @@ from scipy.optimize import least_squares
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["Equilibrium", "Linearization", "relax", "linearize", "STABLE", "UNSTABLE", "MARGINAL"]
+__all__ = ["Equilibrium", "Linearization", "relax", "linearize", "linear_classification",
+           "classify_spectrum", "expected_zeros", "STABLE", "UNSTABLE", "MARGINAL"]
 
 STABLE = "asymptotically stable on the invariant level set"
 UNSTABLE = "unstable"
@@ -119,12 +120,105 @@ def relax(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, *, t_max
     return Equilibrium(zeq if ok else z, ok, t, res, inv_err, msg)
 
 
+def expected_zeros(gradients: np.ndarray) -> np.ndarray:
+    r"""Number of zero eigenvalues the conserved invariants force, per point.
+
+    Parameters
+    ----------
+    gradients : (N, m, n) array
+        :math:`\partial I_k/\partial z` of the ``m`` conserved invariants at ``N`` points.
+
+    Returns
+    -------
+    (N,) int array
+        The rank of each ``m x n`` block, with tolerance
+        :math:`10^{-9}\max(1, \max|\partial I|)` per point.
+    """
+    grads = np.asarray(gradients, dtype=float)
+    gtol = 1e-9 * np.maximum(1.0, np.abs(grads).max(axis=(1, 2), initial=0.0))
+    return np.asarray(np.linalg.matrix_rank(grads, tol=gtol), dtype=int).reshape(-1)
+
+
+def classify_spectrum(eigenvalues: np.ndarray, expected: np.ndarray, tol: float = 1e-8
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    r"""The linear-stability rule (the one used by :func:`linearize` and by the maps).
+
+    Parameters
+    ----------
+    eigenvalues : (N, n) complex array
+        Spectra of the Jacobians at ``N`` equilibria.
+    expected : (N,) int array
+        Expected zero eigenvalues (:func:`expected_zeros`).
+    tol : float
+        Relative threshold: :math:`\tau = \mathrm{tol}\,\max(1, \max|\lambda|)` per point.
+
+    Returns
+    -------
+    classes : (N,) array of str
+        :data:`UNSTABLE` if some :math:`\mathrm{Re}\,\lambda > \tau`; :data:`STABLE` if the
+        eigenvalues with :math:`|\mathrm{Re}\,\lambda| \le \tau` and those with
+        :math:`|\lambda| \le \tau` are exactly the ``expected`` zeros; else :data:`MARGINAL`.
+    threshold : (N,) array
+        :math:`\tau` per point.
+    """
+    ev = np.atleast_2d(np.asarray(eigenvalues))
+    expected = np.asarray(expected).reshape(-1)
+    thr = tol * np.maximum(1.0, np.abs(ev).max(axis=1))
+    unstable = np.any(ev.real > thr[:, None], axis=1)
+    zero_re = np.sum(np.abs(ev.real) <= thr[:, None], axis=1)
+    zero_abs = np.sum(np.abs(ev) <= thr[:, None], axis=1)
+    stable = ~unstable & (zero_re == expected) & (zero_abs == expected)
+    classes = np.where(unstable, UNSTABLE, np.where(stable, STABLE, MARGINAL)).astype("<U60")
+    return classes, thr
+
+
+def linear_classification(system: MetriplecticSystem, z: np.ndarray, p: np.ndarray | None = None,
+                          *, tol: float = 1e-8) -> tuple[np.ndarray, np.ndarray]:
+    """Classify many equilibria at once, with the rule of :func:`linearize`.
+
+    Parameters
+    ----------
+    system : MetriplecticSystem
+    z : (N, n) array
+        Equilibria.
+    p : (N, n_p) array, optional
+        Parameter vectors (default: the system's, for every point).
+    tol : float
+        As in :func:`classify_spectrum`.
+
+    Returns
+    -------
+    classes : (N,) array of str
+        :data:`STABLE`, :data:`UNSTABLE` or :data:`MARGINAL`.
+    max_real : (N,) array
+        The largest real part among the eigenvalues that are not expected zeros (the
+        spectral abscissa after removing the invariants' zeros, which are the eigenvalues
+        of smallest modulus).
+    """
+    z = np.atleast_2d(np.asarray(z, dtype=float))
+    N, n = z.shape
+    if p is None:
+        p = np.tile(system.parameter_vector, (N, 1))
+    jac = np.asarray(system.jac.map(N)(z.T, p.T)).reshape(n, N, n).transpose(1, 0, 2)
+    ev = np.linalg.eigvals(jac)
+    k = len(system.conserved)
+    grads = np.asarray(system.conserved_jacobian.map(N)(z.T, p.T)).reshape(k, N, n)
+    expected = expected_zeros(grads.transpose(1, 0, 2))
+    classes, _ = classify_spectrum(ev, expected, tol)
+    order = np.argsort(np.abs(ev), axis=1)
+    re_sorted = np.take_along_axis(ev.real, order, axis=1)
+    mask = np.arange(n)[None, :] >= expected[:, None]
+    max_real = np.where(mask, re_sorted, -np.inf).max(axis=1)
+    return classes, max_real
+
+
 def linearize(system: MetriplecticSystem, z_eq: Sequence[float] | np.ndarray, *, tol: float = 1e-8,
               require_equilibrium: bool = True) -> Linearization:
     """Jacobian of the vector field at ``z_eq``, its eigenvalues and a classification.
 
     ``tol`` is relative to the largest eigenvalue modulus (at least 1). The number of
-    expected zero eigenvalues is the rank of the gradients of the conserved invariants.
+    expected zero eigenvalues is the rank of the gradients of the conserved invariants;
+    the rule is :func:`classify_spectrum`.
     """
     z = system.check_state(z_eq)
     p = system.parameter_vector
@@ -136,14 +230,6 @@ def linearize(system: MetriplecticSystem, z_eq: Sequence[float] | np.ndarray, *,
     order = np.lexsort((ev.imag, ev.real))
     ev = ev[order]
     grads = np.asarray(system.conserved_jacobian(z, p))
-    expected = int(np.linalg.matrix_rank(grads, tol=1e-9 * max(1.0, np.abs(grads).max())))
-    scale = max(1.0, float(np.abs(ev).max()))
-    thr = tol * scale
-    if np.any(ev.real > thr):
-        cls = UNSTABLE
-    elif (int(np.sum(np.abs(ev.real) <= thr)) == expected
-          and int(np.sum(np.abs(ev) <= thr)) == expected):
-        cls = STABLE
-    else:
-        cls = MARGINAL
-    return Linearization(z, m, ev, cls, expected, thr)
+    expected = int(expected_zeros(grads[None])[0])
+    classes, thr = classify_spectrum(ev[None], np.array([expected]), tol)
+    return Linearization(z, m, ev, str(classes[0]), expected, float(thr[0]))

@@ -10,17 +10,23 @@ and a dissipation scale :math:`s`. From these it derives, exactly (sympy):
   :math:`(C, S) = 0` identically (decided exactly, not assumed);
 * the entropy production :math:`\dot S = s\,(S,S) \ge 0` where :math:`M` is semi-definite;
 
-and, numerically (CasADi SX), ``rhs(z, p)``, ``jac(z, p)``, both parts, the invariants.
+and, numerically (CasADi SX), ``rhs(z, p)``, ``jac(z, p)``, both fields, the invariants.
 Simulation, relaxation and linearization are in :mod:`rpgeom.dynamics.integrate` and
-:mod:`rpgeom.dynamics.stability`; C export in :mod:`rpgeom.compile.codegen`.
+:mod:`rpgeom.dynamics.stability`; C export in :mod:`rpgeom.compile.codegen`; batches in
+:func:`rpgeom.simulate_batch` (a function, not a method: the batch layer sits above this one).
+
+Names: one name per quantity. The exact (sympy) quantity ``X`` is an attribute ``X``; its
+CasADi function ``(z, p) -> X`` is ``X_function`` and its exported C function is
+``<system name>_X`` (``hamiltonian_field`` / ``hamiltonian_field_function`` /
+``<name>_hamiltonian_field``; likewise ``dissipative_field`` and ``conserved``). The
+historical exceptions ``rhs`` (of ``equations``) and ``jac`` keep their short names.
 """
 
 from __future__ import annotations
 
 import hashlib
-import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 from typing import TYPE_CHECKING, Any, final
 
@@ -30,13 +36,24 @@ import sympy
 
 from rpgeom.compile.casadi_bridge import to_casadi
 from rpgeom.core.exact import is_zero
+from rpgeom.dynamics import export
+from rpgeom.dynamics.declarations import (
+    Constraint,
+    canonicalizer,
+    check_blocks,
+    check_controls,
+    check_parameter_values,
+    check_state_values,
+    parameter_symbols,
+)
+from rpgeom.dynamics.recipe import Recipe, rebuild
 from rpgeom.geometry.brackets import MetriplecticBracket
 from rpgeom.geometry.connection import ContravariantLeviCivita
 from rpgeom.geometry.metric import Metric
 from rpgeom.geometry.poisson import PoissonStructure
 
 if TYPE_CHECKING:
-    from rpgeom.batch.run import BatchResult
+    from rpgeom.dynamics.families import Criteria, Family
     from rpgeom.dynamics.integrate import Trajectory
     from rpgeom.dynamics.stability import Equilibrium, Linearization
 
@@ -47,24 +64,11 @@ __all__ = ["MetriplecticSystem", "Constraint", "parameter_symbols"]
 _PARAMETER_FREE_CACHES = (
     "parameter_symbols", "connection", "bracket", "dissipation_matrix", "hamiltonian_field",
     "dissipative_field", "equations", "entropy_production", "conserved", "driven",
-    "source_hash", "sx_symbols", "rhs", "jac", "hamiltonian_part", "dissipative_part",
+    "source_hash", "sx_symbols", "rhs", "jac", "hamiltonian_field_function",
+    "dissipative_field_function",
     "invariant_names", "invariants", "constraint_functions", "conserved_function",
     "conserved_jacobian",
 )
-
-
-def parameter_symbols(names: Sequence[str]) -> tuple[sympy.Symbol, ...]:
-    """The sympy symbols rpgeom uses for parameters (real), by name."""
-    return tuple(sympy.Symbol(n, real=True) for n in names)
-
-
-@final
-@dataclass(frozen=True)
-class Constraint:
-    """A strict inequality ``expression > 0`` that states (or parameters) must satisfy."""
-
-    expression: Any
-    description: str
 
 
 @final
@@ -82,7 +86,7 @@ class MetriplecticSystem:
     entropy : sympy expression or None
         :math:`S`; ``None`` gives a purely Hamiltonian system.
     parameters : mapping name -> default value
-        Order defines the CasADi parameter vector ``p``.
+        The order of this mapping is the order of the CasADi parameter vector ``p``.
     dissipation_scale : number or expression
         :math:`s` multiplying :math:`(z^i, S)` (e.g. 4 for the heavy top to match the
         source paper, which drops the 1/4 of the curvature).
@@ -97,6 +101,15 @@ class MetriplecticSystem:
         Controls exported to C: ``{"torque": "L"}`` exports ``<name>_torque(L, Gamma, p)``,
         the dissipative part of the rate of that block (for the heavy top, the
         energy-conserving torque that aligns the body), with one input per block.
+    families : mapping name -> Family, optional
+        Two-parameter families of initial states for the stability maps
+        (:class:`rpgeom.dynamics.families.Family`).
+    criteria : callable, optional
+        Published linear-stability criteria to compare the maps with
+        (:data:`rpgeom.dynamics.families.Criteria`).
+    origin : Recipe, optional
+        How the system was built (set by :func:`rpgeom.systems.get`); pickling rebuilds
+        the system from it (:mod:`rpgeom.dynamics.recipe`).
     """
 
     name: str
@@ -112,6 +125,9 @@ class MetriplecticSystem:
     description: str = ""
     blocks: Mapping[str, Sequence[int]] = field(default_factory=dict)
     controls: Mapping[str, str] = field(default_factory=dict)
+    families: Mapping[str, Family] = field(default_factory=dict)
+    criteria: Criteria | None = None
+    origin: Recipe | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         params = {str(k): float(v) for k, v in dict(self.parameters).items()}
@@ -120,18 +136,7 @@ class MetriplecticSystem:
         clash = names & set(params)
         if clash:
             raise ValueError(f"parameter names clash with state names: {sorted(clash)}")
-        canon = {**{str(z): z for z in self.poisson.coords},
-                 **dict(zip(params, parameter_symbols(list(params)), strict=True))}
-
-        def fix(e: Any, what: str) -> sympy.Expr:
-            e = sympy.sympify(e)
-            unknown = sorted(str(s) for s in e.free_symbols if str(s) not in canon)
-            if unknown:
-                raise ValueError(f"{what} of system {self.name!r} uses undeclared symbol(s) "
-                                 f"{', '.join(unknown)} (states: {', '.join(sorted(names))}; "
-                                 f"parameters: {', '.join(params) or 'none'})")
-            return e.xreplace({s: canon[str(s)] for s in e.free_symbols})
-
+        fix = canonicalizer(self.name, self.poisson.coords, list(params))
         object.__setattr__(self, "hamiltonian", fix(self.hamiltonian, "the Hamiltonian"))
         if self.entropy is not None:
             object.__setattr__(self, "entropy", fix(self.entropy, "the entropy"))
@@ -149,19 +154,22 @@ class MetriplecticSystem:
         if self.metric.dim != self.poisson.dim:
             raise ValueError(f"metric dimension {self.metric.dim} != state dimension "
                              f"{self.poisson.dim}")
-        blocks = {str(k): tuple(int(i) for i in v) for k, v in dict(self.blocks).items()}
-        covered = sorted(i for v in blocks.values() for i in v)
-        if blocks and covered != list(range(self.poisson.dim)):
-            raise ValueError(f"state blocks {blocks} must cover the indices 0..{self.dim - 1} "
-                             "exactly once")
-        object.__setattr__(self, "blocks", blocks)
-        controls = {str(k): str(v) for k, v in dict(self.controls).items()}
-        for k, v in controls.items():
-            if v not in blocks:
-                raise ValueError(f"control {k!r} refers to an unknown state block {v!r} "
-                                 f"(blocks: {', '.join(blocks) or 'none'})")
-        object.__setattr__(self, "controls", controls)
+        object.__setattr__(self, "blocks", check_blocks(self.blocks, self.poisson.dim))
+        object.__setattr__(self, "controls", check_controls(self.controls, self.blocks))
+        object.__setattr__(self, "families", dict(self.families))
         self.check_parameters(params)
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        # The cached sympy/CasADi objects do not pickle (and are cheaper to re-derive than
+        # to ship): store the recipe and the parameter values, or else the declared fields.
+        if self.origin is not None and self.origin.importable:
+            return rebuild, (self.origin, dict(self.parameters))
+        declared = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "origin"}
+        return _from_fields, (declared,)
+
+    def with_origin(self, origin: Recipe | None) -> MetriplecticSystem:
+        """A copy that records how it was built (see :mod:`rpgeom.dynamics.recipe`)."""
+        return self._copy(origin=origin)
 
     # -- names and parameters --------------------------------------------------------
     @property
@@ -197,7 +205,10 @@ class MetriplecticSystem:
                            f"(parameters: {', '.join(self.parameter_names)})")
         new = dict(self.parameters)
         new.update({k: float(v) for k, v in values.items()})
-        other = replace(self, parameters=new, casimirs=self.casimirs)
+        return self._copy(parameters=new)
+
+    def _copy(self, **changes: Any) -> MetriplecticSystem:
+        other = replace(self, casimirs=self.casimirs, **changes)
         # Everything derived (exact equations, CasADi functions) takes the parameters as
         # symbols, so it is shared rather than derived again.
         for key in _PARAMETER_FREE_CACHES:
@@ -207,32 +218,11 @@ class MetriplecticSystem:
 
     def check_parameters(self, values: Mapping[str, float]) -> None:
         """Refuse non-finite values and values violating the parameter constraints."""
-        for k, v in values.items():
-            if not math.isfinite(v):
-                raise ValueError(f"parameter {k} = {v} is not a finite number")
-        subs = dict(zip(self.parameter_symbols, [values[n] for n in self.parameter_names],
-                        strict=True))
-        for c in self.parameter_constraints:
-            val = float(c.expression.subs(subs))
-            if not val > 0:
-                raise ValueError(f"invalid parameters for {self.name}: {c.description} "
-                                 f"(got {c.expression} = {val:g})")
+        check_parameter_values(self, values)
 
     def check_state(self, z: Sequence[float] | np.ndarray) -> np.ndarray:
         """Validate a state: length, finiteness, domain constraints. Returns it as an array."""
-        arr = np.asarray(z, dtype=float).reshape(-1)
-        if arr.size != self.dim:
-            raise ValueError(f"state of {self.name} has {self.dim} entries "
-                             f"({', '.join(self.state_names)}), got {arr.size}")
-        bad = [n for n, v in zip(self.state_names, arr, strict=True) if not math.isfinite(v)]
-        if bad:
-            raise ValueError(f"state entry {bad[0]} is not finite")
-        for c, f in zip(self.state_constraints, self.constraint_functions, strict=True):
-            val = float(f(arr, self.parameter_vector))
-            if not val > 0:
-                raise ValueError(f"state outside the domain of {self.name}: {c.description} "
-                                 f"(got {val:g})")
-        return arr
+        return check_state_values(self, z)
 
     # -- exact derivation --------------------------------------------------------------
     @cached_property
@@ -309,7 +299,7 @@ class MetriplecticSystem:
     @cached_property
     def source_hash(self) -> str:
         """sha256 of the exact symbolic system (J, g, H, S, scale, parameter names)."""
-        parts = [sympy.srepr(self.poisson.tensor()), sympy.srepr(self.metric.matrix()),
+        parts = [sympy.srepr(self.poisson.matrix()), sympy.srepr(self.metric.matrix()),
                  sympy.srepr(self.hamiltonian), sympy.srepr(self.entropy),
                  sympy.srepr(self.dissipation_scale), ",".join(self.parameter_names),
                  ",".join(self.state_names)]
@@ -344,12 +334,14 @@ class MetriplecticSystem:
                            ["dzdot_dz"])
 
     @cached_property
-    def hamiltonian_part(self) -> ca.Function:
-        return self._function("hamiltonian_part", self.hamiltonian_field, "zdot_H")
+    def hamiltonian_field_function(self) -> ca.Function:
+        """``(z, p) -> zdot_H``: :attr:`hamiltonian_field` as a CasADi function."""
+        return self._function("hamiltonian_field", self.hamiltonian_field, "zdot_H")
 
     @cached_property
-    def dissipative_part(self) -> ca.Function:
-        return self._function("dissipative_part", self.dissipative_field, "zdot_D")
+    def dissipative_field_function(self) -> ca.Function:
+        """``(z, p) -> zdot_D``: :attr:`dissipative_field` as a CasADi function."""
+        return self._function("dissipative_field", self.dissipative_field, "zdot_D")
 
     @cached_property
     def invariant_names(self) -> list[str]:
@@ -410,15 +402,6 @@ class MetriplecticSystem:
 
         return simulate(self, z0, t_final, **options)
 
-    def simulate_batch(self, z0s: Any, t_final: float, **options: Any) -> BatchResult:
-        """Integrate many initial states at compiled speed.
-
-        See :func:`rpgeom.batch.run.simulate_batch`.
-        """
-        from rpgeom.batch.run import simulate_batch
-
-        return simulate_batch(self, z0s, t_final, **options)
-
     def relax(self, z0: Sequence[float] | np.ndarray, **options: Any) -> Equilibrium:
         """The equilibrium the trajectory from ``z0`` reaches.
 
@@ -435,37 +418,16 @@ class MetriplecticSystem:
         return linearize(self, z_eq, **options)
 
     def step_functions(self, newton_iterations: int = 4) -> dict[str, ca.Function]:
-        """Fixed-step integrator steps ``(z, p, dt) -> z_next``: RK4 and implicit midpoint."""
-        from rpgeom.dynamics.steps import midpoint_step, rk4_step
-
-        return {"step_rk4": rk4_step(self.rhs),
-                "step_midpoint": midpoint_step(self.rhs, self.jac, newton_iterations)}
+        """See :func:`rpgeom.dynamics.export.step_functions`."""
+        return export.step_functions(self, newton_iterations)
 
     def control_function(self, name: str) -> ca.Function:
-        """``<control>(block_1, ..., block_m, p)``: the dissipative rate of the control's block.
-
-        The inputs are the state blocks in declaration order (e.g. ``L``, ``Gamma``), so a
-        controller passes its measured quantities directly.
-        """
-        if name not in self.controls:
-            raise KeyError(f"system {self.name!r} has no control {name!r} "
-                           f"(controls: {', '.join(self.controls) or 'none'})")
-        ins = {b: ca.SX.sym(b, len(idx)) for b, idx in self.blocks.items()}
-        z: list[Any] = [None] * self.dim
-        for b, idx in self.blocks.items():
-            for k, i in enumerate(idx):
-                z[i] = ins[b][k]
-        p = ca.SX.sym("p", len(self.parameters))
-        zd = self.dissipative_part(ca.vertcat(*z), p)
-        out = ca.vertcat(*[zd[i] for i in self.blocks[self.controls[name]]])
-        return ca.Function(name, [*ins.values(), p], [out], [*ins, "p"], [name])
+        """See :func:`rpgeom.dynamics.export.control_function`."""
+        return export.control_function(self, name)
 
     def export_functions(self, newton_iterations: int = 4) -> dict[str, ca.Function]:
-        """Every function exported to C, keyed by suffix (controls included)."""
-        return {"rhs": self.rhs, "jac": self.jac, "hamiltonian_part": self.hamiltonian_part,
-                "dissipative_part": self.dissipative_part, "invariants": self.invariants,
-                **self.step_functions(newton_iterations),
-                **{c: self.control_function(c) for c in self.controls}}
+        """See :func:`rpgeom.dynamics.export.export_functions`."""
+        return export.export_functions(self, newton_iterations)
 
     def codegen(self, out_dir: Any, *, precision: str = "double", force: bool = False,
                 newton_iterations: int = 4) -> list[Any]:
@@ -475,8 +437,11 @@ class MetriplecticSystem:
         """
         from rpgeom.compile.codegen import export_c
 
-        meta = {"state": self.state_names, "parameters": self.parameter_names,
-                "parameter_values": dict(self.parameters), "source_hash": self.source_hash,
-                "invariants": self.invariant_names, "newton_iterations": newton_iterations}
         return export_c(self.name, self.export_functions(newton_iterations), out_dir,
-                        metadata=meta, precision=precision, force=force)
+                        metadata=export.export_metadata(self, newton_iterations),
+                        precision=precision, force=force)
+
+
+def _from_fields(declared: dict[str, Any]) -> MetriplecticSystem:
+    """Unpickle a system without a recipe: construct it again from its declared fields."""
+    return MetriplecticSystem(**declared)

@@ -1,0 +1,67 @@
+"""The CasADi functions a system exports to C (``rpgeom codegen``).
+
+Each exported function takes ``(z, p)`` (steps also ``dt``; controls the state blocks and
+``p``) and is written to C as ``<system name>_<key>`` by :func:`rpgeom.compile.codegen.export_c`.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+
+from rpgeom.dynamics.steps import midpoint_unrolled_step, rk4_step
+
+if TYPE_CHECKING:
+    from rpgeom.dynamics.system import MetriplecticSystem
+
+__all__ = ["step_functions", "control_function", "export_functions", "export_metadata"]
+
+
+def step_functions(system: MetriplecticSystem, newton_iterations: int = 4
+                   ) -> dict[str, ca.Function]:
+    """Fixed-step steps ``(z, p, dt) -> z_next``: RK4 and the unrolled implicit midpoint.
+
+    The C names keep the suffix ``step_midpoint`` (the exported C API); the algorithm is
+    the method ``"midpoint_unrolled"`` (:func:`rpgeom.dynamics.steps.midpoint_unrolled_step`).
+    """
+    return {"step_rk4": rk4_step(system.rhs),
+            "step_midpoint": midpoint_unrolled_step(system.rhs, system.jac, newton_iterations)}
+
+
+def control_function(system: MetriplecticSystem, name: str) -> ca.Function:
+    """``<control>(block_1, ..., block_m, p)``: the dissipative rate of the control's block.
+
+    The inputs are the state blocks in declaration order (e.g. ``L``, ``Gamma``), so a
+    controller passes its measured quantities directly.
+    """
+    if name not in system.controls:
+        raise KeyError(f"system {system.name!r} has no control {name!r} "
+                       f"(controls: {', '.join(system.controls) or 'none'})")
+    ins = {b: ca.SX.sym(b, len(idx)) for b, idx in system.blocks.items()}
+    z: list[Any] = [None] * system.dim
+    for b, idx in system.blocks.items():
+        for k, i in enumerate(idx):
+            z[i] = ins[b][k]
+    p = ca.SX.sym("p", len(system.parameters))
+    zd = system.dissipative_field_function(ca.vertcat(*z), p)
+    out = ca.vertcat(*[zd[i] for i in system.blocks[system.controls[name]]])
+    return ca.Function(name, [*ins.values(), p], [out], [*ins, "p"], [name])
+
+
+def export_functions(system: MetriplecticSystem, newton_iterations: int = 4
+                     ) -> dict[str, ca.Function]:
+    """Every function exported to C, keyed by its C suffix (controls included)."""
+    return {"rhs": system.rhs, "jac": system.jac,
+            "hamiltonian_field": system.hamiltonian_field_function,
+            "dissipative_field": system.dissipative_field_function,
+            "invariants": system.invariants,
+            **step_functions(system, newton_iterations),
+            **{c: control_function(system, c) for c in system.controls}}
+
+
+def export_metadata(system: MetriplecticSystem, newton_iterations: int = 4) -> dict[str, Any]:
+    """The manifest entries describing the exported system."""
+    return {"state": system.state_names, "parameters": system.parameter_names,
+            "parameter_values": dict(system.parameters), "source_hash": system.source_hash,
+            "invariants": system.invariant_names, "newton_iterations": newton_iterations}
