@@ -20,15 +20,18 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
+import casadi as ca
 import numpy as np
 import pytest
 import sympy
 from helpers import GivenConnection, cached_system, eps
+from scipy.integrate import solve_ivp
 
 import rpgeom.algebras as ra
 import rpgeom.systems as rs
 from rpgeom import ConstantMetric, ContravariantLeviCivita, EuclideanMetric, LiePoisson
 from rpgeom.algebras import LieAlgebra, LieAlgebraError
+from rpgeom.dynamics.steps import rk4_step
 from rpgeom.dynamics.system import MetriplecticSystem
 from rpgeom.geometry.curvature import Curvature
 from rpgeom.testing import (
@@ -244,3 +247,26 @@ def test_negative_entropy_production_is_caught():
         assert value == pytest.approx(float(exact), rel=1e-12)
     with pytest.raises(AssertionError, match=r"entropy production >= 0: fails at index"):
         assert_system(system, samples=8, seed=0)
+
+
+# -- the fixed-step integrator on every registered system ------------------------------------------
+@pytest.mark.parametrize("name", rs.names())
+def test_rk4_step_is_fourth_order_on_every_system(name):
+    """Halving dt divides the RK4 error at t = 1 by 2⁴ = 16 (ratio in (14, 18)), against DOP853
+    at rtol 1e-13. The coarsest step count whose error stays above 1e-9 (far above the
+    reference's own error) is used, so a slowly varying field does not hide in round-off."""
+    system = cached_system(name)
+    p = system.parameter_vector
+    z0 = sample_states(system, 1, p, seed=2)[0]
+    step = rk4_step(system.rhs)
+    ref = solve_ivp(lambda t, z: np.asarray(system.rhs(z, p)).ravel(), (0.0, 1.0), z0,
+                    method="DOP853", rtol=1e-13, atol=1e-14).y[:, -1]
+
+    def error(n: int) -> float:
+        z = ca.DM(z0)
+        for _ in range(n):
+            z = step(z, p, 1.0 / n)
+        return float(np.linalg.norm(np.asarray(z).ravel() - ref))
+
+    n = next(n for n in (40, 20, 10, 5, 3) if error(2 * n) > 1e-9)
+    assert 14.0 < error(n) / error(2 * n) < 18.0
