@@ -34,9 +34,9 @@ import casadi as ca
 import numpy as np
 import sympy
 
-from rpgeom.compile.casadi_bridge import to_casadi
 from rpgeom.core.exact import is_zero
-from rpgeom.dynamics import export
+from rpgeom.dynamics import casadi_functions as sxf
+from rpgeom.dynamics import export, integrate, stability
 from rpgeom.dynamics.declarations import (
     Constraint,
     canonicalizer,
@@ -58,17 +58,6 @@ if TYPE_CHECKING:
     from rpgeom.dynamics.stability import Equilibrium, Linearization
 
 __all__ = ["MetriplecticSystem", "Constraint", "parameter_symbols"]
-
-
-# cached properties that do not depend on the parameter *values*
-_PARAMETER_FREE_CACHES = (
-    "parameter_symbols", "connection", "bracket", "dissipation_matrix", "hamiltonian_field",
-    "dissipative_field", "equations", "entropy_production", "conserved", "driven",
-    "source_hash", "sx_symbols", "rhs", "jac", "hamiltonian_field_function",
-    "dissipative_field_function",
-    "invariant_names", "invariants", "constraint_functions", "conserved_function",
-    "conserved_jacobian",
-)
 
 
 @final
@@ -145,12 +134,10 @@ class MetriplecticSystem:
         if cas is None:
             cas = {f"C{i + 1}": c for i, c in enumerate(self.poisson.casimirs(2))}
         object.__setattr__(self, "casimirs", {k: fix(v, f"Casimir {k}") for k, v in cas.items()})
-        object.__setattr__(self, "state_constraints", tuple(
-            Constraint(fix(c.expression, c.description), c.description)
-            for c in self.state_constraints))
-        object.__setattr__(self, "parameter_constraints", tuple(
-            Constraint(fix(c.expression, c.description), c.description)
-            for c in self.parameter_constraints))
+        for kind in ("state_constraints", "parameter_constraints"):
+            object.__setattr__(self, kind, tuple(Constraint(fix(c.expression, c.description),
+                                                            c.description)
+                                                 for c in getattr(self, kind)))
         if self.metric.dim != self.poisson.dim:
             raise ValueError(f"metric dimension {self.metric.dim} != state dimension "
                              f"{self.poisson.dim}")
@@ -209,11 +196,11 @@ class MetriplecticSystem:
 
     def _copy(self, **changes: Any) -> MetriplecticSystem:
         other = replace(self, casimirs=self.casimirs, **changes)
-        # Everything derived (exact equations, CasADi functions) takes the parameters as
-        # symbols, so it is shared rather than derived again.
-        for key in _PARAMETER_FREE_CACHES:
-            if key in self.__dict__:
-                other.__dict__[key] = self.__dict__[key]
+        # Every cached property (exact equations, CasADi functions) takes the parameters as
+        # symbols, never their values, so it is shared rather than derived again.
+        for key, value in self.__dict__.items():
+            if isinstance(getattr(type(self), key, None), cached_property):
+                other.__dict__[key] = value
         return other
 
     def check_parameters(self, values: Mapping[str, float]) -> None:
@@ -309,39 +296,27 @@ class MetriplecticSystem:
     @cached_property
     def sx_symbols(self) -> tuple[ca.SX, ca.SX, dict[sympy.Symbol, ca.SX]]:
         """The CasADi symbols ``(z, p, table)`` of every function, ``table`` mapping sympy -> SX."""
-        z = ca.SX.sym("z", self.dim)
-        p = ca.SX.sym("p", len(self.parameters))
-        table = {s: z[i] for i, s in enumerate(self.coords)}
-        table.update({s: p[i] for i, s in enumerate(self.parameter_symbols)})
-        return z, p, table
-
-    def _function(self, fname: str, exprs: Sequence[Any], out_name: str) -> ca.Function:
-        z, p, table = self.sx_symbols
-        out = ca.vertcat(*[to_casadi(e, table) for e in exprs])
-        return ca.Function(fname, [z, p], [out], ["z", "p"], [out_name])
+        return sxf.symbols(self)
 
     @cached_property
     def rhs(self) -> ca.Function:
-        """``rhs(z, p) -> zdot``."""
-        return self._function("rhs", self.equations, "zdot")
+        """``rhs(z, p) -> zdot``: :attr:`equations`."""
+        return sxf.from_expressions(self, "rhs", self.equations, "zdot")
 
     @cached_property
     def jac(self) -> ca.Function:
-        """``jac(z, p) -> d zdot / d z`` (dense)."""
-        z, p, _ = self.sx_symbols
-        zdot = self.rhs(z, p)
-        return ca.Function("rhs_jacobian", [z, p], [ca.densify(ca.jacobian(zdot, z))], ["z", "p"],
-                           ["dzdot_dz"])
+        """``rhs_jacobian(z, p) -> d zdot / d z`` (dense)."""
+        return sxf.jacobian(self, self.rhs, "rhs_jacobian", "dzdot_dz")
 
     @cached_property
     def hamiltonian_field_function(self) -> ca.Function:
         """``(z, p) -> zdot_H``: :attr:`hamiltonian_field` as a CasADi function."""
-        return self._function("hamiltonian_field", self.hamiltonian_field, "zdot_H")
+        return sxf.from_expressions(self, "hamiltonian_field", self.hamiltonian_field, "zdot_H")
 
     @cached_property
     def dissipative_field_function(self) -> ca.Function:
         """``(z, p) -> zdot_D``: :attr:`dissipative_field` as a CasADi function."""
-        return self._function("dissipative_field", self.dissipative_field, "zdot_D")
+        return sxf.from_expressions(self, "dissipative_field", self.dissipative_field, "zdot_D")
 
     @cached_property
     def invariant_names(self) -> list[str]:
@@ -351,44 +326,30 @@ class MetriplecticSystem:
     @cached_property
     def invariants(self) -> ca.Function:
         """``invariants(z, p) -> (H, S, C_1, ...)`` (S = 0 without an entropy)."""
-        z, p, table = self.sx_symbols
-        exprs = [self.hamiltonian, self.entropy if self.entropy is not None else 0,
-                 *(self.casimirs or {}).values()]
-        outs = [to_casadi(sympy.sympify(e), table) for e in exprs]
-        return ca.Function("invariants", [z, p], outs, ["z", "p"], self.invariant_names)
+        return sxf.invariants(self)
 
     @cached_property
     def conserved_function(self) -> ca.Function:
         """``(z, p) -> (I_1, ..., I_m)``: the conserved invariants (order of :attr:`conserved`)."""
-        z, p, _ = self.sx_symbols
-        inv = self.invariants(z, p)
-        names = self.invariant_names
-        vals = ca.vertcat(*[inv[names.index(k)] for k in self.conserved])
-        return ca.Function("conserved", [z, p], [vals], ["z", "p"], ["I"])
+        return sxf.conserved(self)
 
     @cached_property
     def conserved_jacobian(self) -> ca.Function:
         """``(z, p) -> dI/dz`` (dense, one row per conserved invariant)."""
-        z, p, _ = self.sx_symbols
-        jac = ca.densify(ca.jacobian(self.conserved_function(z, p), z))
-        return ca.Function("conserved_jacobian", [z, p], [jac], ["z", "p"], ["dI_dz"])
+        return sxf.jacobian(self, self.conserved_function, "conserved_jacobian", "dI_dz")
 
     @cached_property
     def constraint_functions(self) -> list[ca.Function]:
         """``c(z, p)`` of each state constraint (the state is inside where all are > 0)."""
-        return [self._function(f"constraint{i}", [c.expression], "value")
+        return [sxf.from_expressions(self, f"constraint{i}", [c.expression], "value")
                 for i, c in enumerate(self.state_constraints)]
 
     def vector_field(self, z: Sequence[float] | np.ndarray,
                      params: Mapping[str, float] | None = None) -> np.ndarray:
         """Numeric :math:`\\dot z` at the current (or given) parameters."""
         arr = self.check_state(z)
-        return np.asarray(self.rhs(arr, self._pvec(params))).reshape(-1)
-
-    def _pvec(self, params: Mapping[str, float] | None) -> np.ndarray:
-        if not params:
-            return self.parameter_vector
-        return self.with_parameters(**params).parameter_vector
+        p = self.with_parameters(**params).parameter_vector if params else self.parameter_vector
+        return np.asarray(self.rhs(arr, p)).reshape(-1)
 
     def evaluate_invariants(self, z: Sequence[float] | np.ndarray) -> dict[str, float]:
         vals = self.invariants(np.asarray(z, float), self.parameter_vector)
@@ -398,24 +359,15 @@ class MetriplecticSystem:
     def simulate(self, z0: Sequence[float] | np.ndarray, t_final: float,
                  **options: Any) -> Trajectory:
         """Integrate from ``z0``; see :func:`rpgeom.dynamics.integrate.simulate`."""
-        from rpgeom.dynamics.integrate import simulate
-
-        return simulate(self, z0, t_final, **options)
+        return integrate.simulate(self, z0, t_final, **options)
 
     def relax(self, z0: Sequence[float] | np.ndarray, **options: Any) -> Equilibrium:
-        """The equilibrium the trajectory from ``z0`` reaches.
-
-        See :func:`rpgeom.dynamics.stability.relax`.
-        """
-        from rpgeom.dynamics.stability import relax
-
-        return relax(self, z0, **options)
+        """The equilibrium reached from ``z0``; see :func:`rpgeom.dynamics.stability.relax`."""
+        return stability.relax(self, z0, **options)
 
     def linearize(self, z_eq: Sequence[float] | np.ndarray, **options: Any) -> Linearization:
         """Linearization at an equilibrium; see :func:`rpgeom.dynamics.stability.linearize`."""
-        from rpgeom.dynamics.stability import linearize
-
-        return linearize(self, z_eq, **options)
+        return stability.linearize(self, z_eq, **options)
 
     def step_functions(self, newton_iterations: int = 4) -> dict[str, ca.Function]:
         """See :func:`rpgeom.dynamics.export.step_functions`."""

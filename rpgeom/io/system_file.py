@@ -84,12 +84,9 @@ attributed.  The line is found by scanning the raw text for the offending key.
 
 from __future__ import annotations
 
-import keyword
 import math
-import re
-from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, final
 
 import sympy
 
@@ -104,15 +101,14 @@ from rpgeom.geometry.metric import (
     MetricField,
 )
 from rpgeom.geometry.poisson import LiePoisson
-from rpgeom.io.expressions import FUNCTIONS, ExpressionError, parse_expression
-
-try:  # Python >= 3.11
-    import tomllib as _toml
-except ImportError:  # pragma: no cover - Python 3.10
-    try:
-        import tomli as _toml  # type: ignore[no-redef]
-    except ImportError:
-        _toml = None  # type: ignore[assignment]
+from rpgeom.io.toml_source import (
+    IDENTIFIER,
+    SystemFileError,
+    TomlSource,
+    close_match,
+    describe_type,
+    read_toml,
+)
 
 __all__ = ["SystemFileError", "load_system", "TOP_LEVEL_KEYS"]
 
@@ -122,236 +118,90 @@ _ALGEBRA_KEYS = ("structure_constants", "matrices", "basis", "name")
 _EXPRESSION_KEYS = ("hamiltonian", "entropy")
 _METRIC_KEYS = ("kind", "matrix")
 _METRIC_KINDS = ("euclidean", "killing", "constant", "field")
-_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
-_HEADER = re.compile(r"\s*\[\[?\s*([A-Za-z0-9_\-\"' ]+(?:\.\s*[A-Za-z0-9_\-\"' ]+)*)\s*\]\]?"
-                     r"\s*(?:#.*)?\Z")
-_TOML_POS = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*\Z")
-_TOML_END = re.compile(r"\s*\(at end of document\)\s*\Z")
 
 
-class SystemFileError(ValueError):
-    """A TOML system file was rejected.
-
-    The message reads ``"<file>:<line>: <problem>"`` (``":<line>"`` left out when unknown).
-
-    Attributes
-    ----------
-    path : str
-    line : int or None
-    problem : str
-    """
-
-    def __init__(self, path: str, problem: str, line: int | None = None):
-        self.path, self.problem, self.line = str(path), problem, line
-        where = self.path if line is None else f"{self.path}:{line}"
-        super().__init__(f"{where}: {problem}")
-
-    def __reduce__(self):  # picklable (e.g. across worker processes)
-        return type(self), (self.path, self.problem, self.line)
-
-
-def _describe(value: Any) -> str:
-    names = {bool: "a boolean", int: "an integer", float: "a float", str: "a string",
-             list: "an array", dict: "a table"}
-    return names.get(type(value), type(value).__name__)
-
-
-def _header_name(text: str) -> str:
-    return ".".join(part.strip().strip("\"'") for part in text.split("."))
-
-
+@final
 class _Reader:
-    """Builds a system from the parsed TOML, with errors that name the file and line."""
+    """Builds a system from a :class:`~rpgeom.io.toml_source.TomlSource` (the schema above)."""
 
-    def __init__(self, path: str, text: str, data: dict[str, Any]):
-        self.path, self.data = path, data
-        self.lines = text.splitlines()
-        # (line number, section) for every line; section "" is the top level
-        self.sections: list[str] = []
-        section = ""
-        for raw in self.lines:
-            m = _HEADER.match(raw)
-            if m:
-                section = _header_name(m.group(1))
-            self.sections.append(section)
+    def __init__(self, src: TomlSource):
+        self.src = src
 
-    # -- errors and lines ----------------------------------------------------
-    def error(self, problem: str, line: int | None = None) -> SystemFileError:
-        return SystemFileError(self.path, problem, line)
-
-    def line_of(self, key: str, section: str = "") -> int | None:
-        """Line (1-based) of ``key = ...`` in ``section`` (or of a header ``[section.key]``)."""
-        pattern = re.compile(rf"\s*(?:{re.escape(key)}|\"{re.escape(key)}\"|'{re.escape(key)}')"
-                             r"\s*(?:=|\.)")
-        full = f"{section}.{key}" if section else key
-        for no, (raw, sec) in enumerate(zip(self.lines, self.sections, strict=True), 1):
-            m = _HEADER.match(raw)
-            if m and _header_name(m.group(1)) == full:
-                return no
-            if sec == section and not m and pattern.match(raw):
-                return no
-        # dotted keys (``expressions.hamiltonian = ...``) or inline tables
-        loose = re.compile(rf"(?:^|[\s{{,.])(?:{re.escape(key)}|\"{re.escape(key)}\")\s*=")
-        for no, raw in enumerate(self.lines, 1):
-            if loose.search(raw):
-                return no
-        return None
-
-    def fail(self, problem: str, key: str, section: str = "") -> SystemFileError:
-        return self.error(problem, self.line_of(key, section))
-
-    @staticmethod
-    def label(key: str, section: str) -> str:
-        return f"{section}.{key}" if section else key
-
-    # -- generic checks ------------------------------------------------------
-    def table(self, key: str, allowed: tuple[str, ...], required: bool) -> dict[str, Any] | None:
-        value = self.data.get(key)
-        if value is None:
-            if required:
-                raise self.error(f"missing required table [{key}]")
-            return None
-        if not isinstance(value, dict):
-            raise self.fail(f"'{key}' must be a table ([{key}]), got {_describe(value)}", key)
-        if allowed:
-            self.unknown(value, allowed, key)
-        return value
-
-    def unknown(self, table: Mapping[str, Any], allowed: tuple[str, ...], section: str) -> None:
-        for k in table:
-            if k not in allowed:
-                where = f"in [{section}]" if section else "at the top level"
-                what = f"table [{k}]" if isinstance(table[k], dict) else f"key '{k}'"
-                hint = _close(k, allowed)
-                raise self.fail(f"unknown {what} {where}{hint} (allowed: {', '.join(allowed)})",
-                                k, section)
-
-    def identifier(self, name: Any, what: str, key: str, section: str) -> str:
-        if not isinstance(name, str):
-            raise self.fail(f"{what} must be a string, got {_describe(name)}", key, section)
-        if not _IDENT.match(name) or keyword.iskeyword(name):
-            raise self.fail(f"{what} {name!r} is not a valid name (letters, digits and _, not "
-                            "starting with a digit, not a Python keyword)", key, section)
-        if name in FUNCTIONS:
-            raise self.fail(f"{what} {name!r} clashes with the function {name}() of the "
-                            "expression syntax", key, section)
-        return name
-
-    def exact(self, value: Any, what: str, key: str, section: str) -> sympy.Expr:
-        """An exact number: a TOML integer or a string such as ``"1/2"``."""
-        if isinstance(value, bool) or not isinstance(value, (int, str)):
-            hint = "; write it as a string such as \"1/10\"" if isinstance(value, float) else ""
-            raise self.fail(f"{what} must be exact (an integer or a string such as \"1/2\"), "
-                            f"got {_describe(value)} {value!r}{hint}", key, section)
-        if isinstance(value, int):
-            return sympy.Integer(value)
-        line = self.line_of(key, section)
-        try:
-            result = parse_expression(value, {}, source=self.path, line=line)
-        except ExpressionError as exc:
-            raise self.error(f"{what}: {exc.reason} in {value!r}", line) from None
-        if result.free_symbols or not result.is_number:
-            raise self.error(f"{what}: {value!r} is not a number", line)
-        return result
-
-    def expression(self, text: Any, names: Mapping[str, sympy.Expr], key: str,
-                   section: str) -> sympy.Expr:
-        label = self.label(key, section)
-        line = self.line_of(key, section)
-        if isinstance(text, bool) or not isinstance(text, (str, int, float)):
-            raise self.error(f"'{label}' must be an expression string, got {_describe(text)}",
-                             line)
-        if not isinstance(text, str):
-            if not math.isfinite(text):
-                raise self.error(f"'{label}' = {text} is not a finite number", line)
-            text = repr(text)
-        try:
-            return parse_expression(text, names, source=self.path, line=line)
-        except ExpressionError as exc:
-            raise self.error(f"'{label}': {exc.reason} in {text!r}", line) from None
-
-    def matrix_shape(self, rows: Any, n: int, what: str, key: str, section: str) -> list[list[Any]]:
-        if not isinstance(rows, list) or not all(isinstance(r, list) for r in rows):
-            raise self.fail(f"{what} must be an array of arrays (rows)", key, section)
-        if len(rows) != n or any(len(r) != n for r in rows):
-            shape = f"{len(rows)} rows of lengths {[len(r) for r in rows]}"
-            raise self.fail(f"{what} must be a square {n}x{n} matrix (the dimension), got {shape}",
-                            key, section)
-        return rows
-
-    # -- parts -----------------------------------------------------------------
     def name(self) -> str:
-        if "name" not in self.data:
-            raise self.error("missing required key 'name'")
-        name = self.data["name"]
+        if "name" not in self.src.data:
+            raise self.src.error("missing required key 'name'")
+        name = self.src.data["name"]
         if not isinstance(name, str):
-            raise self.fail(f"'name' must be a string, got {_describe(name)}", "name")
-        if not _IDENT.match(name):
-            raise self.fail(f"'name' {name!r} must be an identifier (letters, digits and _, not "
-                            "starting with a digit): it prefixes generated C functions", "name")
+            raise self.src.fail(f"'name' must be a string, got {describe_type(name)}", "name")
+        if not IDENTIFIER.match(name):
+            raise self.src.fail(f"'name' {name!r} must be an identifier (letters, digits and _, "
+                                "not starting with a digit): it prefixes generated C functions",
+                                "name")
         return name
 
     def coordinates(self) -> list[str]:
-        if "coordinates" not in self.data:
-            raise self.error("missing required key 'coordinates' (names of the Lie–Poisson "
+        if "coordinates" not in self.src.data:
+            raise self.src.error("missing required key 'coordinates' (names of the Lie–Poisson "
                              "coordinates, one per basis element)")
-        coords = self.data["coordinates"]
+        coords = self.src.data["coordinates"]
         if not isinstance(coords, list) or not coords:
-            raise self.fail("'coordinates' must be a non-empty array of strings, got "
-                            f"{_describe(coords)}", "coordinates")
-        out = [self.identifier(c, "coordinate", "coordinates", "") for c in coords]
+            raise self.src.fail("'coordinates' must be a non-empty array of strings, got "
+                            f"{describe_type(coords)}", "coordinates")
+        out = [self.src.identifier(c, "coordinate", "coordinates", "") for c in coords]
         seen: set[str] = set()
         for c in out:
             if c in seen:
-                raise self.fail(f"duplicate coordinate name {c!r}", "coordinates")
+                raise self.src.fail(f"duplicate coordinate name {c!r}", "coordinates")
             seen.add(c)
         return out
 
     def parameters(self, coords: list[str]) -> dict[str, float]:
-        table = self.table("parameters", (), required=False) or {}
+        table = self.src.table("parameters", (), required=False) or {}
         out: dict[str, float] = {}
         for k, v in table.items():
-            self.identifier(k, "parameter name", k, "parameters")
+            self.src.identifier(k, "parameter name", k, "parameters")
             if k in coords:
-                raise self.fail(f"parameter {k!r} clashes with the coordinate of the same name",
+                raise self.src.fail(f"parameter {k!r} clashes with the coordinate of the same name",
                                 k, "parameters")
             if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise self.fail(f"parameter {k} must be a number, got {_describe(v)} {v!r}",
-                                k, "parameters")
+                raise self.src.fail(f"parameter {k} must be a number, got {describe_type(v)} "
+                                    f"{v!r}", k, "parameters")
             if not math.isfinite(v):
-                raise self.fail(f"parameter {k} = {v} is not a finite number", k, "parameters")
+                raise self.src.fail(f"parameter {k} = {v} is not a finite number", k,
+                                    "parameters")
             out[k] = float(v)
         return out
 
     def algebra(self, dim: int) -> LieAlgebra:
-        if "algebra" not in self.data:
-            raise self.error("missing required key 'algebra' (a registered name such as "
+        if "algebra" not in self.src.data:
+            raise self.src.error("missing required key 'algebra' (a registered name such as "
                              "\"so3\", or an [algebra] table)")
-        spec = self.data["algebra"]
+        spec = self.src.data["algebra"]
         if isinstance(spec, str):
             try:
                 return algebras.parse_spec(spec)
             except (KeyError, ValueError, TypeError) as exc:
                 msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
-                raise self.fail(f"algebra {spec!r}: {msg}", "algebra") from None
+                raise self.src.fail(f"algebra {spec!r}: {msg}", "algebra") from None
         if not isinstance(spec, dict):
-            raise self.fail("'algebra' must be a string (registered name) or a table, got "
-                            f"{_describe(spec)}", "algebra")
-        self.unknown(spec, _ALGEBRA_KEYS, "algebra")
+            raise self.src.fail("'algebra' must be a string (registered name) or a table, got "
+                            f"{describe_type(spec)}", "algebra")
+        self.src.unknown(spec, _ALGEBRA_KEYS, "algebra")
         sec = "algebra"
         label = spec.get("name", "")
         if not isinstance(label, str):
-            raise self.fail(f"algebra name must be a string, got {_describe(label)}", "name", sec)
+            raise self.src.fail(f"algebra name must be a string, got {describe_type(label)}",
+                                "name", sec)
         basis: tuple[str, ...] = ()
         if "basis" in spec:
             b = spec["basis"]
             if not isinstance(b, list) or not all(isinstance(x, str) for x in b):
-                raise self.fail("algebra basis must be an array of strings", "basis", sec)
+                raise self.src.fail("algebra basis must be an array of strings", "basis", sec)
             basis = tuple(b)
             dim = len(basis)
         has_sc, has_m = "structure_constants" in spec, "matrices" in spec
         if has_sc == has_m:
-            raise self.fail("the [algebra] table needs exactly one of 'structure_constants' "
+            raise self.src.fail("the [algebra] table needs exactly one of 'structure_constants' "
                             "and 'matrices'", "algebra")
         try:
             if has_sc:
@@ -362,34 +212,34 @@ class _Reader:
         except LieAlgebraError as exc:
             key = "structure_constants" if has_sc else "matrices"
             note = " (indices in this message are zero-based)"
-            raise self.fail(f"invalid algebra: {exc}{note}", key, sec) from None
+            raise self.src.fail(f"invalid algebra: {exc}{note}", key, sec) from None
 
     def structure_constants(self, rows: Any, dim: int) -> dict[tuple[int, int, int], Any]:
         key, sec = "structure_constants", "algebra"
         if not isinstance(rows, list):
-            raise self.fail(f"structure_constants must be an array of [i, j, k, value] rows, "
-                            f"got {_describe(rows)}", key, sec)
+            raise self.src.fail(f"structure_constants must be an array of [i, j, k, value] rows, "
+                            f"got {describe_type(rows)}", key, sec)
         table: dict[tuple[int, int, int], Any] = {}
         for r, row in enumerate(rows, 1):
             if not isinstance(row, list) or len(row) != 4:
-                got = f"{len(row)} elements" if isinstance(row, list) else _describe(row)
-                raise self.fail(f"structure_constants row {r} must be [i, j, k, value] "
+                got = f"{len(row)} elements" if isinstance(row, list) else describe_type(row)
+                raise self.src.fail(f"structure_constants row {r} must be [i, j, k, value] "
                                 f"(4 elements), got {got}", key, sec)
             idx = row[:3]
             for i in idx:
                 if isinstance(i, bool) or not isinstance(i, int) or not 1 <= i <= dim:
-                    raise self.fail(f"structure_constants row {r}: index {i!r} is out of range "
+                    raise self.src.fail(f"structure_constants row {r}: index {i!r} is out of range "
                                     f"(indices are 1-based integers 1..{dim})", key, sec)
             i, j, k = (x - 1 for x in idx)
-            v = self.exact(row[3], f"structure_constants row {r} value", key, sec)
+            v = self.src.exact(row[3], f"structure_constants row {r} value", key, sec)
             if i == j and v != 0:
-                raise self.fail(f"structure_constants row {r}: [e{i + 1}, e{i + 1}] must be 0 "
+                raise self.src.fail(f"structure_constants row {r}: [e{i + 1}, e{i + 1}] must be 0 "
                                 "(antisymmetry)", key, sec)
             for key3, val in (((i, j, k), v), ((j, i, k), -v)):
                 old = table.get(key3)
                 if old is not None and sympy.expand(old - val) != 0:
                     a, b, c = (x + 1 for x in key3)
-                    raise self.fail(f"structure_constants row {r} contradicts an earlier row: "
+                    raise self.src.fail(f"structure_constants row {r} contradicts an earlier row: "
                                     f"C^{{{a}{b}}}_{c} is given as both {old} and {val}", key, sec)
                 if i != j:
                     table[key3] = val
@@ -398,108 +248,104 @@ class _Reader:
     def matrices(self, mats: Any) -> list[sympy.Matrix]:
         key, sec = "matrices", "algebra"
         if not isinstance(mats, list) or not mats:
-            raise self.fail("matrices must be a non-empty array of square matrices", key, sec)
+            raise self.src.fail("matrices must be a non-empty array of square matrices", key, sec)
         size = None
         out = []
         for m, rows in enumerate(mats, 1):
             if not isinstance(rows, list) or not rows or not all(isinstance(r, list) for r in rows):
-                raise self.fail(f"matrix {m} must be an array of rows", key, sec)
+                raise self.src.fail(f"matrix {m} must be an array of rows", key, sec)
             size = len(rows) if size is None else size
-            self.matrix_shape(rows, size, f"matrix {m}", key, sec)
-            out.append(sympy.Matrix([[self.exact(v, f"matrix {m} entry", key, sec) for v in row]
+            self.src.matrix_shape(rows, size, f"matrix {m}", key, sec)
+            out.append(sympy.Matrix([[self.src.exact(v, f"matrix {m} entry", key, sec) for v in row]
                                      for row in rows]))
         return out
 
     def metric(self, alg: LieAlgebra, dim: int, coords: dict[str, sympy.Expr],
                names: dict[str, sympy.Expr], poisson: LiePoisson) -> Metric:
-        table = self.table("metric", _METRIC_KEYS, required=False)
+        table = self.src.table("metric", _METRIC_KEYS, required=False)
         if table is None:
             return EuclideanMetric(dim)
         sec = "metric"
         kind = table.get("kind")
         if kind is None:
-            raise self.fail(f"[metric] needs 'kind' (one of {', '.join(_METRIC_KINDS)})",
+            raise self.src.fail(f"[metric] needs 'kind' (one of {', '.join(_METRIC_KINDS)})",
                             "metric")
         if kind not in _METRIC_KINDS:
-            raise self.fail(f"unknown metric kind {kind!r}{_close(str(kind), _METRIC_KINDS)} "
-                            f"(one of {', '.join(_METRIC_KINDS)})", "kind", sec)
+            hint = close_match(str(kind), _METRIC_KINDS)
+            raise self.src.fail(f"unknown metric kind {kind!r}{hint} "
+                                f"(one of {', '.join(_METRIC_KINDS)})", "kind", sec)
         has_matrix = "matrix" in table
         if kind in ("euclidean", "killing"):
             if has_matrix:
-                raise self.fail(f"metric kind {kind!r} takes no 'matrix'", "matrix", sec)
+                raise self.src.fail(f"metric kind {kind!r} takes no 'matrix'", "matrix", sec)
             if kind == "euclidean":
                 return EuclideanMetric(dim)
             try:
                 return KillingMetric(alg)
             except ValueError as exc:
-                raise self.fail(str(exc), "kind", sec) from None
+                raise self.src.fail(str(exc), "kind", sec) from None
         if not has_matrix:
-            raise self.fail(f"metric kind {kind!r} needs 'matrix' ({dim}x{dim})", "kind", sec)
-        rows = self.matrix_shape(table["matrix"], dim, "metric matrix", "matrix", sec)
+            raise self.src.fail(f"metric kind {kind!r} needs 'matrix' ({dim}x{dim})", "kind", sec)
+        rows = self.src.matrix_shape(table["matrix"], dim, "metric matrix", "matrix", sec)
         try:
             if kind == "constant":
-                entries = [[self.exact(v, "metric entry", "matrix", sec) for v in row]
+                entries = [[self.src.exact(v, "metric entry", "matrix", sec) for v in row]
                            for row in rows]
                 return ConstantMetric(entries)
-            entries = [[self.expression(v, names, "matrix", sec) for v in row] for row in rows]
+            entries = [[self.src.expression(v, names, "matrix", sec) for v in row] for row in rows]
             return MetricField(entries, coords=poisson.coords)
         except ValueError as exc:
             if isinstance(exc, SystemFileError):
                 raise
             note = " (indices in this message are zero-based)" if "g[" in str(exc) else ""
-            raise self.fail(f"{exc}{note}", "matrix", sec) from None
+            raise self.src.fail(f"{exc}{note}", "matrix", sec) from None
 
     # -- whole system ------------------------------------------------------------
     def build(self) -> MetriplecticSystem:
-        self.unknown(self.data, TOP_LEVEL_KEYS, "")
+        self.src.unknown(self.src.data, TOP_LEVEL_KEYS, "")
         name = self.name()
-        description = self.data.get("description", "")
+        description = self.src.data.get("description", "")
         if not isinstance(description, str):
-            raise self.fail(f"'description' must be a string, got {_describe(description)}",
+            raise self.src.fail(f"'description' must be a string, got {describe_type(description)}",
                             "description")
         coord_names = self.coordinates()
         params = self.parameters(coord_names)
         alg = self.algebra(len(coord_names))
         if alg.dim != len(coord_names):
             label = f"algebra {alg.name!r}" if alg.name else "the algebra"
-            raise self.fail(f"{len(coord_names)} coordinates given but {label} has dimension "
+            raise self.src.fail(f"{len(coord_names)} coordinates given but {label} has dimension "
                             f"{alg.dim} (basis {', '.join(alg.basis)})", "coordinates")
-        sign = self.data.get("sign", -1)
+        sign = self.src.data.get("sign", -1)
         if isinstance(sign, bool) or sign not in (-1, 1):
-            raise self.fail(f"'sign' must be -1 or 1, got {sign!r}", "sign")
+            raise self.src.fail(f"'sign' must be -1 or 1, got {sign!r}", "sign")
         poisson = LiePoisson(alg, sign=int(sign), coord_names=tuple(coord_names))
         coords = {str(z): z for z in poisson.coords}
         names: dict[str, sympy.Expr] = dict(coords)
         names.update(zip(params, parameter_symbols(list(params)), strict=True))
 
-        exprs = self.table("expressions", _EXPRESSION_KEYS, required=True)
+        exprs = self.src.table("expressions", _EXPRESSION_KEYS, required=True)
         assert exprs is not None
         if "hamiltonian" not in exprs:
-            raise self.fail("[expressions] needs 'hamiltonian'", "expressions")
-        h = self.expression(exprs["hamiltonian"], names, "hamiltonian", "expressions")
-        s = (self.expression(exprs["entropy"], names, "entropy", "expressions")
+            raise self.src.fail("[expressions] needs 'hamiltonian'", "expressions")
+        h = self.src.expression(exprs["hamiltonian"], names, "hamiltonian", "expressions")
+        s = (self.src.expression(exprs["entropy"], names, "entropy", "expressions")
              if "entropy" in exprs else None)
         scale: Any = 1
-        if "dissipation_scale" in self.data:
-            scale = self.expression(self.data["dissipation_scale"], names, "dissipation_scale", "")
+        if "dissipation_scale" in self.src.data:
+            scale = self.src.expression(self.src.data["dissipation_scale"], names,
+                                        "dissipation_scale", "")
         casimirs = None
-        cas_table = self.table("casimirs", (), required=False)
+        cas_table = self.src.table("casimirs", (), required=False)
         if cas_table is not None:
-            casimirs = {k: self.expression(v, names, k, "casimirs") for k, v in cas_table.items()}
+            casimirs = {k: self.src.expression(v, names, k, "casimirs")
+                        for k, v in cas_table.items()}
         metric = self.metric(alg, len(coord_names), coords, names, poisson)
         try:
             return MetriplecticSystem(name=name, poisson=poisson, metric=metric, hamiltonian=h,
                                       entropy=s, parameters=params, dissipation_scale=scale,
                                       casimirs=casimirs, description=description)
         except (ValueError, TypeError) as exc:
-            raise self.error(f"invalid system: {exc}") from None
-
-
-def _close(word: str, options: tuple[str, ...]) -> str:
-    import difflib
-
-    hits = difflib.get_close_matches(word, options, n=1)
-    return f" (did you mean '{hits[0]}'?)" if hits else ""
+            raise self.src.error(f"invalid system: {exc}") from None
 
 
 def load_system(path: str | Path) -> MetriplecticSystem:
@@ -511,35 +357,5 @@ def load_system(path: str | Path) -> MetriplecticSystem:
         For an unreadable file, invalid TOML, or any invalid content; the message names
         the file, the line where it can be found, and the problem.
     """
-    p = Path(path)
-    shown = str(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise SystemFileError(shown, "no such file") from None
-    except IsADirectoryError:
-        raise SystemFileError(shown, "is a directory, not a system file") from None
-    except OSError as exc:
-        raise SystemFileError(shown, f"cannot read: {exc.strerror or exc}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw[: exc.start].count(b"\n") + 1
-        raise SystemFileError(shown, "not valid UTF-8 text", line) from None
-    if _toml is None:  # pragma: no cover
-        raise SystemFileError(shown, "reading TOML needs Python >= 3.11 or the 'tomli' package")
-    try:
-        data = _toml.loads(text)
-    except _toml.TOMLDecodeError as exc:
-        msg = str(exc)
-        m = _TOML_POS.search(msg)
-        if m:
-            problem = f"invalid TOML: {msg[: m.start()]} (column {m.group(2)})"
-            raise SystemFileError(shown, problem, int(m.group(1))) from None
-        m = _TOML_END.search(msg)
-        if m:
-            line = max(1, len(text.splitlines()))
-            raise SystemFileError(shown, f"invalid TOML: {msg[: m.start()]} (at the end of the "
-                                         "file)", line) from None
-        raise SystemFileError(shown, f"invalid TOML: {msg}") from None
-    return _Reader(shown, text, data).build()
+    shown, text, data = read_toml(path)
+    return _Reader(TomlSource(shown, text, data)).build()

@@ -1,0 +1,64 @@
+"""The CasADi (SX) functions of a system: one set of symbols ``(z, p)``, sympy -> SX in one place.
+
+Every function takes ``(z, p)``: the state (order ``system.state_names``) and the parameter
+vector (order of ``system.parameters``). :class:`~rpgeom.dynamics.system.MetriplecticSystem`
+caches them as properties (``rhs``, ``jac``, ``invariants``, ...).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+import sympy
+
+from rpgeom.compile.casadi_bridge import to_casadi
+
+if TYPE_CHECKING:
+    from rpgeom.dynamics.system import MetriplecticSystem
+
+__all__ = ["symbols", "from_expressions", "jacobian", "invariants", "conserved"]
+
+
+def symbols(system: MetriplecticSystem) -> tuple[ca.SX, ca.SX, dict[sympy.Symbol, ca.SX]]:
+    """``(z, p, table)``: the SX symbols and the table mapping the sympy symbols to them."""
+    z = ca.SX.sym("z", system.dim)
+    p = ca.SX.sym("p", len(system.parameters))
+    table = {s: z[i] for i, s in enumerate(system.coords)}
+    table.update({s: p[i] for i, s in enumerate(system.parameter_symbols)})
+    return z, p, table
+
+
+def from_expressions(system: MetriplecticSystem, name: str, exprs: Sequence[Any],
+                     out_name: str) -> ca.Function:
+    """``name(z, p) -> out_name``: the column of the sympy expressions ``exprs``."""
+    z, p, table = system.sx_symbols
+    out = ca.vertcat(*[to_casadi(sympy.sympify(e), table) for e in exprs])
+    return ca.Function(name, [z, p], [out], ["z", "p"], [out_name])
+
+
+def jacobian(system: MetriplecticSystem, f: ca.Function, name: str, out_name: str
+             ) -> ca.Function:
+    """``name(z, p) -> d f(z, p) / dz`` (dense)."""
+    z, p, _ = system.sx_symbols
+    return ca.Function(name, [z, p], [ca.densify(ca.jacobian(f(z, p), z))], ["z", "p"],
+                       [out_name])
+
+
+def invariants(system: MetriplecticSystem) -> ca.Function:
+    """``invariants(z, p) -> (H, S, C_1, ...)``, one output each (S = 0 without an entropy)."""
+    z, p, table = system.sx_symbols
+    exprs = [system.hamiltonian, system.entropy if system.entropy is not None else 0,
+             *(system.casimirs or {}).values()]
+    outs = [to_casadi(sympy.sympify(e), table) for e in exprs]
+    return ca.Function("invariants", [z, p], outs, ["z", "p"], system.invariant_names)
+
+
+def conserved(system: MetriplecticSystem) -> ca.Function:
+    """``conserved(z, p) -> I``: the conserved invariants stacked (order of ``conserved``)."""
+    z, p, _ = system.sx_symbols
+    inv = system.invariants(z, p)
+    names = system.invariant_names
+    vals = ca.vertcat(*[inv[names.index(k)] for k in system.conserved])
+    return ca.Function("conserved", [z, p], [vals], ["z", "p"], ["I"])
