@@ -1,9 +1,9 @@
-"""Metriplectic field of so(n) (Euclidean metric): contraction path vs materialized sparse R.
+"""Metriplectic field of so(n) (Euclidean metric): operator curvature vs materialized sparse R.
 
 Prints, for each n, the dimension, the nonzero structure constants, the time of one
-evaluation of the dissipative field R^{ijkl} dH_j dS_k dH_l by the contraction path
-(rpgeom.geometry.contraction), and -- where R is still affordable -- the time to materialize the
-exact sparse R (rpgeom.geometry.curvature fast path), one evaluation by contracting that R, and the
+evaluation of the dissipative field R^{ijkl} dH_j dS_k dH_l by the operator curvature
+(rpgeom.geometry.operator_curvature), and -- where R is still affordable -- the time to materialize
+the exact sparse R (TensorCurvature, sparse backend), one evaluation by contracting that R, and the
 maximal difference between the two fields. Run: python benchmarks/bench_contraction.py
 """
 
@@ -14,7 +14,6 @@ import time
 import numpy as np
 
 from rpgeom import ContravariantLeviCivita, EuclideanMetric, LiePoisson, algebras
-from rpgeom.geometry.contraction import LiePoissonContraction
 
 
 def best(f, repeat=5):
@@ -33,16 +32,17 @@ def main() -> None:
     rng = np.random.default_rng(0)
     for n in (10, 20, 30, 45, 60, 80):
         alg = algebras.get("so", n=n)
-        lc = LiePoissonContraction(alg)
-        dim = lc.dim
+        dim = alg.dim
+        conn = ContravariantLeviCivita(LiePoisson(alg), EuclideanMetric(dim))
+        lc = conn.operator_curvature()
         z = rng.normal(size=dim)
         dh, ds = z / rng.uniform(1, 2, size=dim), z
-        t_c, v_c = best(lambda lc=lc, dh=dh, ds=ds: lc.dissipative_field(dh, ds))
+        t_c, v_c = best(lambda lc=lc, dh=dh, ds=ds: lc.metriplectic_field(dh, ds))
         row = f"{n:>4} {dim:>6} {len(alg.constants):>9} {1e3 * t_c:>14.3f}"
         if n <= 30:
             t0 = time.perf_counter()
-            r = ContravariantLeviCivita(LiePoisson(alg), EuclideanMetric(dim)).curvature()
-            sr = r.sparse_tensor()
+            r = ContravariantLeviCivita(LiePoisson(alg), EuclideanMetric(dim))
+            sr = r.exact("lowered")  # the sparse R^{ijkl} of the sparse backend
             t_build = time.perf_counter() - t0
             i, j, k, l = sr.coords.T
             vals = sr.values / sr.denominator

@@ -18,13 +18,12 @@ from rpgeom.dynamics.declarations import Constraint, parameter_symbols
 from rpgeom.dynamics.families import Family
 from rpgeom.dynamics.system import MetriplecticSystem
 from rpgeom.geometry.brackets import (
-    AbstractFourBracket,
+    CurvatureFourBracket,
     FourBracket,
     KulkarniNomizuBracket,
     MetriplecticBracket,
 )
 from rpgeom.geometry.connection import ContravariantConnection, ContravariantLeviCivita
-from rpgeom.geometry.contraction import LiePoissonContraction
 from rpgeom.geometry.curvature import Curvature
 from rpgeom.geometry.metric import (
     ConstantMetric,
@@ -33,7 +32,9 @@ from rpgeom.geometry.metric import (
     Metric,
     MetricField,
 )
+from rpgeom.geometry.operator_curvature import OperatorCurvature
 from rpgeom.geometry.poisson import LiePoisson, PoissonStructure, PoissonTensor
+from rpgeom.geometry.tensor_curvature import TensorCurvature
 
 __version__ = "0.1.0"
 
@@ -41,7 +42,8 @@ __all__ = [
     "algebras", "systems", "LieAlgebra", "LieAlgebraError", "PoissonStructure", "LiePoisson",
     "PoissonTensor", "Metric", "EuclideanMetric", "ConstantMetric", "KillingMetric",
     "MetricField", "ContravariantConnection", "ContravariantLeviCivita", "Curvature",
-    "AbstractFourBracket", "FourBracket", "KulkarniNomizuBracket", "MetriplecticBracket",
-    "CheckResult", "LiePoissonContraction", "MetriplecticSystem", "Constraint",
+    "TensorCurvature", "OperatorCurvature", "FourBracket", "CurvatureFourBracket",
+    "KulkarniNomizuBracket", "MetriplecticBracket",
+    "CheckResult", "MetriplecticSystem", "Constraint",
     "parameter_symbols", "Family", "simulate_batch", "BatchSettings",
 ]

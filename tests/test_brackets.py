@@ -16,8 +16,8 @@ import sympy
 from helpers import delta
 
 from rpgeom import (
-    AbstractFourBracket,
     ContravariantLeviCivita,
+    CurvatureFourBracket,
     EuclideanMetric,
     FourBracket,
     KillingMetric,
@@ -47,7 +47,7 @@ def _grad(f, coords):
 # -- four-brackets ---------------------------------------------------------------------------------
 def test_four_bracket_on_coordinates_is_the_tensor():
     curv = _curvature("so3")
-    fb = FourBracket(curv)
+    fb = CurvatureFourBracket(curv)
     l = fb.coords
     for i, j, k, m in itertools.product(range(3), repeat=4):
         assert fb(l[i], l[j], l[k], l[m]) == Q * (
@@ -57,7 +57,7 @@ def test_four_bracket_on_coordinates_is_the_tensor():
 
 def test_so3_four_bracket_generic_functions():
     """(F,K;G,N) = ¼(⟨dF,dG⟩⟨dK,dN⟩ − ⟨dF,dN⟩⟨dK,dG⟩) for so3 + Euclidean."""
-    fb = FourBracket(_curvature("so3"))
+    fb = CurvatureFourBracket(_curvature("so3"))
     l = fb.coords
     f, k, g, n = (_generic(s, l) for s in "FKGN")
     df, dk, dg, dn = (_grad(h, l) for h in (f, k, g, n))
@@ -72,7 +72,7 @@ def test_so3_four_bracket_generic_functions():
 
 
 def test_four_bracket_symmetries_heavy_top_polynomials():
-    fb = FourBracket(_curvature("heavy_top"))
+    fb = CurvatureFourBracket(_curvature("heavy_top"))
     z = fb.coords
     f = z[0] ** 2 + z[3] * z[1]
     k = z[1] * z[2] - z[5]
@@ -87,7 +87,7 @@ def test_four_bracket_symmetries_heavy_top_polynomials():
 
 def test_four_bracket_dense_tensor():
     curv = _curvature("so3")
-    assert FourBracket(curv).tensor() == curv.tensor()
+    assert CurvatureFourBracket(curv).four_tensor() == curv.four_tensor()
 
 
 def test_kulkarni_nomizu_of_delta_is_eight_times_so3_curvature():
@@ -97,7 +97,7 @@ def test_kulkarni_nomizu_of_delta_is_eight_times_so3_curvature():
     kn = KulkarniNomizuBracket(sympy.eye(3), sympy.eye(3), coords)
     assert kn.components() == {idx: 8 * v for idx, v in curv.components().items()}
     f, k, g, n = (_generic(s, coords) for s in "FKGN")
-    assert sympy.expand(kn(f, k, g, n) - 8 * FourBracket(curv)(f, k, g, n)) == 0
+    assert sympy.expand(kn(f, k, g, n) - 8 * CurvatureFourBracket(curv)(f, k, g, n)) == 0
 
 
 def test_kulkarni_nomizu_is_an_algebraic_curvature_tensor():
@@ -232,7 +232,7 @@ def test_killing_metric_bracket_is_negative_and_fails_the_psd_check():
     )  # still symmetric with H in the kernel
 
 
-class _Lopsided(AbstractFourBracket):
+class _Lopsided(FourBracket):
     """T^{0010} = 1 only: not antisymmetric, so M is neither symmetric nor annihilates dH."""
 
     def __init__(self, coords):

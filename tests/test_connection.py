@@ -145,7 +145,7 @@ def test_uses_fast_path_only_where_it_applies():
         lp, MetricField(sympy.diag(1 + l1**2, 1, 1), lp.coords)
     ).uses_fast_path
     assert not ContravariantLeviCivita(
-        PoissonTensor(lp.tensor(), lp.coords), EuclideanMetric(3)
+        PoissonTensor(lp.matrix(), lp.coords), EuclideanMetric(3)
     ).uses_fast_path
     symbolic = LiePoisson(get("bianchi_VI", h=sympy.Symbol("h")))
     assert not ContravariantLeviCivita(symbolic, EuclideanMetric(3)).uses_fast_path
@@ -170,7 +170,7 @@ def _koszul(poisson: PoissonStructure, alpha, beta):
     """[α, β] = L_{J♯α}β − L_{J♯β}α − d(J(α, β)), with (L_X β)_k = X^b ∂_b β_k + β_b ∂_k X^b."""
     z = poisson.coords
     n = len(z)
-    jm = poisson.tensor()
+    jm = poisson.matrix()
 
     def sharp(a):
         return [sum(a[i] * jm[i, b] for i in range(n)) for b in range(n)]

@@ -47,7 +47,6 @@ from rpgeom import (
     PoissonTensor,
 )
 from rpgeom.algebras import get
-from rpgeom.core.sparse_rational import SparseRational
 from rpgeom.geometry.curvature import canonical_index, generic_independent_components
 from rpgeom.testing import assert_bianchi, assert_holds
 
@@ -67,7 +66,7 @@ def _so3_expected() -> dict:
 def test_so3_euclidean_four_tensor():
     curv = ContravariantLeviCivita(LiePoisson(get("so3")), EuclideanMetric(3)).curvature()
     assert curv.components() == _so3_expected()
-    t = curv.tensor()
+    t = curv.four_tensor()
     for i, j, k, l in itertools.product(range(3), repeat=4):
         assert t[i, j, k, l] == Q * (delta(i, k) * delta(j, l) - delta(i, l) * delta(j, k))
     assert t[0, 1, 0, 1] == Q  # R^{1212} = +1/4 (one-based)
@@ -90,7 +89,7 @@ def test_four_tensor_is_endomorphism_lowered_on_its_last_index(name):
         n, n, lambda i, j: 2 if i == j else (sympy.Rational(1, 2) if abs(i - j) == 1 else 0)
     )
     curv = ContravariantLeviCivita(LiePoisson(alg), ConstantMetric(g)).curvature()
-    endo, t = curv.endomorphism_array(), curv.tensor_array()
+    endo, t = curv.endomorphism_array(), curv.four_tensor_array()
     gn = as_array(g)
     expected = np.einsum("ijla,ak->ijkl", endo, gn)
     assert (np.vectorize(sympy.expand, otypes=[object])(expected - t) == 0).all()
@@ -98,7 +97,7 @@ def test_four_tensor_is_endomorphism_lowered_on_its_last_index(name):
 
 def _koszul_exact(poisson, i, j):
     """[dz^i, dz^j] = dJ^{ij}."""
-    return [sympy.diff(poisson.tensor()[i, j], zk) for zk in poisson.coords]
+    return [sympy.diff(poisson.matrix()[i, j], zk) for zk in poisson.coords]
 
 
 def _endomorphism_by_composition(conn, i, j, k):
@@ -441,16 +440,16 @@ def test_bianchi_second(k, metric_kind):
 def test_fast_path_equals_general_path(k, metric_kind):
     fast = connection(k, metric_kind).curvature()
     slow = connection(k, metric_kind, fast=False).curvature()
-    assert slow.sparse_tensor() is None and fast.sparse_tensor() is not None
+    assert not slow.connection.backend.sparse and fast.connection.backend.sparse
     assert fast.endomorphism() == slow.endomorphism()
-    assert fast.tensor() == slow.tensor()
+    assert fast.four_tensor() == slow.four_tensor()
     assert fast.components() == slow.components()
     assert slow.check_bianchi_first().holds and slow.check_pair_symmetry().holds
 
 
 @dataclass(frozen=True, eq=False)
 class _GivenSparseConnection(ContravariantConnection):
-    """The same symbols, also given as an exact sparse tensor (Curvature takes its fast path)."""
+    """The same symbols, declared constant rationals (the sparse backend takes them)."""
 
     poisson: LiePoisson
     metric: EuclideanMetric
@@ -459,9 +458,8 @@ class _GivenSparseConnection(ContravariantConnection):
     def christoffel_array(self):
         return GivenConnection(self.poisson, self.metric, self.gamma).christoffel_array()
 
-    def sparse_christoffel(self):
-        n = self.poisson.dim
-        return SparseRational.from_dict(self.gamma, (n, n, n))
+    def allows_sparse_backend(self):
+        return True
 
 
 @pytest.mark.parametrize("name", ["so3", "sl2", "heavy_top"])
@@ -477,7 +475,7 @@ def test_fast_identity_checks_agree_with_dense_ones_when_they_fail(name):
         gamma[idx] = sympy.Rational(rng.randint(1, 3), rng.randint(1, 3)) * rng.choice((-1, 1))
     dense = GivenConnection(lp, EuclideanMetric(n), gamma).curvature()
     fast = _GivenSparseConnection(lp, EuclideanMetric(n), gamma).curvature()
-    assert fast.sparse_tensor() is not None and dense.sparse_tensor() is None
+    assert fast.connection.backend.sparse and not dense.connection.backend.sparse
     assert fast.components() == dense.components()
     for check in (
         "check_bianchi_first",
@@ -514,7 +512,7 @@ def test_so3_with_metric_field_all_identities():
     l1, l2, l3 = lp.coords
     conn = ContravariantLeviCivita(lp, MetricField(sympy.diag(1 + l1**2, 1, 1), lp.coords))
     curv = conn.curvature()
-    assert curv.sparse_tensor() is None
+    assert not curv.connection.backend.sparse
     assert conn.check_torsion_free().holds and conn.check_metric_compatibility().holds
     assert_bianchi(curv)  # antisymmetry, pair symmetry, Bianchi I and II
     assert any(not sympy.sympify(v).is_number for v in curv.components().values())
@@ -614,7 +612,7 @@ def test_assert_bianchi_fails_with_first_residual():
     with pytest.raises(AssertionError) as info:
         assert_bianchi(curv)
     msg = str(info.value)
-    assert msg.startswith("pair symmetry: fails at index " + str(key))
+    assert "pair symmetry: fails at index " + str(key) in msg
     assert f"residual {value}" in msg
 
 

@@ -1,4 +1,4 @@
-"""The sparse (fast-path) covariant derivative of R equals the dense symbolic one."""
+"""The covariant derivative of R in the sparse backend equals that of the symbolic backend."""
 
 import pytest
 import sympy
@@ -18,10 +18,11 @@ def test_sparse_dr_equals_dense_dr(name, diagonal):
     p = LiePoisson(algebras.get(name))
     metric = EuclideanMetric(p.dim) if diagonal else _metric(p.dim)
     curv = ContravariantLeviCivita(p, metric).curvature()
-    sparse = curv.sparse_covariant_derivative()
-    assert sparse is not None
-    dense = nonzero_dict(curv.covariant_derivative_array())
-    assert sparse.to_dict() == dense
+    slow = ContravariantLeviCivita(p, metric, fast=False).curvature()
+    assert curv.connection.backend.sparse and not slow.connection.backend.sparse
+    dense = nonzero_dict(slow.covariant_derivative_array())
+    assert curv.covariant_derivative_components() == dense
+    assert nonzero_dict(curv.covariant_derivative_array()) == dense
 
 
 def test_dr_is_not_trivially_zero():
@@ -29,5 +30,5 @@ def test_dr_is_not_trivially_zero():
     # Bianchi II check adds up nonzero terms (it is not vacuous)
     p = LiePoisson(algebras.get("heavy_top"))
     curv = ContravariantLeviCivita(p, _metric(6)).curvature()
-    assert curv.sparse_covariant_derivative().nnz > 0
+    assert len(curv.covariant_derivative_components()) > 0
     assert curv.check_bianchi_second().holds

@@ -285,8 +285,8 @@ def test_change_basis_transforms_connection_and_curvature(name):
     assert new.uses_fast_path
     gam = transform(old.christoffel_array(), pn, axes_inverse=(2,), p_inv=pinv)
     assert (new.christoffel_array() == gam).all()
-    rt = transform(old.curvature().tensor_array(), pn)
-    assert (new.curvature().tensor_array() == rt).all()
+    rt = transform(old.curvature().four_tensor_array(), pn)
+    assert (new.curvature().four_tensor_array() == rt).all()
 
 
 def test_change_basis_errors():

@@ -29,7 +29,7 @@ def test_so3_lie_poisson_tensor():
     lp = LiePoisson(get("so3"))
     l = lp.coords
     expected = sympy.Matrix(3, 3, lambda i, j: -sum(eps(i, j, k) * l[k] for k in range(3)))
-    assert lp.tensor() == expected
+    assert lp.matrix() == expected
     for i, j in itertools.product(range(3), repeat=2):
         assert lp.bracket(l[i], l[j]) == expected[i, j]
     assert [str(z) for z in l] == ["L1", "L2", "L3"]
@@ -37,7 +37,7 @@ def test_so3_lie_poisson_tensor():
 
 def test_sign_plus_one_flips_the_tensor():
     a = get("heavy_top")
-    assert LiePoisson(a, sign=1).tensor() == -LiePoisson(a).tensor()
+    assert LiePoisson(a, sign=1).matrix() == -LiePoisson(a).matrix()
     assert LiePoisson(a, sign=1).coefficients() == {k: v for k, v in a.constants.items()}
     with pytest.raises(ValueError, match="sign"):
         LiePoisson(a, sign=2)
@@ -134,7 +134,7 @@ def test_anchor_convention():
     """⟨β, J♯α⟩ = J(α, β) = α_i J^{ij} β_j, and J♯(dH) = −X_H."""
     lp = LiePoisson(get("heavy_top"))
     n = lp.dim
-    jm = lp.tensor()
+    jm = lp.matrix()
     alpha = sympy.symbols("a0:6")
     beta = sympy.symbols("b0:6")
     sharp = lp.anchor(alpha)
@@ -167,7 +167,7 @@ def test_lie_poisson_is_poisson_for_every_algebra(k):
     assert lp.check_jacobi().holds
     assert_poisson(lp)
     # second method: the generic symbolic Jacobiator of the tensor (PoissonTensor path)
-    assert PoissonTensor(lp.tensor(), lp.coords).check_jacobi().holds
+    assert PoissonTensor(lp.matrix(), lp.coords).check_jacobi().holds
 
 
 x, y, z = sympy.symbols("x y z", real=True)
@@ -199,7 +199,7 @@ def test_gradient_poisson_tensor_is_poisson(c):
     """J^{ij} = ε^{ijk} ∂_k C is Poisson for every C (Jac ∝ ∇C · curl ∇C = 0), C is a Casimir."""
     p = PoissonTensor(_eps_tensor([sympy.diff(c, v) for v in (x, y, z)]), (x, y, z))
     assert p.check_jacobi().holds
-    assert _hand_jacobiator(p.tensor(), (x, y, z)) == {}
+    assert _hand_jacobiator(p.matrix(), (x, y, z)) == {}
     assert p.is_casimir(c)
     assert sympy.expand(p.bracket(x, y) - sympy.diff(c, z)) == 0
     assert not p.is_casimir(x)
@@ -208,7 +208,7 @@ def test_gradient_poisson_tensor_is_poisson(c):
 def test_almost_poisson_nonconstant_jacobiator():
     """v = (−y, x, z): Jac^{012} = −v·curl v = −2z (hand loop agrees)."""
     p = PoissonTensor(_eps_tensor([-y, x, z]), (x, y, z))
-    assert _hand_jacobiator(p.tensor(), (x, y, z)) == {(0, 1, 2): -2 * z}
+    assert _hand_jacobiator(p.matrix(), (x, y, z)) == {(0, 1, 2): -2 * z}
     res = p.check_jacobi()
     assert not res.holds
     assert res.residuals == {(0, 1, 2): -2 * z}
@@ -220,7 +220,7 @@ def test_almost_poisson_constant_jacobiator():
     """v = (−y, x, 1): Jac^{012} = −2, a nonzero constant."""
     p = PoissonTensor(_eps_tensor([-y, x, 1]), (x, y, z))
     assert p.check_jacobi().residuals == {(0, 1, 2): -2}
-    assert _hand_jacobiator(p.tensor(), (x, y, z)) == {(0, 1, 2): -2}
+    assert _hand_jacobiator(p.matrix(), (x, y, z)) == {(0, 1, 2): -2}
 
 
 def test_poisson_tensor_errors():
@@ -311,7 +311,7 @@ def test_lie_poisson_jacobiator_sign_matches_general_formula():
     object.__setattr__(alg, "name", "invalid")
     for sign in (-1, 1):
         lp = LiePoisson(alg, sign=sign)
-        general = PoissonTensor(lp.tensor(), lp.coords).jacobiator()
+        general = PoissonTensor(lp.matrix(), lp.coords).jacobiator()
         sparse = lp.jacobiator()
         assert general  # the table violates Jacobi
         assert {k: sympy.expand(v) for k, v in sparse.items()} == \

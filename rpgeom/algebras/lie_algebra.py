@@ -65,22 +65,27 @@ def _normalize(table: Any, dim: int | None) -> tuple[int, dict[Index3, sympy.Exp
 
 
 @final
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class LieAlgebra:
     r"""A Lie algebra from exact structure constants :math:`[e_i, e_j] = C^{ij}_k e_k`.
 
     Parameters
     ----------
-    structure_constants : mapping or array_like
+    constants : mapping or array_like
         Either a sparse mapping ``{(i, j, k): C^{ij}_k}`` (zero-based) or a dense
         ``(n, n, n)`` nested sequence with ``table[i][j][k] = C^{ij}_k``. Entries are exact.
+        Stored as the sparse mapping of the nonzero entries (:attr:`constants`).
     basis : sequence of str, optional
         Names of the basis elements (default ``e1..en``); they also name the
         Lie–Poisson coordinates.
     name : str, optional
         A label used in reports.
     dim : int, optional
-        Dimension, needed only for a sparse table of an algebra with abelian tail.
+        Dimension, needed only for a sparse table of an algebra with abelian tail
+        (default: from ``basis``, else from the largest index).
+
+    Every field is set once, normalized, by the constructor, so
+    ``dataclasses.replace(alg, name="x")`` works (and re-validates).
 
     Raises
     ------
@@ -90,24 +95,21 @@ class LieAlgebra:
         the message names the first failing index triple and the residual.
     """
 
-    structure_constants: Any = field(repr=False)
-    basis: tuple[str, ...] = ()
-    name: str = ""
-    dim: int | None = None
-    constants: dict[Index3, sympy.Expr] = field(init=False, repr=False)
+    constants: dict[Index3, sympy.Expr] = field(repr=False)
+    basis: tuple[str, ...]
+    name: str
+    dim: int
 
-    def __post_init__(self) -> None:
-        n, c = _normalize(self.structure_constants, self.dim if self.dim is not None
-                          else (len(self.basis) if self.basis else None))
-        basis = tuple(self.basis) if self.basis else tuple(f"e{i + 1}" for i in range(n))
-        if len(basis) != n:
-            raise LieAlgebraError(f"{len(basis)} basis names given for a {n}-dimensional algebra")
-        if len(set(basis)) != n:
-            raise LieAlgebraError(f"basis names must be distinct, got {basis}")
-        object.__setattr__(self, "dim", n)
-        object.__setattr__(self, "basis", basis)
-        object.__setattr__(self, "constants", c)
-        object.__setattr__(self, "structure_constants", None)
+    def __init__(self, constants: Any, basis: Sequence[str] = (), name: str = "",
+                 dim: int | None = None) -> None:
+        n, c = _normalize(constants, dim if dim is not None else (len(basis) if basis else None))
+        names = tuple(basis) if basis else tuple(f"e{i + 1}" for i in range(n))
+        if len(names) != n:
+            raise LieAlgebraError(f"{len(names)} basis names given for a {n}-dimensional algebra")
+        if len(set(names)) != n:
+            raise LieAlgebraError(f"basis names must be distinct, got {names}")
+        for attr, value in (("constants", c), ("basis", names), ("name", name), ("dim", n)):
+            object.__setattr__(self, attr, value)
         self._validate()
 
     # -- validation ---------------------------------------------------------------
@@ -142,7 +144,7 @@ class LieAlgebra:
         """The structure constants as Fractions (rational algebras only)."""
         if not self.exact_rational():
             raise ValueError(f"algebra {self.name or self.basis} has symbolic structure constants")
-        return {k: to_fraction(v) for k, v in self.constants.items()}  # type: ignore[arg-type]
+        return {k: to_fraction(v) for k, v in self.constants.items()}
 
     def jacobiator(self) -> dict[tuple[int, int, int, int], Any]:
         r"""Nonzero components of :math:`[[e_i,e_j],e_k] + \text{cyclic}` for :math:`i<j<k`.
@@ -152,7 +154,6 @@ class LieAlgebra:
         :math:`O(\text{nnz}(C)\cdot \max_a \text{nnz}(C^{a\cdot}))`.
         """
         n = self.dim
-        assert n is not None
         if self.exact_rational():
             try:
                 c = SparseRational.from_dict(self.constants, (n, n, n))
@@ -183,21 +184,20 @@ class LieAlgebra:
     def structure_tensor(self) -> sympy.Array:
         """Dense rank-3 array ``C[i, j, k]`` = :math:`C^{ij}_k`."""
         n = self.dim
-        assert n is not None
         data = [[[self.constants.get((i, j, k), 0) for k in range(n)] for j in range(n)]
                 for i in range(n)]
         return sympy.Array(data)
 
     def bracket(self, x: Sequence[Any], y: Sequence[Any]) -> list[sympy.Expr]:
         """Components of :math:`[x, y]` for coordinate vectors ``x``, ``y``."""
-        out = [sympy.Integer(0)] * self.dim  # type: ignore[operator]
+        out = [sympy.Integer(0)] * self.dim
         for (i, j, k), v in self.constants.items():
             out[k] += v * x[i] * y[j]
         return [sympy.expand(e) for e in out]
 
     def adjoint(self, i: int) -> sympy.Matrix:
         """Matrix of :math:`\\mathrm{ad}_{e_i}`: column ``j`` holds :math:`[e_i, e_j]`."""
-        m = sympy.zeros(self.dim, self.dim)  # type: ignore[arg-type]
+        m = sympy.zeros(self.dim, self.dim)
         for (a, j, k), v in self.constants.items():
             if a == i:
                 m[k, j] = v
@@ -209,7 +209,6 @@ class LieAlgebra:
         :math:`K_{ij} = \mathrm{tr}(\mathrm{ad}_i \mathrm{ad}_j) = C^{il}_k C^{jk}_l`.
         """
         n = self.dim
-        assert n is not None
         k = sympy.zeros(n, n)
         by_first: dict[int, list[tuple[int, int, Any]]] = defaultdict(list)
         for (i, l, kk), v in self.constants.items():
@@ -240,7 +239,6 @@ class LieAlgebra:
             raise ValueError("basis change matrix is singular")
         pinv = pm.inv()
         n = self.dim
-        assert n is not None
         new: dict[Index3, sympy.Expr] = defaultdict(lambda: sympy.Integer(0))
         for (a, b, c), v in self.constants.items():
             for i in range(n):
@@ -299,12 +297,11 @@ class LieAlgebra:
         """The direct sum :math:`a \\oplus b` (basis of ``a`` then of ``b``)."""
         table = dict(a.constants)
         off = a.dim
-        assert off is not None
         for (i, j, k), v in b.constants.items():
             table[(i + off, j + off, k + off)] = v
         basis = _disjoint_names(a.basis, b.basis)
         return LieAlgebra(table, basis=basis, name=name or f"{a.name}+{b.name}",
-                          dim=off + (b.dim or 0))
+                          dim=off + b.dim)
 
     @staticmethod
     def semidirect(g: LieAlgebra, rho: Sequence[Any], basis: Sequence[str] | None = None,
@@ -318,7 +315,6 @@ class LieAlgebra:
         """
         mats = [sympy.Matrix(r) for r in rho]
         n = g.dim
-        assert n is not None
         if len(mats) != n:
             raise LieAlgebraError(f"representation has {len(mats)} matrices, algebra dimension {n}")
         m = mats[0].shape[0]

@@ -1,7 +1,8 @@
 r"""4-brackets and the metriplectic 2-bracket derived from them.
 
-* :class:`FourBracket`: :math:`(F,K;G,N) = R^{ijkl}\,F_i K_j G_k N_l` from a curvature
-  (convention of :mod:`rpgeom.geometry.curvature`).
+* :class:`FourBracket` (abstract): a 4-bracket by its components :math:`T^{ijkl}(z)`.
+* :class:`CurvatureFourBracket`: :math:`(F,K;G,N) = R^{ijkl}\,F_i K_j G_k N_l` from the exact
+  curvature tensors (convention of :mod:`rpgeom.geometry.curvature`).
 * :class:`KulkarniNomizuBracket`:
   :math:`(F,K;G,N) = \sigma(dF,dG)\mu(dK,dN) - \sigma(dF,dN)\mu(dK,dG)
   + \mu(dF,dG)\sigma(dK,dN) - \mu(dF,dN)\sigma(dK,dG)` (Morrison & Updike 2024).
@@ -23,13 +24,16 @@ import sympy
 
 from rpgeom.core.checks import CheckResult
 from rpgeom.core.exact import is_zero
-from rpgeom.geometry.curvature import Curvature
+from rpgeom.geometry.tensor_curvature import TensorCurvature
 
-__all__ = ["AbstractFourBracket", "FourBracket", "KulkarniNomizuBracket", "MetriplecticBracket"]
+__all__ = ["FourBracket", "CurvatureFourBracket", "KulkarniNomizuBracket", "MetriplecticBracket"]
 
 
-class AbstractFourBracket(ABC):
-    """A 4-bracket given by its contravariant components :math:`T^{ijkl}(z)`."""
+class FourBracket(ABC):
+    """A 4-bracket given by its contravariant components :math:`T^{ijkl}(z)`.
+
+    Implementations give ``coords`` and the one abstract method :meth:`components`.
+    """
 
     coords: tuple[sympy.Symbol, ...]
 
@@ -45,8 +49,8 @@ class AbstractFourBracket(ABC):
             total += v * grads[0][i] * grads[1][j] * grads[2][kk] * grads[3][l]
         return sympy.expand(total)
 
-    def tensor(self) -> sympy.Array:
-        """Dense rank-4 sympy Array of the components."""
+    def four_tensor(self) -> sympy.Array:
+        """:math:`T^{ijkl}` as a dense rank-4 sympy Array."""
         n = len(self.coords)
         arr = np.full((n,) * 4, sympy.Integer(0), dtype=object)
         for idx, v in self.components().items():
@@ -56,10 +60,10 @@ class AbstractFourBracket(ABC):
 
 @final
 @dataclass(frozen=True, eq=False)
-class FourBracket(AbstractFourBracket):
+class CurvatureFourBracket(FourBracket):
     """The curvature 4-bracket :math:`(F,K;G,N) = R^{ijkl}F_iK_jG_kN_l` of ``curvature``."""
 
-    curvature: Curvature
+    curvature: TensorCurvature
 
     @property
     def coords(self) -> tuple[sympy.Symbol, ...]:  # type: ignore[override]
@@ -70,20 +74,27 @@ class FourBracket(AbstractFourBracket):
 
 
 @final
-@dataclass(frozen=True, eq=False)
-class KulkarniNomizuBracket(AbstractFourBracket):
+@dataclass(frozen=True, eq=False, init=False)
+class KulkarniNomizuBracket(FourBracket):
     r"""Kulkarni–Nomizu 4-bracket of two symmetric contravariant tensors :math:`\sigma, \mu`:
 
     :math:`T^{ijkl} = \sigma^{ik}\mu^{jl} - \sigma^{il}\mu^{jk}
     + \mu^{ik}\sigma^{jl} - \mu^{il}\sigma^{jk}`.
+
+    Parameters
+    ----------
+    sigma, mu : (n, n) array_like
+        Symmetric; stored as sympy Matrices.
+    coords : sequence of sympy.Symbol
     """
 
-    sigma: Any
-    mu: Any
-    coords: tuple[sympy.Symbol, ...] = ()
+    sigma: sympy.Matrix
+    mu: sympy.Matrix
+    coords: tuple[sympy.Symbol, ...]
 
-    def __post_init__(self) -> None:
-        s, m = sympy.Matrix(self.sigma), sympy.Matrix(self.mu)
+    def __init__(self, sigma: Any, mu: Any, coords: Any = ()) -> None:
+        s, m = sympy.Matrix(sigma), sympy.Matrix(mu)
+        object.__setattr__(self, "coords", tuple(coords))
         n = len(self.coords)
         for name, x in (("sigma", s), ("mu", m)):
             if x.shape != (n, n):
@@ -109,30 +120,30 @@ class KulkarniNomizuBracket(AbstractFourBracket):
 
 
 @final
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class MetriplecticBracket:
     """The metriplectic bracket :math:`(F,G) = (F,H;G,H)` of a 4-bracket and a Hamiltonian.
 
     Parameters
     ----------
-    bracket : Curvature or AbstractFourBracket
-        A curvature is wrapped in :class:`FourBracket`.
+    bracket : TensorCurvature or FourBracket
+        A curvature is wrapped in :class:`CurvatureFourBracket`.
     hamiltonian : sympy expression in the coordinates (may contain parameters).
     """
 
-    bracket: Any
-    hamiltonian: Any
+    bracket: FourBracket
+    hamiltonian: sympy.Expr
 
-    def __post_init__(self) -> None:
-        b = FourBracket(self.bracket) if isinstance(self.bracket, Curvature) else self.bracket
-        if not isinstance(b, AbstractFourBracket):
-            raise TypeError("MetriplecticBracket needs a Curvature or a 4-bracket")
+    def __init__(self, bracket: TensorCurvature | FourBracket, hamiltonian: Any) -> None:
+        b = CurvatureFourBracket(bracket) if isinstance(bracket, TensorCurvature) else bracket
+        if not isinstance(b, FourBracket):
+            raise TypeError("MetriplecticBracket needs a TensorCurvature or a 4-bracket")
         object.__setattr__(self, "bracket", b)
-        object.__setattr__(self, "hamiltonian", sympy.sympify(self.hamiltonian))
+        object.__setattr__(self, "hamiltonian", sympy.sympify(hamiltonian))
 
     @property
     def coords(self) -> tuple[sympy.Symbol, ...]:
-        return self.bracket.coords  # type: ignore[no-any-return]
+        return self.bracket.coords
 
     def matrix(self) -> sympy.Matrix:
         """:math:`M^{ik} = R^{ijkl}\\,\\partial_jH\\,\\partial_lH` (a copy).

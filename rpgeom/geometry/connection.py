@@ -16,28 +16,29 @@ a constant metric :math:`\Gamma` is constant,
 :math:`\Gamma^{ij}_l = \tfrac12(c^{ij}_l - g^{ai}c^{jm}_a g_{ml} + g^{aj}c^{mi}_a g_{ml})`,
 which for :math:`g=\delta` is :math:`\tfrac12(c^{ij}_l - c^{jl}_i + c^{li}_j)`;
 it is computed exactly on sparse integer arrays (:mod:`rpgeom.core.sparse_rational`).
+
+Which exact backend evaluates the formulas is decided once per connection
+(:func:`rpgeom.geometry.backend.select_backend`); the formulas themselves are written once,
+in :mod:`rpgeom.geometry.tensor_formulas`.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from fractions import Fraction
 from functools import cached_property
-from typing import TYPE_CHECKING, Any, final
+from typing import Any, final
 
 import numpy as np
 import sympy
 
 from rpgeom.core.checks import CheckResult
-from rpgeom.core.exact import is_rational
-from rpgeom.core.sparse_rational import SparseRational
-from rpgeom.core.tensor_ops import ExprScalars, FieldScalars, einsum, nonzero_dict, scalars_for
+from rpgeom.geometry import tensor_formulas as tf
+from rpgeom.geometry.backend import TensorBackend, select_backend
 from rpgeom.geometry.metric import Metric
-from rpgeom.geometry.poisson import LiePoisson, PoissonStructure
-
-if TYPE_CHECKING:
-    from rpgeom.geometry.curvature import Curvature
+from rpgeom.geometry.operator_curvature import OperatorCurvature
+from rpgeom.geometry.poisson import PoissonStructure
+from rpgeom.geometry.tensor_curvature import TensorCurvature
 
 __all__ = ["ContravariantConnection", "ContravariantLeviCivita"]
 
@@ -46,7 +47,13 @@ class ContravariantConnection(ABC):
     """A contravariant connection on a Poisson manifold, by its symbols :math:`\\Gamma^{ij}_k`.
 
     Subclasses provide ``poisson``, ``metric`` (may be ``None`` for a connection
-    without a metric) and :meth:`christoffel_array`; everything else is derived.
+    without a metric) and the one abstract method :meth:`christoffel_array`; everything
+    else (the covariant derivative, the identity checks, the curvature) is derived.
+
+    Optional hooks: :meth:`allows_sparse_backend` (return ``True`` if the symbols are
+    constant rationals, so that the exact sparse backend may be used when the Poisson
+    structure and the metric allow it) and :meth:`christoffel_in` (compute Γ directly in a
+    backend instead of converting :meth:`christoffel_array`).
     """
 
     poisson: PoissonStructure
@@ -56,24 +63,43 @@ class ContravariantConnection(ABC):
     def christoffel_array(self) -> np.ndarray:
         """Object array ``G[i, j, k]`` :math:`= \\Gamma^{ij}_k` of canonical sympy expressions."""
 
-    def sparse_christoffel(self) -> SparseRational | None:
-        """:math:`\\Gamma` as an exact sparse tensor when it is constant and rational, else None."""
-        return None
+    def allows_sparse_backend(self) -> bool:
+        """Whether Γ may be held as an exact sparse constant tensor (default: no)."""
+        return False
 
+    def christoffel_in(self, backend: TensorBackend) -> Any:
+        """:math:`\\Gamma` in ``backend`` (default: converts :meth:`christoffel_array`)."""
+        return backend.from_array(self.christoffel_array())
+
+    # -- the exact backend, chosen once ---------------------------------------------------
     @cached_property
-    def scalars(self) -> ExprScalars | FieldScalars:
-        """The exact scalar backend of the general path (rational functions when possible)."""
-        mats = [self.poisson.tensor()] + ([self.metric.matrix()] if self.metric else [])
-        return scalars_for(self.poisson.coords, *mats)
+    def _tensors(self) -> tf.ExactTensors:
+        backend = select_backend(self.poisson, self.metric, sparse=self.allows_sparse_backend())
+        return tf.ExactTensors(backend, self.christoffel_in)
 
-    def internal_christoffel(self) -> np.ndarray:
-        """:math:`\\Gamma^{ij}_k` in the scalar backend (:attr:`scalars`) for internal formulas."""
-        return self.scalars.array(self.christoffel_array())
+    @property
+    def backend(self) -> TensorBackend:
+        """The exact backend evaluating this connection's formulas (sparse or symbolic)."""
+        return self._tensors.backend
 
-    @cached_property
-    def internal_poisson(self) -> np.ndarray:
-        """:math:`J^{ij}` in the scalar backend."""
-        return self.scalars.array(self.poisson.tensor())
+    def exact(self, quantity: str) -> Any:
+        """An exact tensor (``"christoffel"``, ``"endomorphism"``, ``"lowered"``,
+        ``"derivative"``) in :attr:`backend`.
+
+        If the sparse backend overflows its integers, every quantity is recomputed in the
+        symbolic backend (decided here, once, for all of them).
+        """
+        try:
+            return getattr(self._tensors, quantity)
+        except OverflowError:
+            if not self._tensors.backend.sparse:
+                raise
+        fallback = select_backend(self.poisson, self.metric, sparse=False)
+        self.__dict__["_tensors"] = tf.ExactTensors(fallback, self.christoffel_in)
+        return getattr(self._tensors, quantity)
+
+    def _check(self, name: str, formula: str, residual: Any) -> CheckResult:
+        return CheckResult(name, self.backend.components(residual), formula)
 
     # -- derived -----------------------------------------------------------------------
     @property
@@ -90,7 +116,7 @@ class ContravariantConnection(ABC):
         :math:`D_\alpha\beta = \alpha_i (J^{ib}\partial_b\beta_k + \beta_j\Gamma^{ij}_k)\,dz^k`.
         """
         n = self.dim
-        j = self.poisson.tensor()
+        j = self.poisson.matrix()
         g = self.christoffel_array()
         z = self.poisson.coords
         out = []
@@ -105,55 +131,29 @@ class ContravariantConnection(ABC):
             out.append(sympy.cancel(sympy.expand(e)))
         return out
 
-    def _dj(self) -> np.ndarray:
-        return self.scalars.derivative(self.internal_poisson)
-
     def check_torsion_free(self) -> CheckResult:
         """Residual :math:`T^{ij}_k = \\Gamma^{ij}_k - \\Gamma^{ji}_k - \\partial_k J^{ij}`."""
-        sg = self.sparse_christoffel()
-        formula = "Gamma^{ij}_k - Gamma^{ji}_k - d_k J^{ij}"
-        if sg is not None and isinstance(self.poisson, LiePoisson):
-            n = self.dim
-            c = SparseRational.from_dict(self.poisson.coefficients(), (n, n, n))
-            sparse_res = sg - sg.reindex((1, 0, 2)) - c
-            return CheckResult("torsion-free", sparse_res.to_dict(), formula)
-        sc = self.scalars
-        g = self.internal_christoffel()
-        dj = self._dj()  # dj[k, i, j]
-        res = sc.canonical(g - g.transpose(1, 0, 2) - dj.transpose(1, 2, 0))
-        return CheckResult("torsion-free", nonzero_dict(sc.to_expr(res)), formula)
+        gam = self.exact("christoffel")
+        res = tf.torsion(self.backend, gam)
+        return self._check("torsion-free", "Gamma^{ij}_k - Gamma^{ji}_k - d_k J^{ij}", res)
 
     def check_metric_compatibility(self) -> CheckResult:
         r"""Residual :math:`J^{ia}\partial_a g^{jk} - g^{ka}\Gamma^{ij}_a - g^{ja}\Gamma^{ik}_a`."""
         if self.metric is None:
             raise ValueError("this connection has no metric to be compatible with")
-        formula = "J^{ia} d_a g^{jk} - g^{ka} Gamma^{ij}_a - g^{ja} Gamma^{ik}_a"
-        n = self.dim
-        sg = self.sparse_christoffel()
-        if sg is not None:
-            sparse_g = SparseRational.from_dict(_matrix_dict(self.metric.matrix()), (n, n))
-            t = sg.tensordot(sparse_g, [2], [0])  # [i, j, k] = Gamma^{ij}_a g^{ak}
-            sparse_res = -(t + t.reindex((0, 2, 1)))
-            return CheckResult("metric compatibility", sparse_res.to_dict(), formula)
-        sc = self.scalars
-        j = self.internal_poisson
-        gm = sc.array(self.metric.matrix())
-        dg = sc.derivative(gm)
-        gam = self.internal_christoffel()
-        res = (einsum("ia,ajk->ijk", j, dg) - einsum("ka,ija->ijk", gm, gam)
-               - einsum("ja,ika->ijk", gm, gam))
-        return CheckResult("metric compatibility", nonzero_dict(sc.to_expr(sc.canonical(res))),
-                           formula)
+        gam = self.exact("christoffel")
+        res = tf.metric_incompatibility(self.backend, gam)
+        return self._check("metric compatibility",
+                           "J^{ia} d_a g^{jk} - g^{ka} Gamma^{ij}_a - g^{ja} Gamma^{ik}_a", res)
 
-    def curvature(self) -> Curvature:
-        """The curvature of this connection (see :class:`rpgeom.geometry.curvature.Curvature`)."""
-        from rpgeom.geometry.curvature import Curvature
+    @property
+    def is_levi_civita(self) -> bool:
+        """Whether this is the contravariant Levi-Civita connection of its poisson and metric."""
+        return False
 
-        return Curvature(self)
-
-
-def _matrix_dict(m: sympy.Matrix) -> dict[tuple[int, int], Any]:
-    return {(i, j): m[i, j] for i in range(m.shape[0]) for j in range(m.shape[1]) if m[i, j] != 0}
+    def curvature(self) -> TensorCurvature:
+        """The exact curvature tensors of this connection (:class:`TensorCurvature`)."""
+        return TensorCurvature(self)
 
 
 @final
@@ -167,8 +167,8 @@ class ContravariantLeviCivita(ContravariantConnection):
     metric : Metric
         A cometric of the same dimension (pseudo-metrics allowed).
     fast : bool
-        Use the exact sparse constant-tensor path where it applies (Lie–Poisson with a
-        constant rational metric). ``False`` forces the general symbolic formulas
+        Use the exact sparse constant-tensor backend where it applies (Lie–Poisson with a
+        constant rational metric). ``False`` forces the general symbolic backend
         (used to cross-check the two).
     """
 
@@ -186,7 +186,7 @@ class ContravariantLeviCivita(ContravariantConnection):
             raise ValueError(f"metric field is written in the coordinates {own}, the Poisson "
                              f"structure in {coords}: they must be the same symbols")
         names = {str(z): z for z in coords}
-        for sym in self.metric.matrix().free_symbols:
+        for sym in self.metric.free_symbols():
             if str(sym) in names and sym != names[str(sym)]:
                 # same name, other assumptions: sympy would treat it as a constant
                 raise ValueError(f"metric uses a symbol {sym} that is not the Poisson "
@@ -195,61 +195,34 @@ class ContravariantLeviCivita(ContravariantConnection):
 
     @property
     def uses_fast_path(self) -> bool:
-        """True for Lie–Poisson with a constant rational metric (constant exact tensors)."""
-        return self.sparse_christoffel() is not None
+        """True when the sparse exact backend holds the tensors (Lie–Poisson, constant
+        rational metric, no integer overflow)."""
+        self.exact("christoffel")  # an overflow switches the backend here
+        return self.backend.sparse
 
-    def sparse_christoffel(self) -> SparseRational | None:
-        return self._sparse
+    @property
+    def is_levi_civita(self) -> bool:
+        return True
 
-    @cached_property
-    def _sparse(self) -> SparseRational | None:
-        p, m = self.poisson, self.metric
-        if not self.fast or not isinstance(p, LiePoisson) or not p.algebra.exact_rational():
-            return None
-        g = m.matrix()
-        if not all(is_rational(v) for v in g):
-            return None
-        n = self.dim
-        try:
-            c = SparseRational.from_dict(p.coefficients(), (n, n, n))
-            if g == sympy.eye(n):
-                # Gamma^{ij}_l = 1/2 (c^{ij}_l - c^{jl}_i + c^{li}_j)
-                return (c - c.reindex((1, 2, 0)) + c.reindex((2, 0, 1))).scaled(Fraction(1, 2))
-            gs = SparseRational.from_dict(_matrix_dict(g), (n, n))
-            gi = SparseRational.from_dict(_matrix_dict(m.inverse()), (n, n))
-            y = gs.tensordot(c.tensordot(gi, [1], [0]), [0], [1])  # [i,j,l] g^{ai} c^{jm}_a g_ml
-            w = gs.tensordot(c.tensordot(gi, [0], [0]), [0], [1])  # [j,i,l] g^{aj} c^{mi}_a g_ml
-            return (c - y + w.reindex((1, 0, 2))).scaled(Fraction(1, 2))
-        except OverflowError:
-            return None
+    def allows_sparse_backend(self) -> bool:
+        return self.fast
+
+    def operator_curvature(self) -> OperatorCurvature:
+        """The matrix-free curvature (:class:`OperatorCurvature`): R(α, β)γ and the
+        metriplectic field in floats at O(nnz C) per evaluation, without Γ or R arrays.
+
+        Needs a Lie–Poisson structure with rational structure constants and a constant metric.
+        """
+        return OperatorCurvature(self)
+
+    def christoffel_in(self, backend: TensorBackend) -> Any:
+        return tf.koszul_christoffel(backend)
 
     def christoffel_array(self) -> np.ndarray:
         return self._dense
 
-    def internal_christoffel(self) -> np.ndarray:
-        return self._internal
-
     @cached_property
     def _dense(self) -> np.ndarray:
         n = self.dim
-        sg = self.sparse_christoffel()
-        if sg is not None:
-            out = np.full((n, n, n), sympy.Integer(0), dtype=object)
-            for idx, v in sg.to_dict().items():
-                out[idx] = v
-            return out
-        return self.scalars.to_expr(self._internal)
-
-    @cached_property
-    def _internal(self) -> np.ndarray:
-        sc = self.scalars
-        if self.sparse_christoffel() is not None:
-            return sc.array(self._dense)
-        j = self.internal_poisson
-        g = sc.array(self.metric.matrix())
-        gi = sc.array(self.metric.inverse())
-        dj, dg = sc.derivative(j), sc.derivative(g)  # d[a, i, j]
-        x = (einsum("ia,ajm->ijm", j, dg) - einsum("ma,aij->ijm", j, dg)
-             + einsum("ja,ami->ijm", j, dg) + einsum("am,aij->ijm", g, dj)
-             - einsum("ai,ajm->ijm", g, dj) + einsum("aj,ami->ijm", g, dj))
-        return sc.canonical(einsum("ijm,ml->ijl", x, gi) * sc.half())
+        gam = self.exact("christoffel")  # before reading the backend: an overflow switches it
+        return self.backend.to_array(gam, (n, n, n))

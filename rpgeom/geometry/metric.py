@@ -31,6 +31,18 @@ class Metric(ABC):
     def dim(self) -> int:
         return int(self.matrix().shape[0])
 
+    def free_symbols(self) -> set[sympy.Symbol]:
+        """The symbols in :math:`g^{ij}` (coordinates and parameters)."""
+        return set(self.matrix().free_symbols)
+
+    def nonzero_entries(self) -> dict[tuple[int, int], sympy.Expr]:
+        """``{(i, j): g^{ij}}`` of the nonzero entries (without touching the zeros)."""
+        return dict(self.matrix().todok())
+
+    def inverse_nonzero_entries(self) -> dict[tuple[int, int], sympy.Expr]:
+        """``{(i, j): g_{ij}}`` of the nonzero entries of the inverse."""
+        return dict(self.inverse().todok())
+
     def inverse(self) -> sympy.Matrix:
         """:math:`g_{ij}`, the inverse of :math:`g^{ij}`."""
         return self._inverse
@@ -43,7 +55,7 @@ class Metric(ABC):
 
     def is_constant(self, coords: tuple[sympy.Symbol, ...] | None = None) -> bool:
         """Whether :math:`g^{ij}` is independent of ``coords`` (all symbols if omitted)."""
-        free = self.matrix().free_symbols
+        free = self.free_symbols()
         return not free if coords is None else not (free & set(coords))
 
     def signature(self) -> tuple[int, int]:
@@ -88,25 +100,47 @@ class EuclideanMetric(Metric):
         if not isinstance(self.n, int) or self.n < 1:
             raise ValueError(f"EuclideanMetric needs a positive integer dimension, got {self.n!r}")
 
+    @property
+    def dim(self) -> int:
+        return self.n
+
+    def free_symbols(self) -> set[sympy.Symbol]:
+        return set()
+
+    def nonzero_entries(self) -> dict[tuple[int, int], sympy.Expr]:
+        return {(i, i): sympy.Integer(1) for i in range(self.n)}
+
+    def inverse_nonzero_entries(self) -> dict[tuple[int, int], sympy.Expr]:
+        return self.nonzero_entries()
+
+    def inverse(self) -> sympy.Matrix:
+        return sympy.eye(self.n)
+
     def matrix(self) -> sympy.Matrix:
         return sympy.eye(self.n)
 
 
 @final
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class ConstantMetric(Metric):
-    """A constant symmetric nondegenerate :math:`g^{ij}` (exact entries; indefinite allowed)."""
+    """A constant symmetric nondegenerate :math:`g^{ij}` (exact entries; indefinite allowed).
 
-    entries: Any
+    Parameters
+    ----------
+    entries : (n, n) array_like
+        Exact entries (ints, Fractions, sympy Rationals or symbols; floats are refused);
+        stored as a validated sympy Matrix.
+    """
 
-    def __post_init__(self) -> None:
-        raw = (self.entries if isinstance(self.entries, sympy.Matrix)
-               else sympy.Matrix(self.entries))
-        m = raw.applyfunc(lambda v: to_exact(v, "metric entry"))
+    entries: sympy.Matrix
+
+    def __init__(self, entries: Any) -> None:
+        raw = entries if isinstance(entries, sympy.MatrixBase) else sympy.Matrix(entries)
+        m = sympy.Matrix(raw).applyfunc(lambda v: to_exact(v, "metric entry"))
         object.__setattr__(self, "entries", _validated(m, "metric"))
 
     def matrix(self) -> sympy.Matrix:
-        return self.entries  # type: ignore[no-any-return]
+        return self.entries
 
 
 @final
@@ -134,17 +168,23 @@ class KillingMetric(Metric):
 
 
 @final
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class MetricField(Metric):
-    """A metric :math:`g^{ij}(z)` whose entries are expressions in the coordinates."""
+    """A metric :math:`g^{ij}(z)` whose entries are expressions in the coordinates.
 
-    entries: Any
-    coords: tuple[sympy.Symbol, ...] = ()
+    Parameters
+    ----------
+    entries : (n, n) array_like of sympy expressions
+    coords : sequence of sympy.Symbol, optional
+        The coordinates the entries are written in (checked against the Poisson structure's).
+    """
 
-    def __post_init__(self) -> None:
-        m = _validated(sympy.Matrix(self.entries), "metric field")
-        object.__setattr__(self, "entries", m)
-        object.__setattr__(self, "coords", tuple(self.coords))
+    entries: sympy.Matrix
+    coords: tuple[sympy.Symbol, ...]
+
+    def __init__(self, entries: Any, coords: Any = ()) -> None:
+        object.__setattr__(self, "entries", _validated(sympy.Matrix(entries), "metric field"))
+        object.__setattr__(self, "coords", tuple(coords))
 
     def matrix(self) -> sympy.Matrix:
-        return self.entries  # type: ignore[no-any-return]
+        return self.entries

@@ -33,14 +33,14 @@ class PoissonStructure(ABC):
     """A (possibly almost-) Poisson bivector on a chart of :math:`\\mathbb{R}^n`.
 
     Subclasses give the coordinates ``coords`` and the matrix ``J^{ij}(z)``
-    (:meth:`tensor`); brackets, anchors, Hamiltonian vector fields, the Jacobi check
-    and the Casimir search are derived from them.
+    (:meth:`matrix`, the one abstract method); brackets, anchors, Hamiltonian vector fields,
+    the Jacobi check and the Casimir search are derived from them.
     """
 
     coords: tuple[sympy.Symbol, ...]
 
     @abstractmethod
-    def tensor(self) -> sympy.Matrix:
+    def matrix(self) -> sympy.Matrix:
         """The antisymmetric matrix :math:`J^{ij}(z)`, entries sympy expressions in ``coords``."""
 
     # -- derived ---------------------------------------------------------------------
@@ -55,7 +55,7 @@ class PoissonStructure(ABC):
 
     def bracket(self, f: Any, g: Any) -> sympy.Expr:
         """:math:`\\{f, g\\} = \\partial_i f\\, J^{ij}\\, \\partial_j g`."""
-        j = self.tensor()
+        j = self.matrix()
         df, dg = self.gradient(f), self.gradient(g)
         n = self.dim
         return sympy.expand(sum((df[a] * j[a, b] * dg[b] for a in range(n) for b in range(n)
@@ -63,7 +63,7 @@ class PoissonStructure(ABC):
 
     def anchor(self, alpha: Sequence[Any]) -> list[sympy.Expr]:
         """:math:`J^\\sharp\\alpha` with components :math:`\\alpha_i J^{ib}`."""
-        j = self.tensor()
+        j = self.matrix()
         n = self.dim
         if len(alpha) != n:
             raise ValueError(f"1-form has {len(alpha)} components, manifold dimension is {n}")
@@ -72,7 +72,7 @@ class PoissonStructure(ABC):
 
     def hamiltonian_vector_field(self, h: Any) -> list[sympy.Expr]:
         """:math:`X_H^i = \\{z^i, H\\} = J^{ij}\\partial_j H`."""
-        j = self.tensor()
+        j = self.matrix()
         dh = self.gradient(h)
         n = self.dim
         return [sympy.expand(sum((j[i, b] * dh[b] for b in range(n)), sympy.Integer(0)))
@@ -81,7 +81,7 @@ class PoissonStructure(ABC):
     def jacobiator(self) -> dict[tuple[int, int, int], sympy.Expr]:
         r"""Nonzero :math:`\mathrm{Jac}^{ijk} = J^{il}\partial_l J^{jk} + J^{jl}\partial_l J^{ki}
         + J^{kl}\partial_l J^{ij}` for :math:`i<j<k` (half the Schouten bracket :math:`[J,J]`)."""
-        j = self.tensor()
+        j = self.matrix()
         n = self.dim
         z = self.coords
         dj = [[[sympy.diff(j[a, b], z[l]) for l in range(n)] for b in range(n)] for a in range(n)]
@@ -168,11 +168,11 @@ class LiePoisson(PoissonStructure):
         """:math:`c^{ij}_k` with :math:`J^{ij} = c^{ij}_k z^k` (the sign included)."""
         return {k: self.sign * v for k, v in self.algebra.constants.items()}
 
-    def tensor(self) -> sympy.Matrix:
-        return self._tensor
+    def matrix(self) -> sympy.Matrix:
+        return self._matrix
 
     @cached_property
-    def _tensor(self) -> sympy.Matrix:
+    def _matrix(self) -> sympy.Matrix:
         n = self.dim
         j = sympy.zeros(n, n)
         for (a, b, k), v in self.coefficients().items():
@@ -189,20 +189,27 @@ class LiePoisson(PoissonStructure):
 
 
 @final
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class PoissonTensor(PoissonStructure):
     """A general bivector :math:`J^{ij}(z)` given as an antisymmetric matrix of expressions.
 
     It need not satisfy the Jacobi identity (an almost-Poisson tensor stays usable;
     :meth:`check_jacobi` reports the failing components).
+
+    Parameters
+    ----------
+    entries : (n, n) array_like of sympy expressions
+        :math:`J^{ij}`; stored as a validated sympy Matrix.
+    coords : sequence of sympy.Symbol
+        The ``n`` coordinates.
     """
 
-    matrix: Any
-    coords: tuple[sympy.Symbol, ...] = ()
+    entries: sympy.Matrix
+    coords: tuple[sympy.Symbol, ...]
 
-    def __post_init__(self) -> None:
-        m = sympy.Matrix(self.matrix)
-        coords = tuple(self.coords)
+    def __init__(self, entries: Any, coords: Any = ()) -> None:
+        m = sympy.Matrix(entries)
+        coords = tuple(coords)
         if m.shape[0] != m.shape[1]:
             raise ValueError(f"Poisson tensor must be square, got shape {m.shape}")
         if len(coords) != m.shape[0]:
@@ -216,8 +223,8 @@ class PoissonTensor(PoissonStructure):
                     residual = sympy.simplify(m[i, j] + m[j, i])
                     raise ValueError(f"Poisson tensor is not antisymmetric at ({i}, {j}): "
                                      f"J[{i},{j}] + J[{j},{i}] = {residual}")
-        object.__setattr__(self, "matrix", m)
+        object.__setattr__(self, "entries", m)
         object.__setattr__(self, "coords", coords)
 
-    def tensor(self) -> sympy.Matrix:
-        return self.matrix  # type: ignore[no-any-return]
+    def matrix(self) -> sympy.Matrix:
+        return self.entries

@@ -1,0 +1,178 @@
+r"""The exact-tensor curvature: components, orbits, identity checks and :math:`DR`.
+
+The tensors are those of the connection's exact backend (sparse integer arrays for a
+Lie–Poisson structure with a constant rational metric, rational functions otherwise; see
+:mod:`rpgeom.geometry.backend`); conventions as in :mod:`rpgeom.geometry.curvature`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import TYPE_CHECKING, Any, cast, final
+
+import numpy as np
+import sympy
+
+from rpgeom.core.checks import CheckResult
+from rpgeom.geometry import tensor_formulas as tf
+from rpgeom.geometry.curvature import Curvature, Index4, canonical_index
+
+if TYPE_CHECKING:
+    from rpgeom.geometry.connection import ContravariantConnection
+
+__all__ = ["TensorCurvature"]
+
+
+@final
+@dataclass(frozen=True, eq=False)
+class TensorCurvature(Curvature):
+    r"""The curvature of a contravariant connection as exact tensors (final; wraps it).
+
+    :math:`R^{ijk}_l` (:meth:`endomorphism`) and :math:`R^{ijkl} = R^{ijl}_a g^{ak}`
+    (:meth:`four_tensor`, :meth:`components`) are computed once, in the connection's exact
+    backend; :meth:`action` contracts the endomorphism with the covectors.
+    """
+
+    connection: ContravariantConnection
+
+    def _exact(self, quantity: str) -> tuple[Any, Any]:
+        t = self.connection.exact(quantity)  # first: an overflow switches the backend
+        return t, self.connection.backend
+
+    def _shape(self, rank: int) -> tuple[int, ...]:
+        return (self.dim,) * rank
+
+    @cached_property
+    def _endo_items(self) -> list[tuple[int, int, int, int, Any]]:
+        return [(*idx, v) for idx, v in self.endomorphism_components().items()]
+
+    def action(self, alpha: Any, beta: Any, gamma: Any) -> np.ndarray:
+        r""":math:`(R(\alpha,\beta)\gamma)_l = R^{ijk}_l\alpha_i\beta_j\gamma_k`."""
+        vecs = [np.asarray(x) for x in (alpha, beta, gamma)]
+        numeric = all(v.dtype.kind in "fc" for v in vecs)
+        a, b, c = vecs if numeric else [np.asarray(x, dtype=object) for x in vecs]
+        out = np.zeros(self.dim, dtype=float if numeric else object)
+        for i, j, k, l, v in self._endo_items:
+            out[l] += (float(v) if numeric else v) * a[i] * b[j] * c[k]
+        return out if numeric else np.array([sympy.expand(e) for e in out], dtype=object)
+
+    # -- components --------------------------------------------------------------------
+    def endomorphism_components(self) -> dict[Index4, Any]:
+        """Nonzero :math:`R^{ijk}_l` as ``{(i, j, k, l): exact value}``."""
+        t, b = self._exact("endomorphism")
+        return cast("dict[Index4, Any]", b.components(t))
+
+    def components(self) -> dict[Index4, Any]:
+        """Nonzero :math:`R^{ijkl}` (4-bracket convention) as ``{(i, j, k, l): exact value}``.
+
+        On the sparse backend this never builds a dense :math:`n^4` array.
+        """
+        t, b = self._exact("lowered")
+        return cast("dict[Index4, Any]", b.components(t))
+
+    def endomorphism_array(self) -> np.ndarray:
+        """Object array ``E[i,j,k,l]`` :math:`= R^{ijk}_l` (standard endomorphism)."""
+        return self._endo_array
+
+    @cached_property
+    def _endo_array(self) -> np.ndarray:
+        t, b = self._exact("endomorphism")
+        return b.to_array(t, self._shape(4))
+
+    def four_tensor_array(self) -> np.ndarray:
+        """Object array ``R[i,j,k,l]`` :math:`= R^{ijkl} = R^{ijl}_a g^{ak}`."""
+        return self._four_array
+
+    @cached_property
+    def _four_array(self) -> np.ndarray:
+        t, b = self._exact("lowered")
+        return b.to_array(t, self._shape(4))
+
+    def endomorphism(self) -> sympy.Array:
+        """:math:`R^{ijk}_l` as a rank-4 sympy Array ``[i, j, k, l]``."""
+        return sympy.Array(self.endomorphism_array().tolist())
+
+    def four_tensor(self) -> sympy.Array:
+        """:math:`R^{ijkl}` in the 4-bracket convention, a rank-4 sympy Array."""
+        return sympy.Array(self.four_tensor_array().tolist())
+
+    def covariant_derivative_array(self) -> np.ndarray:
+        r"""``DR[m,i,j,k,l]`` :math:`= (D_{dz^m}R)^{ijk}_l = J^{mb}\partial_b R^{ijk}_l
+        + R^{ijk}_a\Gamma^{ma}_l - \Gamma^{mi}_a R^{ajk}_l - \Gamma^{mj}_a R^{iak}_l
+        - \Gamma^{mk}_a R^{ija}_l`."""
+        t, b = self._exact("derivative")
+        return b.to_array(t, self._shape(5))
+
+    def covariant_derivative_components(self) -> dict[tuple[int, ...], Any]:
+        """Nonzero :math:`(D_{dz^m}R)^{ijk}_l` as ``{(m, i, j, k, l): exact value}``."""
+        t, b = self._exact("derivative")
+        return b.components(t)
+
+    def orbits(self) -> dict[Index4, list[tuple[Index4, int]]]:
+        """Nonzero components grouped into orbits of the symmetries of :func:`canonical_index`.
+
+        ``{representative: [(index, sign), ...]}`` with ``R[index] = sign * R[representative]``
+        (when the symmetries hold; see :meth:`check_pair_symmetry`).
+        """
+        out: dict[Index4, list[tuple[Index4, int]]] = {}
+        for idx in self.components():
+            rep, sign = canonical_index(idx)
+            out.setdefault(rep, []).append((idx, sign))
+        return out
+
+    def independent_components(self) -> int:
+        """Number of symmetry orbits among the nonzero components."""
+        return len(self.orbits())
+
+    # -- identities ---------------------------------------------------------------------
+    def check_antisymmetry(self) -> CheckResult:
+        """Residuals :math:`R^{ijkl} + R^{jikl}` and :math:`R^{ijkl} + R^{ijlk}`.
+
+        Their keys are tagged 0 and 1 respectively.
+        """
+        comp = self.components()
+        res: dict[tuple[int, ...], Any] = {}
+        for (i, j, k, l), v in comp.items():
+            for tag, other in ((0, (j, i, k, l)), (1, (i, j, l, k))):
+                r = _canon(v + comp.get(other, 0))
+                if r != 0:
+                    res[(tag, i, j, k, l)] = r
+        return CheckResult("antisymmetry", res,
+                           "R^{ijkl} + R^{jikl} (tag 0), R^{ijkl} + R^{ijlk} (tag 1)")
+
+    def check_pair_symmetry(self) -> CheckResult:
+        """Residual :math:`R^{ijkl} - R^{klij}`."""
+        comp = self.components()
+        res = {}
+        for (i, j, k, l), v in comp.items():
+            r = _canon(v - comp.get((k, l, i, j), 0))
+            if r != 0:
+                res[(i, j, k, l)] = r
+        for (i, j, k, l) in comp:
+            if (k, l, i, j) not in comp and (k, l, i, j) not in res:
+                res[(k, l, i, j)] = _canon(-comp[(i, j, k, l)])
+        return CheckResult("pair symmetry", {k: v for k, v in res.items() if v != 0},
+                           "R^{ijkl} - R^{klij}")
+
+    def check_bianchi_first(self) -> CheckResult:
+        r"""Residual :math:`R^{ijk}_l + R^{jki}_l + R^{kij}_l` (first Bianchi identity).
+
+        For a torsion-free connection it equals :math:`+\partial_l \mathrm{Jac}^{ijk}` of
+        the Jacobiator, so it vanishes for Poisson tensors (and for almost-Poisson
+        ones with a constant Jacobiator).
+        """
+        t, b = self._exact("endomorphism")
+        return CheckResult("Bianchi I", b.components(tf.bianchi_first(b, t)),
+                           "R^{ijk}_l + R^{jki}_l + R^{kij}_l")
+
+    def check_bianchi_second(self) -> CheckResult:
+        """Residual :math:`(D_m R)^{ijk}_l + (D_i R)^{jmk}_l + (D_j R)^{mik}_l` (second Bianchi)."""
+        t, b = self._exact("derivative")
+        return CheckResult("Bianchi II", b.components(tf.bianchi_second(b, t)),
+                           "(D_m R)^{ijk}_l + (D_i R)^{jmk}_l + (D_j R)^{mik}_l")
+
+
+def _canon(e: Any) -> Any:
+    e = sympy.sympify(e)
+    return e if e.is_Number else sympy.cancel(sympy.expand(e))
