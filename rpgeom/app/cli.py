@@ -27,6 +27,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
     p = sub.add_parser("algebras", help="list registered Lie algebras")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--describe", metavar="NAME", help="centre, derived algebra, coordinate "
+                   "ideals, direct summands and semisimplicity of NAME (or NAME:key=value)")
     p.set_defaults(func=geo.cmd_algebras)
     p = sub.add_parser("systems", help="list registered systems")
     p.add_argument("--json", action="store_true")

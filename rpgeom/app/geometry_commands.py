@@ -13,6 +13,15 @@ __all__ = ["cmd_algebras", "cmd_curvature", "metric_from_spec"]
 def cmd_algebras(args: argparse.Namespace) -> None:
     from rpgeom import algebras
 
+    if getattr(args, "describe", None):
+        from rpgeom.algebras.graph import describe
+
+        try:
+            d = describe(algebras.parse_spec(args.describe))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise UsageError(str(exc).strip("'\"")) from None
+        emit(args, d.as_dict(), d.text())
+        return
     rows: list[dict[str, Any]] = []
     for e in algebras.entries():
         try:
