@@ -69,6 +69,9 @@ def _normalize(table: Any, dim: int | None) -> tuple[int, dict[Index3, sympy.Exp
 class LieAlgebra:
     r"""A Lie algebra from exact structure constants :math:`[e_i, e_j] = C^{ij}_k e_k`.
 
+    Every field is set once, normalized, by the constructor, so :func:`dataclasses.replace`
+    works on an algebra (and validates the result again).
+
     Parameters
     ----------
     constants : mapping or array_like
@@ -83,9 +86,6 @@ class LieAlgebra:
     dim : int, optional
         Dimension, needed only for a sparse table of an algebra with abelian tail
         (default: from ``basis``, else from the largest index).
-
-    Every field is set once, normalized, by the constructor, so
-    ``dataclasses.replace(alg, name="x")`` works (and re-validates).
 
     Raises
     ------
