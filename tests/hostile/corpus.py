@@ -31,6 +31,7 @@ BASE = {
     "coordinates": '["L1", "L2", "L3"]',
 }
 PARAMS = "[parameters]\nI1 = 1.0\nI2 = 2.0\nI3 = 3.0\n"
+CONSTANT_METRIC = '[metric]\nkind = "constant"\nmatrix = '
 EXPR = ('[expressions]\nhamiltonian = "(L1**2/I1 + L2**2/I2 + L3**2/I3)/2"\n'
         'entropy = "(L1**2 + L2**2 + L3**2)/2"\n')
 
@@ -104,7 +105,8 @@ CODE_PAYLOADS = {
     "subscript": "L1[0]",
     "walrus": "(x := 1)",
     "comprehension": "[L1 for L1 in range(3)]",
-    "sympify-trap": f"Symbol('x').__class__.__init__.__globals__['__builtins__']['open']('{CANARY}','w')",
+    "sympify-trap": ("Symbol('x').__class__.__init__.__globals__['__builtins__']['open']"
+                     f"('{CANARY}','w')"),
     "string": "'a' * 10**9",
     "starred": "*L1",
     "keyword-arg": "sin(x=1)",
@@ -217,9 +219,9 @@ def malformed_cases() -> list[Case]:
         "expr-int": toml(expr="[expressions]\nhamiltonian = 5\n"),
         "expr-syntax": toml(expr='[expressions]\nhamiltonian = "L1 +* L2"\n'),
         "expr-unknown-symbol": toml(expr='[expressions]\nhamiltonian = "Q*L1"\n'),
-        "metric-singular": toml(extra='[metric]\nkind = "constant"\nmatrix = [[0,0,0],[0,1,0],[0,0,1]]\n'),
-        "metric-asym": toml(extra='[metric]\nkind = "constant"\nmatrix = [[1,2,0],[0,1,0],[0,0,1]]\n'),
-        "metric-float": toml(extra='[metric]\nkind = "constant"\nmatrix = [[0.1,0,0],[0,1,0],[0,0,1]]\n'),
+        "metric-singular": toml(extra=CONSTANT_METRIC + "[[0,0,0],[0,1,0],[0,0,1]]\n"),
+        "metric-asym": toml(extra=CONSTANT_METRIC + "[[1,2,0],[0,1,0],[0,0,1]]\n"),
+        "metric-float": toml(extra=CONSTANT_METRIC + "[[0.1,0,0],[0,1,0],[0,0,1]]\n"),
         "metric-shape": toml(extra='[metric]\nkind = "constant"\nmatrix = [[1,0],[0,1]]\n'),
         "metric-empty": toml(extra='[metric]\nkind = "constant"\nmatrix = []\n'),
         "metric-kind": toml(extra='[metric]\nkind = "hyperbolic"\n'),
