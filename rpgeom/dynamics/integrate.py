@@ -37,7 +37,8 @@ from rpgeom.dynamics.trajectory import Trajectory
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["Trajectory", "simulate", "midpoint_solver", "METHODS"]
+# Trajectory is re-exported for callers of this module; it is documented in its own.
+__all__ = ["simulate", "midpoint_solver", "METHODS"]
 
 #: The method names :func:`simulate` accepts (see :mod:`rpgeom.dynamics.methods`).
 METHODS = SIMULATE_METHODS

@@ -4,22 +4,19 @@ r"""The one table of integration methods: each name means one algorithm everywhe
 from this table; a name means the same algorithm in both, and :func:`check_method`
 says which names an entry point offers.
 
-=====================  ===================================================  ========  =====
-name                   algorithm                                            simulate  batch
-=====================  ===================================================  ========  =====
-``cvodes``             SUNDIALS CVODES, Adams–Moulton, adaptive to          yes       no
-                       ``rtol``/``atol``
-``erk``                adaptive Runge–Kutta 5(4) (CasADi ``erk``), compiled  yes       yes
-                       C, adaptive to ``rtol``/``atol``
-``rk4``                classical Runge–Kutta 4, fixed steps of at most      yes       yes
-                       ``dt``
-``midpoint``           implicit midpoint rule, fixed step ``dt``, each      yes       no
-                       step solved by Newton to ``newton_tol``
-``midpoint_unrolled``  implicit midpoint rule, fixed step ``dt``, each      yes       yes
-                       step a fixed number ``newton_iterations`` of
-                       unrolled Newton iterations (no convergence test:
-                       bounded time, exportable to C)
-=====================  ===================================================  ========  =====
+``cvodes`` (simulate)
+    SUNDIALS CVODES, Adams–Moulton, adaptive to ``rtol``/``atol``.
+``erk`` (simulate, batch)
+    Adaptive Runge–Kutta 5(4) (CasADi's ``erk``), compiled C, adaptive to ``rtol``/``atol``.
+``rk4`` (simulate, batch)
+    Classical Runge–Kutta 4 with fixed steps of at most ``dt``.
+``midpoint`` (simulate)
+    Implicit midpoint rule with fixed step ``dt``, each step solved by Newton to
+    ``newton_tol``.
+``midpoint_unrolled`` (simulate, batch)
+    Implicit midpoint rule with fixed step ``dt``, each step a fixed number
+    ``newton_iterations`` of unrolled Newton iterations (no convergence test: bounded
+    time, exportable to C).
 
 Both midpoint methods conserve every quadratic invariant of the flow (for the heavy top
 :math:`H` and :math:`|\Gamma|^2`) as far as their Newton solve has converged: ``midpoint``
