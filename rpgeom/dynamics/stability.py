@@ -24,7 +24,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, final
 
 import numpy as np
-from scipy.optimize import least_squares
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
@@ -79,6 +78,9 @@ def relax(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, *, t_max
     never came near an equilibrium by ``t_max``, or the polished point does not satisfy
     :math:`|f| <` ``polish_tol`` with the invariants of ``z0``.
     """
+    # imported here: scipy.optimize costs ~0.2 s and only relax needs it (short CLI start-up)
+    from scipy.optimize import least_squares
+
     z = system.check_state(z0)
     p = system.parameter_vector
     cons = system.conserved_function
