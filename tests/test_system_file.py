@@ -101,7 +101,7 @@ def test_minimal_form_matches_hand_built_system():
     assert s.coords == hand.coords
     assert s.hamiltonian == hand.hamiltonian
     assert s.entropy == hand.entropy
-    assert s.poisson.tensor() == hand.poisson.tensor()
+    assert s.poisson.matrix() == hand.poisson.matrix()
     assert s.metric.matrix() == sympy.eye(3)
     assert s.equations == hand.equations
     assert s.dissipation_matrix == hand.dissipation_matrix
@@ -142,7 +142,7 @@ def test_structure_constants_table_equals_registered_so3():
     assert alg.constants == so3.constants
     assert alg.basis == ("e1", "e2", "e3")
     assert alg.name == "so3_by_hand"
-    assert s.poisson.tensor() == LiePoisson(so3, coord_names=("L1", "L2", "L3")).tensor()
+    assert s.poisson.matrix() == LiePoisson(so3, coord_names=("L1", "L2", "L3")).matrix()
 
 
 def test_structure_constants_both_orders_and_zero_rows_accepted(tmp_path):
@@ -163,7 +163,7 @@ def test_structure_constants_with_abelian_tail_use_coordinate_count(tmp_path):
     s = load_system(write(tmp_path, text))
     assert s.dim == 5
     x, y, z, u, v = s.coords
-    assert s.poisson.tensor()[0, 1] == -z
+    assert s.poisson.matrix()[0, 1] == -z
     assert s.poisson.algebra.constants == {(0, 1, 2): 1, (1, 0, 2): -1}
 
 
@@ -238,7 +238,7 @@ def test_sign_scale_and_casimirs(tmp_path):
     text += '\n[casimirs]\nC = "L1**2 + L2**2 + L3**2"\n'
     s = load_system(write(tmp_path, text))
     ref = load_system(write(tmp_path, BASE, "base.toml"))
-    assert s.poisson.tensor() == -ref.poisson.tensor()
+    assert s.poisson.matrix() == -ref.poisson.matrix()
     assert s.dissipation_scale == 2 * parameter_symbols(["I1"])[0]
     assert list(s.casimirs) == ["C"]
     text2 = variant('coordinates = ["L1", "L2", "L3"]',
@@ -292,7 +292,7 @@ def test_cli_simulate_json():
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
     assert data["system"] == "my_body"
-    assert data["status"] == "ok"
+    assert data["status"] == "completed"
     assert data["t_final"] == pytest.approx(1.0)
     # the isotropic body does not move
     assert data["final"] == pytest.approx([1.0, 0.5, 0.2], abs=1e-9)
