@@ -99,7 +99,8 @@ def stability_map_figure(smap: StabilityMap) -> Any:
         codes[smap.outcome == c] = k
     ax1.imshow(codes.T, origin="lower", extent=extent, aspect="auto",
                cmap=ListedColormap(colors), vmin=-0.5, vmax=3.5, interpolation="nearest")
-    handles = [Patch(color=c, label=o) for c, o in zip(colors, smap.outcomes, strict=True)]
+    handles: list[Any] = [Patch(color=c, label=o)
+                          for c, o in zip(colors, smap.outcomes, strict=True)]
     ax1.set_title(f"{smap.system_name}: outcome at t = {smap.t_final:g}")
     lin = smap.linear_stable().astype(float)
     lin[~smap.linear_available()] = np.nan

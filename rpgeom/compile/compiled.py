@@ -78,7 +78,7 @@ class CompiledIntegrator:
         return np.array(xf).T
 
 
-def erk_integrator(name: str, rhs: ca.Function, t0: float, grid: Sequence[float],
+def erk_integrator(name: str, rhs: ca.Function, t0: float, grid: Sequence[float] | np.ndarray,
                    opts: dict[str, Any]) -> ca.Function:
     r"""CasADi's ``erk`` integrator of :math:`\dot z = f(z, p)` over the output ``grid``.
 

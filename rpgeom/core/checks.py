@@ -35,7 +35,7 @@ class CheckResult:
     """
 
     name: str
-    residuals: dict[tuple[int, ...], Any] = field(default_factory=dict)
+    residuals: dict[Any, Any] = field(default_factory=dict)  # index tuple -> residual
     formula: str = ""
     tolerance: float | None = None
 

@@ -16,7 +16,7 @@ import os
 import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 __all__ = ["OutputPathError", "atomic_write", "atomic_write_all", "check_output_path", "umask"]
 
@@ -85,7 +85,7 @@ def _write_temp(target: Path, content: Content, mode: int) -> Path:
     return tmp
 
 
-def atomic_write_all(files: Mapping[str | os.PathLike[str], Content], *,
+def atomic_write_all(files: Mapping[Any, Content], *,
                      mode: int | None = None) -> list[Path]:
     """Write several files, each atomically; the renames happen only once all are written.
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import itertools
 from collections import defaultdict
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import sympy
@@ -22,6 +22,7 @@ from rpgeom.core.checks import CheckResult
 from rpgeom.core.exact import is_zero
 from rpgeom.geometry.connection import ContravariantConnection
 from rpgeom.geometry.curvature import Curvature
+from rpgeom.geometry.metric import Metric
 from rpgeom.geometry.poisson import LiePoisson, PoissonStructure
 from rpgeom.testing.report import LawReport
 
@@ -144,7 +145,9 @@ def _components(curvature: Curvature, exact: bool) -> tuple[np.ndarray, np.ndarr
     endo = np.empty((n, n, n, n), dtype=object if exact else float)
     for i, j, k in itertools.product(range(n), repeat=3):
         endo[i, j, k, :] = np.asarray(curvature.action(basis[i], basis[j], basis[k]))
-    g = np.array(curvature.connection.metric.matrix().tolist(), dtype=object if exact else float)
+    kind: Any = object if exact else float
+    metric = cast(Metric, curvature.connection.metric)
+    g = np.array(metric.matrix().tolist(), dtype=kind)
     tensor = np.einsum("ijla,ak->ijkl", endo, g)  # R^{ijkl} = R^{ijl}_a g^{ak}
     return endo, tensor
 
