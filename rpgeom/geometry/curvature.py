@@ -22,6 +22,18 @@ This is minus the literal lowering :math:`g(R(dF,dK)dG, dN)`; with it, so3 with 
 Euclidean metric has :math:`R^{ijkl} = \tfrac14(\delta^{ik}\delta^{jl}-\delta^{il}\delta^{jk})`
 (:math:`R^{1212} = +\tfrac14`) and :math:`(F,K;F,K)` is sectional-curvature-like.
 
+Invariants (the standard Riemannian signs, read on covectors; the round sphere is positive):
+
+.. math::
+   K(\alpha,\beta) = \frac{(\alpha,\beta;\alpha,\beta)}{g(\alpha,\alpha)g(\beta,\beta)
+   - g(\alpha,\beta)^2}, \qquad
+   \mathrm{Ric}^{jk} = R^{ijk}_i = g_{il}R^{ijlk}, \qquad
+   \mathrm{scal} = g_{jk}\,\mathrm{Ric}^{jk},
+
+so :math:`\mathrm{Ric}(\beta,\beta) = \sum_a K(\epsilon_a,\beta)\,g(\beta,\beta)` over a
+g-orthonormal basis :math:`\epsilon_a` of covectors orthogonal to β. so3 with the Euclidean
+metric: :math:`K = \tfrac14`, :math:`\mathrm{Ric} = \tfrac12 g`, :math:`\mathrm{scal} = \tfrac32`.
+
 Implementations: :class:`~rpgeom.geometry.tensor_curvature.TensorCurvature` (the exact
 tensors: components, orbits, identities, :math:`DR`) and
 :class:`~rpgeom.geometry.operator_curvature.OperatorCurvature` (matrix-free, in floats,
@@ -150,6 +162,42 @@ class Curvature(ABC):
             raise ValueError("the covectors span no plane (or a null plane of the metric)")
         value = self.four_bracket(alpha, beta, alpha, beta)
         return value / area if isinstance(area, float) else sympy.cancel(value / area)
+
+    def ricci(self, beta: Any, gamma: Any) -> Any:
+        r""":math:`\mathrm{Ric}(\beta,\gamma) = \mathrm{tr}(\alpha\mapsto R(\alpha,\beta)\gamma)
+        = R^{ijk}_i\,\beta_j\gamma_k` (symmetric; :math:`\tfrac12 g` for so3, Euclidean)."""
+        b = _vector(beta)
+        numeric = b.dtype.kind in "fc"
+        total: Any = 0.0 if numeric else sympy.Integer(0)
+        for i in range(self.dim):
+            e = np.zeros(self.dim, dtype=float if numeric else object)
+            if not numeric:
+                e[:] = sympy.Integer(0)
+            e[i] = 1
+            total += self.action(e, b, gamma)[i]
+        return total if numeric else sympy.cancel(sympy.expand(total))
+
+    def ricci_matrix(self) -> sympy.Matrix:
+        r"""The exact contravariant Ricci tensor :math:`\mathrm{Ric}^{jk} = R^{ijk}_i
+        = g_{il}R^{ijlk}`, an ``(n, n)`` sympy Matrix (on covectors: ``Ric(dz^j, dz^k)``).
+
+        Milnor's principal Ricci curvature of a g-orthonormal covector :math:`\epsilon` is
+        :math:`\mathrm{Ric}(\epsilon, \epsilon)`.
+        """
+        n = self.dim
+        unit = [np.array([sympy.Integer(int(a == b)) for a in range(n)], dtype=object)
+                for b in range(n)]
+        return sympy.Matrix(n, n, lambda j, k: self.ricci(unit[j], unit[k]))
+
+    def scalar_curvature(self) -> Any:
+        r"""The exact scalar curvature :math:`\mathrm{scal} = g_{jk}\,\mathrm{Ric}^{jk}`
+        (:math:`g_{jk}` the inverse of the cometric); :math:`\tfrac32` for so3, Euclidean,
+        twice the Gaussian curvature in dimension 2."""
+        ric = self.ricci_matrix()
+        inv = self.metric.inverse()
+        n = self.dim
+        return sympy.cancel(sum((inv[j, k] * ric[j, k] for j in range(n) for k in range(n)),
+                                sympy.Integer(0)))
 
     def metriplectic_matrix(self, dh: Any) -> np.ndarray:
         r""":math:`M^{ik} = R^{ijkl}\partial_jH\,\partial_lH = (g^\sharp R(dz^i, dH)dH)^k`,
