@@ -3,23 +3,28 @@ r"""The one status vocabulary of single trajectories and batches.
 Every run reports *how it ended* with one of these words.  A single trajectory
 (:class:`rpgeom.dynamics.trajectory.Trajectory`, from ``simulate``) ends
 :data:`COMPLETED`, :data:`LEFT_DOMAIN`, :data:`DIVERGED` or :data:`FAILED`
-(:data:`TRAJECTORY_STATUSES`).  A batch (``simulate_batch``) also knows a field
+(:data:`TRAJECTORY_STATUSES`), or :data:`ENTROPY_DECREASED` when it completed but its
+entropy fell (the monitor of ``MetriplecticSystem.simulate``).
+A batch (``simulate_batch``) also knows a field
 tolerance and can be interrupted, so it refines :data:`COMPLETED` into
 :data:`CONVERGED` / :data:`NOT_CONVERGED` and adds :data:`INTERRUPTED`
 (:data:`BATCH_STATUSES`); the other words mean the same in both.
 
-=================  ==========================================================================
-status             meaning
-=================  ==========================================================================
-``completed``      reached ``t_final``, finite, bounded and inside the domain at every check
-``converged``      completed, and :math:`|f(z(t_f))| <` ``field_tol`` (batches)
-``not_converged``  completed, but :math:`|f(z(t_f))| \ge` ``field_tol`` (batches)
-``left_domain``    a state constraint (e.g. :math:`\Gamma\cdot L > 0`) was violated
-``diverged``       a state became non-finite or :math:`|z| >` ``max_norm``
-``failed``         the integrator reported an error (step-size underflow, too many steps,
-                   Newton not converging)
-``interrupted``    not computed: the run was interrupted first (batches)
-=================  ==========================================================================
+=====================  ======================================================================
+status                 meaning
+=====================  ======================================================================
+``completed``          reached ``t_final``, finite, bounded and inside the domain at every check
+``converged``          completed, and :math:`|f(z(t_f))| <` ``field_tol`` (batches)
+``not_converged``      completed, but :math:`|f(z(t_f))| \ge` ``field_tol`` (batches)
+``left_domain``        a state constraint (e.g. :math:`\Gamma\cdot L > 0`) was violated
+``diverged``           a state became non-finite or :math:`|z| >` ``max_norm``
+``entropy_decreased``  completed, but the entropy fell below its running maximum by more
+                       than the tolerance (a dissipation that is not semi-definite; the message
+                       gives the time; :func:`rpgeom.dynamics.admissibility.monitor_entropy`)
+``failed``             the integrator reported an error (step-size underflow, too many steps,
+                       Newton not converging)
+``interrupted``        not computed: the run was interrupted first (batches)
+=====================  ======================================================================
 
 The compiled batch graph carries the outcome as a number, :class:`StopCode`; the code
 is sticky (the first non-zero code at a check time is kept) and :data:`STATUS_OF_CODE`
@@ -31,7 +36,7 @@ from __future__ import annotations
 from enum import IntEnum
 
 __all__ = ["COMPLETED", "CONVERGED", "NOT_CONVERGED", "LEFT_DOMAIN", "DIVERGED", "FAILED",
-           "INTERRUPTED", "TRAJECTORY_STATUSES", "BATCH_STATUSES", "StopCode",
+           "INTERRUPTED", "ENTROPY_DECREASED", "TRAJECTORY_STATUSES", "BATCH_STATUSES", "StopCode",
            "STATUS_OF_CODE"]
 
 COMPLETED = "completed"
@@ -41,9 +46,10 @@ LEFT_DOMAIN = "left_domain"
 DIVERGED = "diverged"
 FAILED = "failed"
 INTERRUPTED = "interrupted"
+ENTROPY_DECREASED = "entropy_decreased"
 
 #: The statuses of a single trajectory.
-TRAJECTORY_STATUSES = (COMPLETED, LEFT_DOMAIN, DIVERGED, FAILED)
+TRAJECTORY_STATUSES = (COMPLETED, ENTROPY_DECREASED, LEFT_DOMAIN, DIVERGED, FAILED)
 #: The statuses of a batch trajectory (``completed`` refined by the field tolerance).
 BATCH_STATUSES = (CONVERGED, NOT_CONVERGED, LEFT_DOMAIN, DIVERGED, FAILED, INTERRUPTED)
 

@@ -8,7 +8,8 @@ and a dissipation scale :math:`s`. From these it derives, exactly (sympy):
   :math:`s\,M^{ik}\partial_k S` with :math:`M^{ik} = R^{ijkl}\partial_jH\,\partial_lH`;
 * the invariants: :math:`H` (since :math:`M\nabla H = 0`) and every Casimir :math:`C` with
   :math:`(C, S) = 0` identically (decided exactly, not assumed);
-* the entropy production :math:`\dot S = s\,(S,S) \ge 0` where :math:`M` is semi-definite;
+* the entropy production :math:`\dot S = s\,(S,S) \ge 0` where :math:`M` is semi-definite
+  (decided at construction, with S a Casimir and :math:`s > 0`: :mod:`.admissibility`);
 
 and, numerically (CasADi SX), ``rhs(z, p)``, ``jac(z, p)``, both fields, the invariants.
 Simulation, relaxation and linearization are in :mod:`rpgeom.dynamics.integrate` and
@@ -16,10 +17,9 @@ Simulation, relaxation and linearization are in :mod:`rpgeom.dynamics.integrate`
 :func:`rpgeom.simulate_batch` (a function, not a method: the batch layer sits above this one).
 
 Names: one name per quantity. The exact (sympy) quantity ``X`` is an attribute ``X``; its
-CasADi function ``(z, p) -> X`` is ``X_function`` and its exported C function is
-``<system name>_X`` (``hamiltonian_field`` / ``hamiltonian_field_function`` /
-``<name>_hamiltonian_field``; likewise ``dissipative_field`` and ``conserved``). The
-historical exceptions ``rhs`` (of ``equations``) and ``jac`` keep their short names.
+CasADi function ``(z, p) -> X`` is ``X_function``, its exported C function ``<system name>_X``
+(``hamiltonian_field`` / ``hamiltonian_field_function`` / ``<name>_hamiltonian_field``; also
+``dissipative_field``, ``conserved``); ``rhs`` (of ``equations``) and ``jac`` stay short.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ import numpy as np
 import sympy
 
 from rpgeom.core.exact import is_zero
+from rpgeom.dynamics import admissibility as adm
 from rpgeom.dynamics import casadi_functions as sxf
 from rpgeom.dynamics import export, integrate, stability
 from rpgeom.dynamics.declarations import (
@@ -77,28 +78,27 @@ class MetriplecticSystem:
     parameters : mapping name -> default value
         The order of this mapping is the order of the CasADi parameter vector ``p``.
     dissipation_scale : number or expression
-        :math:`s` multiplying :math:`(z^i, S)` (e.g. 4 for the heavy top to match the
-        source paper, which drops the 1/4 of the curvature).
+        :math:`s > 0` multiplying :math:`(z^i, S)` (4 for the heavy top: the paper drops ¼).
     casimirs : mapping name -> expression, optional
-        Casimirs to monitor; default: a basis of the polynomial Casimirs up to degree 2.
-        Those with :math:`(C,S)\\ne 0` are reported as driven, not conserved.
+        Casimirs to monitor (default: a basis of the polynomial Casimirs up to degree 2);
+        those with :math:`(C,S)\\ne 0` are reported as driven, not conserved.
     state_constraints, parameter_constraints : sequences of Constraint
         Domains, e.g. :math:`\\Gamma\\cdot L > 0` for a logarithmic entropy, :math:`I_1 > 0`.
     blocks : mapping name -> state indices, optional
         Named blocks of the state, e.g. ``{"L": (0, 1, 2), "Gamma": (3, 4, 5)}``.
     controls : mapping name -> block name, optional
-        Controls exported to C: ``{"torque": "L"}`` exports ``<name>_torque(L, Gamma, p)``,
-        the dissipative part of the rate of that block (for the heavy top, the
-        energy-conserving torque that aligns the body), with one input per block.
+        Controls exported to C: ``{"torque": "L"}`` exports ``<name>_torque(L, Gamma, p)``, the
+        dissipative part of the rate of that block (for the heavy top, the energy-conserving
+        torque that aligns the body), one input per block.
     families : mapping name -> Family, optional
         Two-parameter families of initial states for the stability maps
         (:class:`rpgeom.dynamics.families.Family`).
     criteria : callable, optional
-        Published linear-stability criteria to compare the maps with
-        (:data:`rpgeom.dynamics.families.Criteria`).
+        Published stability criteria for the maps (:data:`rpgeom.dynamics.families.Criteria`).
+    allow_non_casimir_entropy : bool
+        Build it although S is not a Casimir (then not metriplectic); default: refuse.
     origin : Recipe, optional
-        How the system was built (set by :func:`rpgeom.systems.get`); pickling rebuilds
-        the system from it (:mod:`rpgeom.dynamics.recipe`).
+        How it was built (:func:`rpgeom.systems.get`); pickled as it (:mod:`.recipe`).
     """
 
     name: str
@@ -116,6 +116,7 @@ class MetriplecticSystem:
     controls: Mapping[str, str] = field(default_factory=dict)
     families: Mapping[str, Family] = field(default_factory=dict)
     criteria: Criteria | None = None
+    allow_non_casimir_entropy: bool = False
     origin: Recipe | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -145,10 +146,15 @@ class MetriplecticSystem:
         object.__setattr__(self, "controls", check_controls(self.controls, self.blocks))
         object.__setattr__(self, "families", dict(self.families))
         self.check_parameters(params)
+        adm.admit(self)
+
+    @property
+    def admissibility(self) -> adm.Admissibility:
+        """The verdict of :func:`rpgeom.dynamics.admissibility.decide` (at construction)."""
+        return adm.decide(self)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        # The cached sympy/CasADi objects do not pickle (and are cheaper to re-derive than
-        # to ship): store the recipe and the parameter values, or else the declared fields.
+        # Cached sympy/CasADi objects do not pickle: ship the recipe and values, or the fields.
         if self.origin is not None and self.origin.importable:
             return rebuild, (self.origin, dict(self.parameters))
         declared = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "origin"}
@@ -253,11 +259,7 @@ class MetriplecticSystem:
     @cached_property
     def entropy_production(self) -> sympy.Expr:
         """:math:`\\dot S = s\\,(S, S) = s\\,M^{ik}\\partial_iS\\,\\partial_kS`."""
-        if self.entropy is None:
-            return sympy.Integer(0)
-        ds = self._grad(self.entropy)
-        return sympy.factor(sum((ds[i] * f for i, f in enumerate(self.dissipative_field)),
-                                sympy.Integer(0)))
+        return adm.entropy_production(self)
 
     @cached_property
     def conserved(self) -> dict[str, sympy.Expr]:
@@ -347,9 +349,8 @@ class MetriplecticSystem:
     def vector_field(self, z: Sequence[float] | np.ndarray,
                      params: Mapping[str, float] | None = None) -> np.ndarray:
         """Numeric :math:`\\dot z` at the current (or given) parameters."""
-        arr = self.check_state(z)
         p = self.with_parameters(**params).parameter_vector if params else self.parameter_vector
-        return np.asarray(self.rhs(arr, p)).reshape(-1)
+        return np.asarray(self.rhs(self.check_state(z), p)).reshape(-1)
 
     def evaluate_invariants(self, z: Sequence[float] | np.ndarray) -> dict[str, float]:
         vals = self.invariants(np.asarray(z, float), self.parameter_vector)
