@@ -95,3 +95,23 @@ def test_entropy_decrease_gets_a_status() -> None:
     traj = s.simulate([float(x) for x in w.entropy_state], 1.0, n_out=50)
     assert traj.status == ENTROPY_DECREASED and "t = " in traj.message
     assert _so3((1, 1, 1)).simulate([1.0, 0.5, 0.2], 1.0, n_out=50).status == COMPLETED
+
+
+def test_cli_refuses_a_violated_system(tmp_path, capsys, monkeypatch):  # type: ignore[no-untyped-def]
+    from rpgeom.app import system_commands
+    from rpgeom.app.cli import main
+
+    violated = _so3((1, 1, 5))
+    monkeypatch.setattr(system_commands, "system_from_args", lambda args: violated)
+    name = "rigid_body"  # parsed, then replaced by the violated system above
+    common = ["--z0", "1.25,2,-0.75", "--t-final", "1", "--n-out", "50"]
+    assert main(["simulate", name, *common]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "violated" in err and "--allow-indefinite" in err
+    assert main(["codegen", name, "--out", str(tmp_path / "c")]) == 2
+    assert main(["map", name, "--a", "0,1,2", "--b", "0,1,2", "--out", str(tmp_path)]) == 2
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as ex:
+        main(["simulate", name, *common, "--allow-indefinite"])
+    assert ex.value.code == 1
+    assert "entropy_decreased" in capsys.readouterr().out

@@ -16,8 +16,20 @@ from rpgeom.app.cli_support import (
 )
 from rpgeom.dynamics.status import COMPLETED
 
-__all__ = ["cmd_systems", "cmd_bracket", "cmd_simulate", "cmd_stability", "cmd_codegen",
-           "cmd_map", "cmd_reproduce", "cmd_check"]
+__all__ = ["ALLOW_INDEFINITE_HELP", "refuse_indefinite", "cmd_systems", "cmd_bracket",
+           "cmd_simulate", "cmd_stability", "cmd_codegen", "cmd_map", "cmd_reproduce", "cmd_check"]
+
+
+ALLOW_INDEFINITE_HELP = ("run although the dissipation is proven indefinite (admissibility "
+                         "verdict 'violated'; the entropy can decrease) (default: refuse)")
+
+
+def refuse_indefinite(args: argparse.Namespace, system: Any) -> None:
+    """Exit 2 (a one-line :class:`UsageError`) for a violated system without --allow-indefinite."""
+    verdict = system.admissibility
+    if verdict.verdict == "violated" and not getattr(args, "allow_indefinite", False):
+        raise UsageError(f"system {system.name!r} is not metriplectic: {verdict.summary()} "
+                         "(pass --allow-indefinite to run it anyway)")
 
 
 def cmd_systems(args: argparse.Namespace) -> None:
@@ -58,6 +70,7 @@ def cmd_bracket(args: argparse.Namespace) -> None:
 
 def cmd_simulate(args: argparse.Namespace) -> None:
     s = system_from_args(args)
+    refuse_indefinite(args, s)
     z0 = parse_floats(args.z0, "--z0")
     traj = s.simulate(z0, args.t_final, method=args.method, rtol=args.rtol, atol=args.atol,
                       n_out=args.n_out)
@@ -81,6 +94,8 @@ def cmd_simulate(args: argparse.Namespace) -> None:
              + ("" if v["conserved"] else " (driven by the dissipation)") for n, v in inv.items()]
     text.append(f"  S: {data['entropy']['initial']:.10g} -> {data['entropy']['final']:.10g}, "
                 f"monotone: {data['entropy']['monotone']}")
+    data["admissibility"] = s.admissibility.as_dict()
+    text += [f"warning: {w}" for w in s.admissibility.warnings]
     emit(args, data, "\n".join(text))
     if traj.status != COMPLETED:
         sys.exit(1)
@@ -133,6 +148,7 @@ def cmd_map(args: argparse.Namespace) -> None:
     from rpgeom.app.stability_map import stability_map
 
     s = system_from_args(args)
+    refuse_indefinite(args, s)
     ga, gb = parse_range(args.a, "--a"), parse_range(args.b, "--b")
     extra = {"dask": args.dask} if args.dask else {}
     smap = stability_map(s, args.family, ga, gb, args.t_final, dt=args.dt, **extra)
@@ -149,5 +165,8 @@ def cmd_check(args: argparse.Namespace) -> None:
     s = load_system(args.path)
     data = {"system": s.name, "state": s.state_names, "parameters": s.parameters,
             "hamiltonian": str(s.hamiltonian), "entropy": str(s.entropy),
-            "conserved": list(s.conserved), "driven": list(s.driven)}
-    emit(args, data, "\n".join(f"{k}: {v}" for k, v in data.items()))
+            "conserved": list(s.conserved), "driven": list(s.driven),
+            "admissibility": s.admissibility.as_dict()}
+    text = [f"{k}: {v}" for k, v in data.items() if k != "admissibility"]
+    text += [s.admissibility.summary()] + [f"warning: {w}" for w in s.admissibility.warnings]
+    emit(args, data, "\n".join(text))
