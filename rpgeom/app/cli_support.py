@@ -6,35 +6,66 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["UsageError", "parse_floats", "parse_range", "parameter_values", "system_options",
-           "system_from_args", "emit", "add_system_arguments"]
+__all__ = ["UsageError", "parse_floats", "parse_number", "parse_range", "parameter_values",
+           "system_options", "system_from_args", "emit", "strict_json", "add_system_arguments",
+           "output_file", "output_dir", "plain_stem",
+           "add_json_argument", "MAX_NUMBER_TEXT", "MAX_GRID_CELLS"]
+
+#: Longest number accepted on the command line, in characters (``RPGEOM_MAX_NUMBER_TEXT``).
+MAX_NUMBER_TEXT = int(os.environ.get("RPGEOM_MAX_NUMBER_TEXT", "100"))
+#: Most cells of a ``map`` grid (``RPGEOM_MAX_GRID_CELLS``), checked before any allocation.
+MAX_GRID_CELLS = int(os.environ.get("RPGEOM_MAX_GRID_CELLS", "1000000"))
 
 
 class UsageError(Exception):
     """A bad argument: reported in one line, exit status 2."""
 
 
-def parse_floats(text: str, what: str) -> list[float]:
-    """Comma-separated finite numbers (``"1,0,4.2"``)."""
+def parse_number(text: str, what: str) -> float:
+    """One finite number; refused: empty, longer than :data:`MAX_NUMBER_TEXT`, not finite."""
+    t = text.strip()
+    if not t:
+        raise UsageError(f"{what}: empty number")
+    if len(t) > MAX_NUMBER_TEXT:
+        raise UsageError(f"{what}: number of {len(t)} characters (limit {MAX_NUMBER_TEXT}, "
+                         "RPGEOM_MAX_NUMBER_TEXT)")
     try:
-        vals = [float(x) for x in text.split(",") if x.strip() != ""]
+        value = float(t)
     except ValueError:
-        raise UsageError(f"{what} must be comma-separated numbers, got {text!r}") from None
-    if not vals or not all(math.isfinite(v) for v in vals):
-        raise UsageError(f"{what} must be finite numbers, got {text!r}")
-    return vals
+        raise UsageError(f"{what}: {t!r} is not a number") from None
+    if not math.isfinite(value):
+        raise UsageError(f"{what}: {t!r} is not a finite number")
+    return value
+
+
+def parse_floats(text: str, what: str) -> list[float]:
+    """Comma-separated finite numbers (``"1,0,4.2"``); an empty field is refused."""
+    fields = text.split(",")
+    if any(not f.strip() for f in fields):
+        raise UsageError(f"{what} must be comma-separated numbers with no empty field, got "
+                         f"{_short(text)}")
+    return [parse_number(f, what) for f in fields]
+
+
+def _short(text: str, width: int = 60) -> str:
+    return repr(text if len(text) <= width else text[: width - 3] + "...")
 
 
 def parse_range(text: str, what: str) -> Any:
-    """``LO,HI,N`` as ``numpy.linspace(LO, HI, N)``."""
+    """``LO,HI,N`` as ``numpy.linspace(LO, HI, N)`` (N an integer >= 1)."""
     import numpy as np
 
     vals = parse_floats(text, what)
     if len(vals) != 3 or vals[2] < 1 or vals[2] != int(vals[2]) or not vals[1] > vals[0]:
-        raise UsageError(f"{what} must be LO,HI,N with LO < HI and an integer N >= 1, got {text!r}")
+        raise UsageError(f"{what} must be LO,HI,N with LO < HI and an integer N >= 1, got "
+                         f"{_short(text)}")
+    if vals[2] > MAX_GRID_CELLS:
+        raise UsageError(f"{what}: N = {int(vals[2])} exceeds the grid budget "
+                         f"({MAX_GRID_CELLS} cells, RPGEOM_MAX_GRID_CELLS)")
     return np.linspace(vals[0], vals[1], int(vals[2]))
 
 
@@ -52,10 +83,9 @@ def parameter_values(items: Sequence[str] | None) -> dict[str, float]:
     """``--set NAME=VALUE`` (repeatable): parameter values, numbers only."""
     out: dict[str, float] = {}
     for name, value in _pairs(items, "--set"):
-        try:
-            out[name] = float(value)
-        except ValueError:
-            raise UsageError(f"--set {name}: {value!r} is not a number") from None
+        if name in out:
+            raise UsageError(f"--set {name} given twice")
+        out[name] = parse_number(value, f"--set {name}")
     return out
 
 
@@ -74,8 +104,14 @@ def system_options(args: argparse.Namespace) -> dict[str, Any]:
 
     Values are read as an int, a float, ``true``/``false``, or else a string.
     """
-    opts = {name: _option_value(value) for name, value in
-            _pairs(getattr(args, "option", None), "--option")}
+    opts: dict[str, Any] = {}
+    for name, value in _pairs(getattr(args, "option", None), "--option"):
+        if name in opts:
+            raise UsageError(f"--option {name} given twice")
+        if len(value) > MAX_NUMBER_TEXT:
+            raise UsageError(f"--option {name}: value of {len(value)} characters (limit "
+                             f"{MAX_NUMBER_TEXT})")
+        opts[name] = _option_value(value)
     if getattr(args, "entropy", None):
         if "entropy" in opts and opts["entropy"] != args.entropy:
             raise UsageError("--entropy and --option entropy=... disagree")
@@ -101,22 +137,98 @@ def system_from_args(args: argparse.Namespace) -> Any:
     return systems.get(args.system, **opts, **parameter_values(args.set))
 
 
+def strict_json(data: Any) -> tuple[Any, list[str]]:
+    """``data`` with every non-finite float replaced by ``None``; also the paths replaced.
+
+    JSON has no NaN or infinity (strict parsers reject Python's ``NaN``/``Infinity``).
+    """
+    replaced: list[str] = []
+
+    def walk(value: Any, path: str) -> Any:
+        if isinstance(value, float) and not math.isfinite(value):
+            replaced.append(path or "/")
+            return None
+        if isinstance(value, dict):
+            return {k: walk(v, f"{path}/{k}") for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [walk(v, f"{path}/{i}") for i, v in enumerate(value)]
+        return value
+
+    return walk(data, ""), replaced
+
+
 def emit(args: argparse.Namespace, data: dict[str, Any], text: str) -> None:
-    """Print ``data`` as stable JSON with ``--json``, else ``text``."""
+    """Print ``data`` as stable, strict JSON with ``--json``, else ``text``.
+
+    Non-finite numbers become ``null``, listed (as JSON pointers) under
+    ``"non_finite"``.
+    """
     if getattr(args, "json", False):
-        print(json.dumps(data, indent=2, sort_keys=True))
+        clean, replaced = strict_json(data)
+        if replaced:
+            clean["non_finite"] = replaced
+        print(json.dumps(clean, indent=2, sort_keys=True, allow_nan=False, default=str))
     else:
         print(text)
+
+
+def add_json_argument(p: argparse.ArgumentParser) -> None:
+    """``--json``: strict JSON on stdout instead of text."""
+    p.add_argument("--json", action="store_true",
+                   help="print machine-readable JSON instead of text (default: text)")
 
 
 def add_system_arguments(p: argparse.ArgumentParser) -> None:
     """The arguments naming a system: ``SYSTEM``, ``--file``, ``--set``, ``--option``."""
     p.add_argument("system", nargs="?", help="registered system name (see 'rpgeom systems')")
-    p.add_argument("--file", help="a TOML system file instead of a registered name")
-    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="parameter value")
+    p.add_argument("--file", help="a TOML system file instead of a registered name "
+                   "(see docs/system_files)")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="parameter value, a finite number; repeatable (default: the "
+                        "system's own values)")
     p.add_argument("--option", action="append", metavar="NAME=VALUE",
                    help="option of the system's factory (e.g. entropy=log; see "
-                        "'rpgeom systems'); repeatable")
+                        "'rpgeom systems'); repeatable (default: the factory's defaults)")
     p.add_argument("--entropy", metavar="KIND",
-                   help="shorthand for --option entropy=KIND")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
+                   help="shorthand for --option entropy=KIND (default: the system's entropy)")
+    add_json_argument(p)
+
+
+def output_file(path: str | None, flag: str) -> str | None:
+    """``path`` of an output file if it can be written safely (checked before any work).
+
+    Refused in one line: an empty path, a directory, a symbolic link, a device or other
+    non-regular file, a parent that is missing or not a directory
+    (:func:`rpgeom.core.files.check_output_path`).
+    """
+    if path is None:
+        return None
+    from rpgeom.core.files import OutputPathError, check_output_path
+
+    try:
+        check_output_path(path)
+    except OutputPathError as exc:
+        raise UsageError(f"{flag} {exc}") from None
+    return path
+
+
+def output_dir(path: str, flag: str) -> str:
+    """``path`` of an output directory: not empty, and not an existing non-directory."""
+    if not path:
+        raise UsageError(f"{flag}: empty output directory")
+    if os.path.islink(path):
+        raise UsageError(f"{flag} {path}: is a symbolic link; rpgeom does not write through "
+                         "links")
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise UsageError(f"{flag} {path}: exists and is not a directory")
+    return path
+
+
+def plain_stem(stem: str, flag: str = "--stem") -> str:
+    """A file name stem inside the output directory: not empty, no ``/``, not ``.``/``..``,
+    not hidden, no control characters."""
+    if (not stem or "/" in stem or "\\" in stem or stem in (".", "..")
+            or stem.startswith(".") or not stem.isprintable() or len(stem) > 200):
+        raise UsageError(f"{flag} must be a plain file name (no '/', not empty, not starting "
+                         f"with '.'), got {_short(stem)}")
+    return stem

@@ -1,4 +1,6 @@
-"""Names that reach C: :func:`c_identifier` (system names) and :func:`check_suffixes`.
+"""Names that reach C: :func:`c_identifier` (system names), :func:`check_suffixes`,
+:func:`check_name` and :func:`check_system_names` (every name of a system, checked where it
+enters: the system file and the Python API).
 
 A system name becomes the prefix of every file and symbol of an export, and a suffix
 names one exported function (``<name>_<suffix>``); both must be C identifiers that
@@ -8,9 +10,11 @@ emits beside each function (:data:`CASADI_API`).
 
 from __future__ import annotations
 
+import os
 import re
 
-__all__ = ["c_identifier", "check_suffixes", "CASADI_API", "CASADI_NAME"]
+__all__ = ["c_identifier", "check_suffixes", "check_name", "check_system_names", "CASADI_API",
+           "CASADI_NAME", "MAX_NAME_LENGTH", "RESERVED_INVARIANTS"]
 
 _C_KEYWORDS = frozenset(
     """auto break case char const continue default do double else enum extern float for
@@ -62,8 +66,11 @@ def c_identifier(name: str) -> str:
     """
     if not isinstance(name, str):
         raise TypeError(f"system name must be a str, got {type(name).__name__}")
+    if not name.isascii():
+        raise ValueError(f"system name {name[:40]!r} is not ASCII (it names generated C files "
+                         "and symbols)")
     ident = name.lower().replace("-", "_").replace(" ", "_")
-    if not _C_IDENT.match(ident):
+    if not _C_IDENT.fullmatch(ident):
         raise ValueError(f"system name {name!r} -> {ident!r} is not a valid C identifier")
     if ident in _C_KEYWORDS:
         raise ValueError(f"system name {name!r} -> {ident!r} is a C keyword")
@@ -99,3 +106,85 @@ def check_suffixes(suffixes: list[str]) -> None:
                     raise ValueError(
                         f"function suffix {s!r} clashes with CasADi's {t}_{api} symbol"
                     )
+
+
+#: Longest name (of a system, state, parameter, Casimir, control or block) accepted, in
+#: characters; adjustable with ``RPGEOM_MAX_NAME_LENGTH``.
+MAX_NAME_LENGTH = int(os.environ.get("RPGEOM_MAX_NAME_LENGTH", "64"))
+#: Output names CasADi gives the invariants function besides the Casimirs.
+RESERVED_INVARIANTS = ("H", "S")
+# Casimir names of the Python API may also use ``^`` and ``.`` (``Gamma^2``, ``Gamma.L``):
+# neither can end a C comment or a C string literal.
+_DISPLAY_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_^.]*$")
+
+
+def check_name(name: object, what: str, *, display: bool = False) -> str:
+    """Refuse a name that may not reach generated C; returns it unchanged.
+
+    Parameters
+    ----------
+    name : object
+        The name to check.
+    what : str
+        What it names, for the message (``"Casimir"``, ``"parameter"``, ...).
+    display : bool, optional
+        Also allow ``^`` and ``.`` after the first character (Casimir names of the
+        Python API such as ``"Gamma^2"``).
+
+    Raises
+    ------
+    ValueError
+        If the name is not a string, is empty, longer than :data:`MAX_NAME_LENGTH`,
+        not ASCII (no Unicode folding is done: ``"Ｌ1"`` is not ``"L1"``), not a C
+        identifier (``[A-Za-z_][A-Za-z0-9_]*``), or a C keyword.
+    """
+    if not isinstance(name, str):
+        raise ValueError(f"{what} name must be a string, got {type(name).__name__}")
+    shown = repr(name) if len(name) <= 40 else repr(name[:37] + "...")
+    if not name:
+        raise ValueError(f"{what} name is empty")
+    if len(name) > MAX_NAME_LENGTH:
+        raise ValueError(f"{what} name {shown} has {len(name)} characters (limit "
+                         f"{MAX_NAME_LENGTH}, RPGEOM_MAX_NAME_LENGTH)")
+    if not name.isascii():
+        raise ValueError(f"{what} name {shown} is not ASCII (names reach generated C; "
+                         "look-alike characters are not folded)")
+    pattern = _DISPLAY_NAME if display else _C_IDENT
+    if not pattern.fullmatch(name):
+        extra = ", ^ and ." if display else ""
+        raise ValueError(f"{what} name {shown} is not a C identifier (letters, digits and "
+                         f"_{extra}, not starting with a digit)")
+    if name in _C_KEYWORDS:
+        raise ValueError(f"{what} name {shown} is a C keyword")
+    return name
+
+
+def check_system_names(system_name: str, states: list[str], parameters: list[str],
+                       casimirs: list[str], blocks: list[str], controls: list[str]) -> None:
+    """Every name of a system that reaches C, checked with :func:`check_name`, plus clashes.
+
+    Casimirs may not be called ``H`` or ``S`` (the other outputs of the invariants
+    function) and no two names of one kind may be equal.
+
+    Raises
+    ------
+    ValueError
+        Naming the first offending name and what it names.
+    """
+    if len(system_name) > MAX_NAME_LENGTH:
+        raise ValueError(f"system name {system_name[:37] + '...'!r} has {len(system_name)} "
+                         f"characters (limit {MAX_NAME_LENGTH}, RPGEOM_MAX_NAME_LENGTH)")
+    c_identifier(system_name)
+    kinds = (("state", states, False), ("parameter", parameters, False),
+             ("Casimir", casimirs, True), ("state block", blocks, False),
+             ("control", controls, False))
+    for what, names, display in kinds:
+        seen: set[str] = set()
+        for n in names:
+            check_name(n, what, display=display)
+            if n in seen:
+                raise ValueError(f"{what} name {n!r} is given twice")
+            seen.add(n)
+    for n in casimirs:
+        if n in RESERVED_INVARIANTS:
+            raise ValueError(f"Casimir name {n!r} is reserved (the invariants H and S)")

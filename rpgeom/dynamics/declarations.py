@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING, Any, final
 import numpy as np
 import sympy
 
+from rpgeom.compile.identifiers import check_system_names
+
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
@@ -94,13 +96,23 @@ def check_blocks(blocks: Mapping[str, Sequence[int]], dim: int) -> dict[str, tup
     return out
 
 
-def check_controls(controls: Mapping[str, str], blocks: Mapping[str, Any]) -> dict[str, str]:
-    """Controls as ``name -> block name``, refusing unknown blocks."""
+def check_controls(controls: Mapping[str, str], blocks: Mapping[str, Any],
+                   system: MetriplecticSystem | None = None) -> dict[str, str]:
+    """Controls as ``name -> block name``, refusing unknown blocks.
+
+    Given the ``system`` being built, also every name of it that reaches generated C
+    (:func:`rpgeom.compile.identifiers.check_system_names`: system, states, parameters,
+    Casimirs, blocks, controls).
+    """
     out = {str(k): str(v) for k, v in dict(controls).items()}
     for k, v in out.items():
         if v not in blocks:
             raise ValueError(f"control {k!r} refers to an unknown state block {v!r} "
                              f"(blocks: {', '.join(blocks) or 'none'})")
+    if system is not None:
+        check_system_names(system.name, [str(z) for z in system.poisson.coords],
+                           list(system.parameters), list(system.casimirs or {}), list(blocks),
+                           list(out))
     return out
 
 

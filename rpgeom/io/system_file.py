@@ -85,6 +85,7 @@ attributed.  The line is found by scanning the raw text for the offending key.
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import Any, final
 
@@ -92,6 +93,7 @@ import sympy
 
 from rpgeom import algebras
 from rpgeom.algebras.lie_algebra import LieAlgebra, LieAlgebraError
+from rpgeom.compile.identifiers import RESERVED_INVARIANTS, c_identifier, check_name
 from rpgeom.dynamics.system import MetriplecticSystem, parameter_symbols
 from rpgeom.geometry.metric import (
     ConstantMetric,
@@ -110,7 +112,10 @@ from rpgeom.io.toml_source import (
     read_toml,
 )
 
-__all__ = ["SystemFileError", "load_system", "TOP_LEVEL_KEYS"]
+__all__ = ["SystemFileError", "load_system", "TOP_LEVEL_KEYS", "MAX_CASIMIRS"]
+
+#: Most ``[casimirs]`` a system file may declare (``RPGEOM_MAX_CASIMIRS``).
+MAX_CASIMIRS = int(os.environ.get("RPGEOM_MAX_CASIMIRS", "64"))
 
 TOP_LEVEL_KEYS = ("name", "description", "algebra", "coordinates", "sign", "dissipation_scale",
                   "parameters", "expressions", "metric", "casimirs")
@@ -133,10 +138,16 @@ class _Reader:
         name = self.src.data["name"]
         if not isinstance(name, str):
             raise self.src.fail(f"'name' must be a string, got {describe_type(name)}", "name")
+        shown = repr(name) if len(name) <= 40 else repr(name[:37] + "...")
         if not IDENTIFIER.match(name):
-            raise self.src.fail(f"'name' {name!r} must be an identifier (letters, digits and _, "
-                                "not starting with a digit): it prefixes generated C functions",
-                                "name")
+            raise self.src.fail(f"'name' {shown} must be an identifier (ASCII letters, digits "
+                                "and _, not starting with a digit): it prefixes generated C "
+                                "functions", "name")
+        try:
+            check_name(name, "system")
+            c_identifier(name)
+        except ValueError as exc:
+            raise self.src.fail(str(exc), "name") from None
         return name
 
     def coordinates(self) -> list[str]:
@@ -337,8 +348,17 @@ class _Reader:
         casimirs = None
         cas_table = self.src.table("casimirs", (), required=False)
         if cas_table is not None:
-            casimirs = {k: self.src.expression(v, names, k, "casimirs")
-                        for k, v in cas_table.items()}
+            if len(cas_table) > MAX_CASIMIRS:
+                raise self.src.fail(f"{len(cas_table)} Casimirs (limit {MAX_CASIMIRS}, "
+                                    "RPGEOM_MAX_CASIMIRS)", "casimirs")
+            casimirs = {}
+            for k, v in cas_table.items():
+                self.src.identifier(k, "Casimir name", k, "casimirs")
+                if k in RESERVED_INVARIANTS or k in names:
+                    other = "the invariant" if k in RESERVED_INVARIANTS else "the name"
+                    raise self.src.fail(f"Casimir name {k!r} clashes with {other} {k}", k,
+                                        "casimirs")
+                casimirs[k] = self.src.expression(v, names, k, "casimirs")
         metric = self.metric(alg, len(coord_names), coords, names, poisson)
         try:
             return MetriplecticSystem(name=name, poisson=poisson, metric=metric, hamiltonian=h,

@@ -12,13 +12,16 @@ from __future__ import annotations
 import difflib
 import keyword
 import math
+import os
 import re
+import stat
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, final
 
 import sympy
 
+from rpgeom.compile.identifiers import check_name
 from rpgeom.io.expressions import FUNCTIONS, ExpressionError, parse_expression
 
 try:  # Python >= 3.11
@@ -30,8 +33,10 @@ except ImportError:  # pragma: no cover - Python 3.10
         _toml = None  # type: ignore[assignment]
 
 __all__ = ["SystemFileError", "TomlSource", "read_toml", "describe_type", "close_match",
-           "IDENTIFIER"]
+           "IDENTIFIER", "MAX_FILE_BYTES"]
 
+#: Largest system file read, in bytes (``RPGEOM_MAX_FILE_BYTES``).
+MAX_FILE_BYTES = int(os.environ.get("RPGEOM_MAX_FILE_BYTES", str(1 << 20)))
 #: A valid name: letters, digits and ``_``, not starting with a digit.
 IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _HEADER = re.compile(r"\s*\[\[?\s*([A-Za-z0-9_\-\"' ]+(?:\.\s*[A-Za-z0-9_\-\"' ]+)*)\s*\]\]?"
@@ -148,9 +153,14 @@ class TomlSource:
     def identifier(self, name: Any, what: str, key: str, section: str) -> str:
         if not isinstance(name, str):
             raise self.fail(f"{what} must be a string, got {describe_type(name)}", key, section)
+        shown = repr(name) if len(name) <= 40 else repr(name[:37] + "...")
         if not IDENTIFIER.match(name) or keyword.iskeyword(name):
-            raise self.fail(f"{what} {name!r} is not a valid name (letters, digits and _, not "
-                            "starting with a digit, not a Python keyword)", key, section)
+            raise self.fail(f"{what} {shown} is not a valid name (ASCII letters, digits and _, "
+                            "not starting with a digit, not a Python keyword)", key, section)
+        try:
+            check_name(name, what)
+        except ValueError as exc:
+            raise self.fail(str(exc), key, section) from None
         if name in FUNCTIONS:
             raise self.fail(f"{what} {name!r} clashes with the function {name}() of the "
                             "expression syntax", key, section)
@@ -199,18 +209,42 @@ class TomlSource:
         return rows
 
 
-def read_toml(path: str | Path) -> tuple[str, str, dict[str, Any]]:
-    """``(shown path, text, data)`` of a UTF-8 TOML file; any problem is a SystemFileError."""
-    p = Path(path)
-    shown = str(path)
+def _read_regular(shown: str) -> bytes:
+    """The bytes of a regular file of at most :data:`MAX_FILE_BYTES` (never blocks on a FIFO
+    or a device: the type is checked on the descriptor opened with ``O_NONBLOCK``)."""
+    if not shown:
+        raise SystemFileError("''", "empty path")
     try:
-        raw = p.read_bytes()
+        fd = os.open(shown, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
         raise SystemFileError(shown, "no such file") from None
     except IsADirectoryError:
         raise SystemFileError(shown, "is a directory, not a system file") from None
     except OSError as exc:
         raise SystemFileError(shown, f"cannot read: {exc.strerror or exc}") from None
+    with os.fdopen(fd, "rb") as fh:
+        st = os.fstat(fh.fileno())
+        if stat.S_ISDIR(st.st_mode):
+            raise SystemFileError(shown, "is a directory, not a system file")
+        if not stat.S_ISREG(st.st_mode):
+            raise SystemFileError(shown, "is not a regular file (a FIFO, device or socket); "
+                                         "system files must be regular files")
+        if st.st_size > MAX_FILE_BYTES:
+            raise SystemFileError(shown, f"file of {st.st_size} bytes is too large (limit "
+                                         f"{MAX_FILE_BYTES}, RPGEOM_MAX_FILE_BYTES)")
+        try:
+            raw = fh.read(MAX_FILE_BYTES + 1)
+        except OSError as exc:
+            raise SystemFileError(shown, f"cannot read: {exc.strerror or exc}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise SystemFileError(shown, f"file is too large (limit {MAX_FILE_BYTES} bytes)")
+    return raw
+
+
+def read_toml(path: str | Path) -> tuple[str, str, dict[str, Any]]:
+    """``(shown path, text, data)`` of a UTF-8 TOML file; any problem is a SystemFileError."""
+    shown = str(path)
+    raw = _read_regular(shown)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -220,6 +254,8 @@ def read_toml(path: str | Path) -> tuple[str, str, dict[str, Any]]:
         raise SystemFileError(shown, "reading TOML needs Python >= 3.11 or the 'tomli' package")
     try:
         data = _toml.loads(text)
+    except RecursionError:
+        raise SystemFileError(shown, "invalid TOML: arrays or tables nested too deeply") from None
     except _toml.TOMLDecodeError as exc:
         msg = str(exc)
         m = _TOML_POS.search(msg)

@@ -61,6 +61,8 @@ def _snapshot(work: Path) -> dict[str, tuple]:
         if rel.parts[:1] == ("out",):
             continue
         for name in dirs + files:
+            if rel == Path(".") and name == "out":
+                continue  # the output directory itself: its mtime changes when it is written
             p = Path(root) / name
             st = os.lstat(p)
             seen[str(rel / name)] = (st.st_mode, st.st_size, st.st_mtime_ns)
