@@ -50,7 +50,7 @@ from rpgeom.compile.toolchain import (
 from rpgeom.core.files import OutputPathError, atomic_write
 
 __all__ = ["CacheError", "CachedFunction", "cache_directory", "c_source", "cached_function",
-           "digest_path"]
+           "digest_path", "unchanged_since_verified"]
 
 #: In-process record of verified libraries: path -> (inode, size, mtime), so a library
 #: is hashed once per process unless the file changes.
@@ -140,6 +140,18 @@ def _verified(library: Path) -> bool:
     if ok:
         _VERIFIED[library] = stamp
     return ok
+
+
+def unchanged_since_verified(library: Path) -> bool:
+    """Whether ``library`` was verified in this process and its file has not changed since.
+
+    One ``stat``: what an in-process memo of loaded functions checks before it reuses one.
+    """
+    try:
+        st = library.stat()
+    except OSError:
+        return False
+    return _VERIFIED.get(library) == (st.st_ino, st.st_size, st.st_mtime_ns)
 
 
 def _load(library: Path, name: str) -> ca.Function | None:

@@ -25,6 +25,7 @@ integrator itself is built by :func:`erk_integrator`, which the batches use too.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import warnings
 from collections.abc import Sequence
@@ -35,13 +36,18 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from rpgeom.compile.cache import cache_directory, cached_function
+from rpgeom.compile.cache import cache_directory, cached_function, unchanged_since_verified
 from rpgeom.compile.toolchain import DEFAULT_FLAGS, check_flags, find_compiler
 
 __all__ = ["CompiledIntegrator", "compiled_integrator", "cache_directory", "DEFAULT_FLAGS",
            "erk_integrator", "erk_options"]
 
 _FUNCTION_PREFIX = "rpgeom_integrator"
+
+#: In-process memo of loaded integrators: key -> (rhs, integrator).  The key names ``rhs``
+#: by ``id`` and the entry keeps ``rhs`` alive, so the id cannot be reused meanwhile.
+_LOADED: dict[tuple[Any, ...], tuple[ca.Function, CompiledIntegrator]] = {}
+_LOADED_SIZE = 256
 
 
 @dataclass(frozen=True)
@@ -219,12 +225,23 @@ def compiled_integrator(
         return CompiledIntegrator(erk_integrator(_FUNCTION_PREFIX, rhs, start, times,
                                                  {**opts, **jit}),
                                   times, compiled=True, cache_hit=False, library=None)
+    # a cheap in-process key first: regenerating and hashing the C source costs ms
+    key = (id(rhs), method, float(rtol), float(atol), step_size, start, int(max_num_steps),
+           str(cache_dir or cache_directory()), compiler, flags, times.tobytes())
+    hit = _LOADED.get(key)
+    if (hit is not None and hit[0] is rhs and hit[1].library is not None
+            and unchanged_since_verified(hit[1].library)):
+        return dataclasses.replace(hit[1], cache_hit=True)
     cached = cached_function(uncompiled().function, cache_dir=cache_dir, compiler=compiler,
                              flags=flags)
     if cached is None:
         return _fallback(uncompiled, compiler)
-    return CompiledIntegrator(cached.function, times, compiled=True,
-                              cache_hit=cached.cache_hit, library=cached.library)
+    result = CompiledIntegrator(cached.function, times, compiled=True,
+                                cache_hit=cached.cache_hit, library=cached.library)
+    if len(_LOADED) >= _LOADED_SIZE:
+        _LOADED.clear()
+    _LOADED[key] = (rhs, result)
+    return result
 
 
 def _fallback(uncompiled, compiler: str | None) -> CompiledIntegrator:

@@ -14,11 +14,13 @@ import casadi as ca
 import sympy
 
 from rpgeom.compile.casadi_bridge import to_casadi
+from rpgeom.compile.reciprocals import parametric_reciprocals
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["symbols", "from_expressions", "jacobian", "invariants", "conserved"]
+__all__ = ["symbols", "from_expressions", "jacobian", "invariants", "conserved",
+           "with_reciprocals"]
 
 
 def symbols(system: MetriplecticSystem) -> tuple[ca.SX, ca.SX, dict[sympy.Symbol, ca.SX]]:
@@ -35,7 +37,26 @@ def from_expressions(system: MetriplecticSystem, name: str, exprs: Sequence[Any]
     """``name(z, p) -> out_name``: the column of the sympy expressions ``exprs``."""
     z, p, table = system.sx_symbols
     out = ca.vertcat(*[to_casadi(sympy.sympify(e), table) for e in exprs])
-    return ca.Function(name, [z, p], [out], ["z", "p"], [out_name])
+    return with_reciprocals(ca.Function(name, [z, p], [out], ["z", "p"], [out_name]))
+
+
+def with_reciprocals(fun: ca.Function) -> ca.Function:
+    """``fun(z, p)`` with every division ``a / b(p)`` by a parametric ``b`` computed as
+    ``a * r``, ``r = 1 / b(p)`` evaluated once per call and shared (CSE), see
+    :func:`rpgeom.compile.reciprocals.parametric_reciprocals`.
+
+    ``r`` is written ``2 / (2 b)``: the same number as ``1 / b`` in IEEE arithmetic (a
+    factor 2 is exact short of overflow), in a form CasADi does not fold back into
+    ``a / b``. Each rewritten division may change the result by an ulp.
+    """
+    expr, r, r_values = parametric_reciprocals(fun)
+    if r.numel() == 0:
+        return fun
+    z, p = fun.sx_in()
+    denominators = 1 / r_values  # r_values are 1 / b: CasADi simplifies this back to b
+    kept = ca.substitute(expr, r, 2 / (2 * denominators))
+    # cse: the same subexpression (e.g. lam / I1**2 in several components) computed once
+    return ca.Function(fun.name(), [z, p], [kept], fun.name_in(), fun.name_out(), {"cse": True})
 
 
 def jacobian(system: MetriplecticSystem, f: ca.Function, name: str, out_name: str

@@ -30,7 +30,9 @@ import numpy as np
 
 from rpgeom.compile.compiled import compiled_integrator
 from rpgeom.dynamics.methods import SIMULATE_METHODS, check_method
-from rpgeom.dynamics.status import COMPLETED, DIVERGED, FAILED, LEFT_DOMAIN
+from rpgeom.dynamics.midpoint import compiled_midpoint, midpoint_solver, run_midpoint
+from rpgeom.dynamics.sample_checks import check_rows, classify_stop, first_line, mapped, memo
+from rpgeom.dynamics.status import COMPLETED
 from rpgeom.dynamics.steps import midpoint_unrolled_step
 from rpgeom.dynamics.trajectory import Trajectory
 
@@ -65,8 +67,9 @@ def simulate(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, t_fin
     newton_tol : absolute tolerance of the ``"midpoint"`` Newton solve.
     newton_iterations : Newton iterations per ``"midpoint_unrolled"`` step.
     max_norm : a state with larger Euclidean norm counts as diverged.
-    segments : the adaptive methods run segment by segment so a failure keeps what was
-        computed.
+    segments : the adaptive methods integrate the whole grid in one compiled call and check
+        the samples after it; if that call fails, they run again segment by segment (this
+        many) so a failure keeps what was computed.
     params : parameter values overriding the system's.
     """
     check_method(method, "simulate")
@@ -93,64 +96,20 @@ def simulate(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, t_fin
                                                    max_norm)
     elif method == "midpoint":
         stats = {"method": method, "newton_tol": newton_tol}
-        ts, zs, status, msg, stats = _run_midpoint(system, z, p, grid, h,
-                                                   midpoint_solver(system, newton_tol),
-                                                   stats, max_norm)
+        ts, zs, status, msg, stats = _run_midpoint_compiled(system, z, p, grid, h, newton_tol,
+                                                            stats, max_norm)
     else:
         stats = {"method": method, "newton_iterations": int(newton_iterations)}
-        step = midpoint_unrolled_step(system.rhs, system.jac, newton_iterations)
-        ts, zs, status, msg, stats = _run_midpoint(system, z, p, grid, h, step, stats, max_norm)
-    inv = system.invariants.map(len(ts))(np.asarray(zs).T, np.tile(p[:, None], (1, len(ts))))
+        step = memo((system.rhs, system.jac), ("unrolled", int(newton_iterations)),
+                    lambda: midpoint_unrolled_step(system.rhs, system.jac, newton_iterations))
+        ts, zs, status, msg, stats = run_midpoint(system, z, p, grid, h, step, stats, max_norm)
+    samples = np.asarray(zs, dtype=float).reshape(-1, system.dim)
+    # one mapped call for all samples, the parameters shared (not tiled)
+    inv = mapped(system.invariants, len(ts))(samples.T, p)
     invariants = {n: np.asarray(v).reshape(-1) for n, v in zip(system.invariant_names, inv,
                                                                 strict=True)}
-    return Trajectory(np.asarray(ts), np.asarray(zs), system.state_names, invariants,
+    return Trajectory(np.asarray(ts, dtype=float), samples, system.state_names, invariants,
                       list(system.conserved), status, msg, stats)
-
-
-def _check_rows(system: MetriplecticSystem, ts: np.ndarray, zs: np.ndarray, p: np.ndarray,
-                max_norm: float) -> tuple[int, str, str]:
-    """Index of the first bad row (or len), with the status and message."""
-    for r in range(zs.shape[0]):
-        row = zs[r]
-        if not np.all(np.isfinite(row)) or float(np.linalg.norm(row)) > max_norm:
-            return r, DIVERGED, (f"the state diverged (|z| > {max_norm:g} or not finite) "
-                                   f"at t = {ts[r]:.6g}")
-        for c, f in zip(system.state_constraints, system.constraint_functions, strict=True):
-            if not float(f(row, p)) > 0:
-                return r, LEFT_DOMAIN, (f"the trajectory left the domain ({c.description}) "
-                                          f"at t = {ts[r]:.6g}")
-    return zs.shape[0], COMPLETED, ""
-
-
-def _classify_stop(system: MetriplecticSystem, z0: np.ndarray, z: np.ndarray, p: np.ndarray,
-                   t: float, reason: str, scale: float) -> tuple[str, str]:
-    """Why an integrator could not go on from ``z`` at ``t``: boundary, blow-up or failure.
-
-    The solver stalls *before* a boundary where the field is singular (e.g. at
-    :math:`\\Gamma\\cdot L = 0` for :math:`C = \\lambda\\log x`): a constraint value ``c``
-    that the flow drives to zero within a few time ``scale`` s (``c / |dc/dt|``) counts.
-    """
-    f_here = np.asarray(system.rhs(z, p)).reshape(-1)
-    zs, ps = system.sx_symbols[0], system.sx_symbols[1]
-    for c, f in zip(system.state_constraints, system.constraint_functions, strict=True):
-        v0, v = float(f(z0, p)), float(f(z, p))
-        grad = np.asarray(ca.Function("g", [zs, ps], [ca.gradient(f(zs, ps), zs)])(z, p))
-        rate = float(grad.reshape(-1) @ f_here)
-        if v <= 0 or (rate < 0 and v / -rate < 5 * scale):
-            eta = "" if v <= 0 or rate >= 0 else f", reaching 0 at about t = {t + v / -rate:.6g}"
-            return LEFT_DOMAIN, (f"the trajectory runs into the boundary of the domain "
-                                   f"({c.description}; value {v:.3g}, initially {v0:.3g}, "
-                                   f"rate {rate:.3g}{eta}); stopped at t = {t:.6g}")
-    n0, n = float(np.linalg.norm(z0)), float(np.linalg.norm(z))
-    if n > 1e3 * max(1.0, n0):
-        return DIVERGED, (f"the state blows up (|z| = {n:.3g} at t = {t:.6g}; the solution "
-                            "appears to escape in finite time)")
-    return FAILED, f"the integrator failed at t = {t:.6g}: {reason}"
-
-
-def _first_line(err: Exception, default: str) -> str:
-    text = str(err).strip()
-    return text.splitlines()[-1] if text else default
 
 
 def _advance_until_failure(make_one: Any, z: np.ndarray, p: np.ndarray, t: float, span: float,
@@ -170,6 +129,20 @@ def _advance_until_failure(make_one: Any, z: np.ndarray, p: np.ndarray, t: float
         if np.all(np.isfinite(z_new)):
             done, z_cur = done + step, z_new
     return t + done, z_cur
+
+
+def _run_whole(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+               segments: int, max_norm: float, make: Any, stats: dict[str, Any],
+               make_fine: Any = None
+               ) -> tuple[Any, Any, str, str, dict[str, Any]]:
+    """The whole grid in one call of ``make(grid[1:] - grid[0])``, its samples checked
+    after it (vectorised); if the call fails, :func:`_run_segments` recovers what it can."""
+    try:
+        out = make(grid[1:] - grid[0])(z0, p)
+    except RuntimeError:
+        return _run_segments(system, z0, p, grid, segments, max_norm, make, stats, make_fine)
+    bad, status, msg = check_rows(system, grid[1:], out, p, max_norm)
+    return grid[:bad + 1], np.vstack([z0[None, :], out[:bad]]), status, msg, stats
 
 
 def _run_segments(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
@@ -199,7 +172,7 @@ def _run_segments(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
         try:
             out = cache[m](z, p)
         except RuntimeError as err:
-            reason = _first_line(err, "integrator error")
+            reason = first_line(err, "integrator error")
             dt_out = float(grid[1] - grid[0])
             one = make_fine(np.array([dt_out]))
             for q in range(m):  # recover the whole output intervals before the failure
@@ -207,7 +180,7 @@ def _run_segments(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
                     zq = one(z, p).reshape(-1)
                 except RuntimeError:
                     break
-                bad, status, msg = _check_rows(system, grid[k + q + 1:k + q + 2], zq[None, :],
+                bad, status, msg = check_rows(system, grid[k + q + 1:k + q + 2], zq[None, :],
                                                p, max_norm)
                 if status != COMPLETED:
                     return ts, zs, status, msg, stats
@@ -219,11 +192,11 @@ def _run_segments(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
             if t_last > ts[-1] and np.all(np.isfinite(z_last)):
                 ts.append(t_last)
                 zs.append(z_last)
-            status, msg = _classify_stop(system, z0, zs[-1], p, ts[-1],
+            status, msg = classify_stop(system, z0, zs[-1], p, ts[-1],
                                          f"{stats['method']}: {reason}", dt_out)
             return ts, zs, status, msg, stats
         seg_t = grid[k + 1:k + m + 1]
-        bad, status, msg = _check_rows(system, seg_t, out, p, max_norm)
+        bad, status, msg = check_rows(system, seg_t, out, p, max_norm)
         ts.extend(float(t) for t in seg_t[:bad])
         zs.extend(out[:bad])
         if status != COMPLETED:
@@ -236,8 +209,7 @@ def _run_segments(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
 def _run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
                 rtol: float, atol: float, segments: int, max_norm: float
                 ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
-    zs_sym = ca.SX.sym("z", system.dim)
-    ps_sym = ca.SX.sym("p", len(p))
+    zs_sym, ps_sym = system.rhs.sx_in()
     dae = {"x": zs_sym, "p": ps_sym, "ode": system.rhs(zs_sym, ps_sym)}
     # 10^5 steps per output interval is far above what a regular trajectory needs and
     # keeps a run into a singularity from grinding for seconds
@@ -248,7 +220,8 @@ def _run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid:
     stats["n_steps"] = 0
 
     def make(local: np.ndarray, o: dict[str, Any] = opts) -> Any:
-        f = ca.integrator("F", "cvodes", dae, 0.0, list(local), o)
+        f = memo((system.rhs,), ("cvodes", local.tobytes(), tuple(sorted(o.items()))),
+                 lambda: ca.integrator("F", "cvodes", dae, 0.0, list(local), o))
 
         def run(z: np.ndarray, pp: np.ndarray) -> np.ndarray:
             out = np.asarray(f(x0=z, p=pp)["xf"]).T
@@ -259,8 +232,8 @@ def _run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid:
         return run
 
     fine = {**opts, "max_num_steps": 5_000}  # bisection near a failure: fail fast
-    return _run_segments(system, z0, p, grid, segments, max_norm, make, stats,
-                         lambda local: make(local, fine))
+    return _run_whole(system, z0, p, grid, segments, max_norm, make, stats,
+                      lambda local: make(local, fine))
 
 
 def _run_compiled(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
@@ -280,91 +253,31 @@ def _run_compiled(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
         return lambda z, pp: np.asarray(ci.function(x0=z, p=pp)["xf"]).T
 
     # bisection near a failure: not worth compiling
-    return _run_segments(system, z0, p, grid, segments, max_norm, make, stats,
-                         lambda local: make(local, compile=False))
+    return _run_whole(system, z0, p, grid, segments, max_norm, make, stats,
+                      lambda local: make(local, compile=False))
 
 
-def midpoint_solver(system: MetriplecticSystem, newton_tol: float = 1e-15) -> ca.Function:
-    """``step(z0, p, h) -> z1`` of the implicit midpoint rule via CasADi's Newton rootfinder.
-
-    The Newton iteration solves for the increment :math:`d = z_1 - z_0` until
-    :math:`|d - h f(z_0 + d/2)|_\\infty \\le` ``newton_tol`` :math:`(1 + |z_0|_\\infty)`.
-    """
-    # Unknown: the increment d = z1 - z0. It is small, so the Newton residual is
-    # measured (and rounded) on the scale of one step, not of the state.
-    d = ca.SX.sym("d", system.dim)
-    z0 = ca.SX.sym("z0", system.dim)
-    p = ca.SX.sym("p", len(system.parameters))
-    h = ca.SX.sym("h")
-    # scaled by 1 + |z0|: the tolerance is relative, reachable in floating point for any state
-    res = (d - h * system.rhs(z0 + d / 2, p)) / (1 + ca.norm_inf(z0))
-    g = ca.Function("g", [d, ca.vertcat(z0, p, h)], [res])
-    rf = ca.rootfinder("midpoint_newton", "newton", g,
-                       {"abstol": newton_tol, "abstolStep": 1e-17, "max_iter": 50,
-                        "error_on_fail": True})
-    guess = h * system.rhs(z0, p)
-    return ca.Function("midpoint", [z0, p, h], [z0 + rf(guess, ca.vertcat(z0, p, h))],
-                       ["z", "p", "dt"], ["z_next"])
-
-
-def _run_midpoint(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
-                  h: float, step: ca.Function, stats: dict[str, Any], max_norm: float
-                  ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
-    """A fixed-step midpoint run: ``step(z, p, dt) -> z_next`` (either midpoint method)."""
-    out_dt = grid[1] - grid[0]
-    sub = max(1, int(round(out_dt / h)))
-    h_eff = out_dt / sub
-    # one output interval = `sub` midpoint steps, unrolled by mapaccum inside CasADi
-    block = step.mapaccum("block", sub, [0], [0])
-    ts, zs = [float(grid[0])], [z0.copy()]
-    stats.update({"dt": h_eff, "n_steps": 0})
-    z = z0
+def _run_midpoint_compiled(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray,
+                           grid: np.ndarray, h: float, newton_tol: float, stats: dict[str, Any],
+                           max_norm: float) -> tuple[Any, Any, str, str, dict[str, Any]]:
+    """``"midpoint"``: the whole grid in one compiled call, accepted if every Newton
+    residual before the first bad sample is within ``newton_tol``; else the rootfinder."""
+    out_dt = float(grid[1] - grid[0])
     n = len(grid) - 1
-    chunk = 50
-    k = 0
-    while k < n:
-        m = min(chunk, n - k)
-        rows = []
+    sub = max(1, int(round(out_dt / h)))
+    fun = compiled_midpoint(system, sub, n)
+    if fun is not None:
         try:
-            for _ in range(m):
-                traj = np.asarray(block(z, ca.repmat(p, 1, sub), ca.repmat(h_eff, 1, sub)))
-                z = traj[:, -1]
-                rows.append(z.copy())
-                if not np.all(np.isfinite(z)):
-                    break
-        except RuntimeError as err:
-            seg_t = grid[k + 1:k + 1 + len(rows)]
-            bad, status, msg = _check_rows(system, seg_t, np.array(rows).reshape(-1, system.dim),
-                                           p, max_norm)
-            ts.extend(float(t) for t in seg_t[:bad])
-            zs.extend(rows[:bad])
-            if status != COMPLETED:
-                return ts, zs, status, msg, stats
-            # single steps from the last sample to the failing step
-            zl, tl = zs[-1], ts[-1]
-            for _ in range(sub):
-                try:
-                    zn = np.asarray(step(zl, p, h_eff)).reshape(-1)
-                except RuntimeError:
-                    break
-                if not np.all(np.isfinite(zn)):
-                    break
-                zl, tl = zn, tl + h_eff
-            if tl > ts[-1]:
-                ts.append(tl)
-                zs.append(zl)
-            status, msg = _classify_stop(system, z0, zs[-1], p, ts[-1],
-                                         f"{stats['method']} Newton solve: "
-                                         + _first_line(err, "failed"),
-                                         h_eff)
-            return ts, zs, status, msg, stats
-        seg_t = grid[k + 1:k + 1 + len(rows)]
-        arr = np.array(rows).reshape(-1, system.dim)
-        bad, status, msg = _check_rows(system, seg_t, arr, p, max_norm)
-        ts.extend(float(t) for t in seg_t[:bad])
-        zs.extend(arr[:bad])
-        stats["n_steps"] += bad * sub
-        if status != COMPLETED:
-            return ts, zs, status, msg, stats
-        k += m
-    return ts, zs, COMPLETED, "", stats
+            zz, rr = fun(z0, p, out_dt / sub)
+        except RuntimeError:
+            zz = None
+        if zz is not None:
+            out, res = np.asarray(zz).T, np.asarray(rr).reshape(-1)
+            bad, status, msg = check_rows(system, grid[1:], out, p, max_norm)
+            if np.all(res[:bad] <= newton_tol):
+                stats.update({"dt": out_dt / sub, "n_steps": bad * sub, "compiled": True})
+                return grid[:bad + 1], np.vstack([z0[None, :], out[:bad]]), status, msg, stats
+    stats["compiled"] = False
+    solver = memo((system.rhs,), ("solver", newton_tol),
+                  lambda: midpoint_solver(system, newton_tol))
+    return run_midpoint(system, z0, p, grid, h, solver, stats, max_norm)

@@ -1,0 +1,154 @@
+r"""The implicit midpoint rule over a whole output grid: compiled, and the Newton reference.
+
+:func:`compiled_midpoint` is the method ``"midpoint"`` of :func:`rpgeom.dynamics.integrate.simulate`
+as one compiled call for the whole fixed grid: every step
+:math:`z_1 = z_0 + d`, :math:`d = h f(z_0 + d/2)`, is solved by Newton's method with the
+Jacobian of the first iterate (simplified Newton, :data:`NEWTON_ITERATIONS` iterations) and
+reports its scaled residual :math:`|d - h f(z_0 + d/2)|_\infty / (1 + |z_0|_\infty)`.  A
+run is accepted only if every residual is within ``newton_tol``; otherwise (or without a C
+compiler) :func:`run_midpoint` repeats it with :func:`midpoint_solver`, CasADi's Newton
+rootfinder iterated to the tolerance, one output interval per call.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+import numpy as np
+
+from rpgeom.compile.cache import cached_function
+from rpgeom.compile.toolchain import CompilationError
+from rpgeom.dynamics.sample_checks import check_rows, classify_stop, first_line, memo
+from rpgeom.dynamics.status import COMPLETED
+
+if TYPE_CHECKING:
+    from rpgeom.dynamics.system import MetriplecticSystem
+
+__all__ = ["NEWTON_ITERATIONS", "compiled_midpoint", "midpoint_solver", "run_midpoint"]
+
+#: Simplified-Newton iterations per compiled step (each contracts the error by O(h^2)).
+NEWTON_ITERATIONS = 4
+
+
+def _step(system: MetriplecticSystem) -> ca.Function:
+    """``step(z0, p, h) -> (z1, residual)``: one midpoint step, simplified Newton."""
+    z0, p, _ = system.sx_symbols
+    h = ca.SX.sym("h")
+    d = h * system.rhs(z0, p)
+    a = ca.SX.eye(system.dim) - (h / 2) * system.jac(z0 + d / 2, p)
+    a_inv = ca.solve(a, ca.SX.eye(system.dim))
+    for _ in range(NEWTON_ITERATIONS):
+        d = d - ca.mtimes(a_inv, d - h * system.rhs(z0 + d / 2, p))
+    res = ca.norm_inf(d - h * system.rhs(z0 + d / 2, p)) / (1 + ca.norm_inf(z0))
+    return ca.Function("midpoint_step", [z0, p, h], [z0 + d, res])
+
+
+def _grid_function(system: MetriplecticSystem, sub: int, n: int) -> ca.Function:
+    """``(z0, p, h) -> (Z, R)``: ``n`` output intervals of ``sub`` steps each; column ``k``
+    of ``Z`` is the state after interval ``k``, ``R[k]`` its largest step residual."""
+    block = _step(system).mapaccum("block", sub, [0], [0])
+    z, p, h = ca.MX.sym("z", system.dim), ca.MX.sym("p", len(system.parameters)), ca.MX.sym("h")
+    zs, rs = block(z, ca.repmat(p, 1, sub), ca.repmat(h, 1, sub))
+    interval = ca.Function("interval", [z, p, h], [zs[:, -1], ca.mmax(rs)])
+    zz, rr = interval.mapaccum("grid", n, [0], [0])(z, ca.repmat(p, 1, n), ca.repmat(h, 1, n))
+    return ca.Function("rpgeom_midpoint", [z, p, h], [zz, rr], ["z", "p", "dt"], ["z_out", "res"])
+
+
+def compiled_midpoint(system: MetriplecticSystem, sub: int, n: int) -> Any:
+    """The compiled :func:`_grid_function` of ``system`` (memoised in process), or None
+    without a C compiler."""
+    def build() -> Any:
+        try:
+            cached = cached_function(_grid_function(system, sub, n))
+        except CompilationError:
+            return None
+        return None if cached is None else cached.function
+
+    return memo((system.rhs, system.jac), ("midpoint", NEWTON_ITERATIONS, sub, n), build)
+
+
+def midpoint_solver(system: MetriplecticSystem, newton_tol: float = 1e-15) -> ca.Function:
+    """``step(z0, p, h) -> z1`` of the implicit midpoint rule via CasADi's Newton rootfinder.
+
+    The Newton iteration solves for the increment :math:`d = z_1 - z_0` until
+    :math:`|d - h f(z_0 + d/2)|_\\infty \\le` ``newton_tol`` :math:`(1 + |z_0|_\\infty)`.
+    """
+    # Unknown: the increment d = z1 - z0. It is small, so the Newton residual is
+    # measured (and rounded) on the scale of one step, not of the state.
+    d = ca.SX.sym("d", system.dim)
+    z0 = ca.SX.sym("z0", system.dim)
+    p = ca.SX.sym("p", len(system.parameters))
+    h = ca.SX.sym("h")
+    # scaled by 1 + |z0|: the tolerance is relative, reachable in floating point for any state
+    res = (d - h * system.rhs(z0 + d / 2, p)) / (1 + ca.norm_inf(z0))
+    g = ca.Function("g", [d, ca.vertcat(z0, p, h)], [res])
+    rf = ca.rootfinder("midpoint_newton", "newton", g,
+                       {"abstol": newton_tol, "abstolStep": 1e-17, "max_iter": 50,
+                        "error_on_fail": True})
+    guess = h * system.rhs(z0, p)
+    return ca.Function("midpoint", [z0, p, h], [z0 + rf(guess, ca.vertcat(z0, p, h))],
+                       ["z", "p", "dt"], ["z_next"])
+
+
+def run_midpoint(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+                  h: float, step: ca.Function, stats: dict[str, Any], max_norm: float
+                  ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
+    """A fixed-step midpoint run: ``step(z, p, dt) -> z_next`` (either midpoint method)."""
+    out_dt = grid[1] - grid[0]
+    sub = max(1, int(round(out_dt / h)))
+    h_eff = out_dt / sub
+    # one output interval = `sub` midpoint steps, unrolled by mapaccum inside CasADi
+    block = step.mapaccum("block", sub, [0], [0])
+    ts, zs = [float(grid[0])], [z0.copy()]
+    stats.update({"dt": h_eff, "n_steps": 0})
+    z = z0
+    n = len(grid) - 1
+    chunk = 50
+    k = 0
+    while k < n:
+        m = min(chunk, n - k)
+        rows = []
+        try:
+            for _ in range(m):
+                traj = np.asarray(block(z, ca.repmat(p, 1, sub), ca.repmat(h_eff, 1, sub)))
+                z = traj[:, -1]
+                rows.append(z.copy())
+                if not np.all(np.isfinite(z)):
+                    break
+        except RuntimeError as err:
+            seg_t = grid[k + 1:k + 1 + len(rows)]
+            bad, status, msg = check_rows(system, seg_t, np.array(rows).reshape(-1, system.dim),
+                                           p, max_norm)
+            ts.extend(float(t) for t in seg_t[:bad])
+            zs.extend(rows[:bad])
+            if status != COMPLETED:
+                return ts, zs, status, msg, stats
+            # single steps from the last sample to the failing step
+            zl, tl = zs[-1], ts[-1]
+            for _ in range(sub):
+                try:
+                    zn = np.asarray(step(zl, p, h_eff)).reshape(-1)
+                except RuntimeError:
+                    break
+                if not np.all(np.isfinite(zn)):
+                    break
+                zl, tl = zn, tl + h_eff
+            if tl > ts[-1]:
+                ts.append(tl)
+                zs.append(zl)
+            status, msg = classify_stop(system, z0, zs[-1], p, ts[-1],
+                                         f"{stats['method']} Newton solve: "
+                                         + first_line(err, "failed"),
+                                         h_eff)
+            return ts, zs, status, msg, stats
+        seg_t = grid[k + 1:k + 1 + len(rows)]
+        arr = np.array(rows).reshape(-1, system.dim)
+        bad, status, msg = check_rows(system, seg_t, arr, p, max_norm)
+        ts.extend(float(t) for t in seg_t[:bad])
+        zs.extend(arr[:bad])
+        stats["n_steps"] += bad * sub
+        if status != COMPLETED:
+            return ts, zs, status, msg, stats
+        k += m
+    return ts, zs, COMPLETED, "", stats

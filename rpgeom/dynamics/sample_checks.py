@@ -1,0 +1,107 @@
+r"""Checks of computed samples, vectorised: finite, bounded, inside the state domain.
+
+:func:`check_rows` finds the first sample of a run that diverged or left the domain with
+numpy over the whole array and one mapped CasADi call per constraint;
+:func:`mapped` keeps the mapped functions (and :func:`memo` any other object built from a
+CasADi function) in process, so a second trajectory of the same system builds nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+import numpy as np
+
+from rpgeom.dynamics.status import COMPLETED, DIVERGED, FAILED, LEFT_DOMAIN
+
+if TYPE_CHECKING:
+    from rpgeom.dynamics.system import MetriplecticSystem
+
+__all__ = ["check_rows", "classify_stop", "first_line", "mapped", "memo"]
+
+#: In-process memo: key -> (the objects the key names by id, kept alive; the value).
+_MEMO: dict[Hashable, tuple[tuple[Any, ...], Any]] = {}
+_MEMO_SIZE = 512
+
+
+def memo(owners: tuple[Any, ...], extra: Hashable, build: Callable[[], Any]) -> Any:
+    """``build()``, once per ``(owners, extra)``; ``owners`` are matched by identity.
+
+    The memo keeps ``owners`` alive, so an ``id`` in a key is never reused by another
+    object while its entry exists (the memo is cleared when it grows past its size).
+    """
+    key = (tuple(id(o) for o in owners), extra)
+    hit = _MEMO.get(key)
+    if hit is not None and all(a is b for a, b in zip(hit[0], owners, strict=True)):
+        return hit[1]
+    if len(_MEMO) >= _MEMO_SIZE:
+        _MEMO.clear()
+    value = build()
+    _MEMO[key] = (owners, value)
+    return value
+
+
+def mapped(fun: ca.Function, n: int) -> ca.Function:
+    """``fun(z, p)`` mapped over ``n`` columns of ``z`` with one shared ``p`` (memoised)."""
+    return memo((fun,), ("map", int(n)), lambda: fun.map(f"{fun.name()}_map", "serial",
+                                                         int(n), [1], []))
+
+
+def check_rows(system: MetriplecticSystem, ts: np.ndarray, zs: np.ndarray, p: np.ndarray,
+               max_norm: float) -> tuple[int, str, str]:
+    """Index of the first bad row of ``zs`` (or its length), with the status and message.
+
+    A row is bad if it is not finite or its Euclidean norm exceeds ``max_norm``
+    (diverged), else if a state constraint is not > 0 there (left the domain; the
+    first such constraint is named).
+    """
+    zs = np.asarray(zs, dtype=float).reshape(-1, system.dim)
+    n = zs.shape[0]
+    with np.errstate(invalid="ignore", over="ignore"):
+        diverged = ~np.all(np.isfinite(zs), axis=1) | (np.linalg.norm(zs, axis=1) > max_norm)
+    first = int(np.argmax(diverged)) if diverged.any() else n
+    status, msg = (COMPLETED, "") if first == n else (
+        DIVERGED, f"the state diverged (|z| > {max_norm:g} or not finite) at t = {ts[first]:.6g}")
+    for c, f in zip(system.state_constraints, system.constraint_functions, strict=True):
+        if first == 0:
+            break
+        values = np.asarray(mapped(f, first)(zs[:first].T, p)).reshape(-1)
+        outside = ~(values > 0)
+        if outside.any():
+            first = int(np.argmax(outside))
+            status, msg = LEFT_DOMAIN, (f"the trajectory left the domain ({c.description}) "
+                                        f"at t = {ts[first]:.6g}")
+    return first, status, msg
+
+
+def classify_stop(system: MetriplecticSystem, z0: np.ndarray, z: np.ndarray, p: np.ndarray,
+                   t: float, reason: str, scale: float) -> tuple[str, str]:
+    """Why an integrator could not go on from ``z`` at ``t``: boundary, blow-up or failure.
+
+    The solver stalls *before* a boundary where the field is singular (e.g. at
+    :math:`\\Gamma\\cdot L = 0` for :math:`C = \\lambda\\log x`): a constraint value ``c``
+    that the flow drives to zero within a few time ``scale`` s (``c / |dc/dt|``) counts.
+    """
+    f_here = np.asarray(system.rhs(z, p)).reshape(-1)
+    zs, ps = system.sx_symbols[0], system.sx_symbols[1]
+    for c, f in zip(system.state_constraints, system.constraint_functions, strict=True):
+        v0, v = float(f(z0, p)), float(f(z, p))
+        grad = np.asarray(ca.Function("g", [zs, ps], [ca.gradient(f(zs, ps), zs)])(z, p))
+        rate = float(grad.reshape(-1) @ f_here)
+        if v <= 0 or (rate < 0 and v / -rate < 5 * scale):
+            eta = "" if v <= 0 or rate >= 0 else f", reaching 0 at about t = {t + v / -rate:.6g}"
+            return LEFT_DOMAIN, (f"the trajectory runs into the boundary of the domain "
+                                   f"({c.description}; value {v:.3g}, initially {v0:.3g}, "
+                                   f"rate {rate:.3g}{eta}); stopped at t = {t:.6g}")
+    n0, n = float(np.linalg.norm(z0)), float(np.linalg.norm(z))
+    if n > 1e3 * max(1.0, n0):
+        return DIVERGED, (f"the state blows up (|z| = {n:.3g} at t = {t:.6g}; the solution "
+                            "appears to escape in finite time)")
+    return FAILED, f"the integrator failed at t = {t:.6g}: {reason}"
+
+
+def first_line(err: Exception, default: str) -> str:
+    text = str(err).strip()
+    return text.splitlines()[-1] if text else default
