@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from rpgeom import algebras
+from rpgeom.app.plotting import greek, map_title
 from rpgeom.core.files import atomic_write_all
 from rpgeom.geometry.connection import ContravariantLeviCivita
 from rpgeom.geometry.metric import EuclideanMetric
@@ -81,25 +82,51 @@ ERRATA = (
      "dissipation scale 4 so that their equations are the printed ones."),
     ("invariants of the relaxed state", "Γ·L is not conserved (it is the entropy's argument and "
      "grows); the relaxed state is fixed by H and |Γ|² only."),
+    ("log-entropy eigenvalues", "For C = λ log x the printed eigenvalue formula has 16Γ*I1³ξ "
+     "under the root where 16(Γ*)³I1³ξ is meant, i.e. A, B = (−λ ∓ √(λ² − 4I1²(L*)² + "
+     "16Γ*I1³ξ))/(4I1²); the printed one is right only when (Γ*)² = 1. At the equilibrium the "
+     "thesis' own λ = 1 scenario reaches (L* = 5.242151, Γ* = 3.014963) it gives −0.25 ± 2.5448i "
+     "where the linearization gives −0.25 ± 1.9475i (each twice)."),
+    ("log-entropy stability criterion", "The printed criterion Γ*(L*)² > 4I1ξ follows from the "
+     "misprinted formula; the correct one (λ > 0) is (L3*)² > 4Γ3*I1ξ, the same as for C = λx. "
+     "Counterexample: I1 = ξ = 1, I3 = 2, λ = 0.1, L* = Γ* = 2: the printed criterion holds "
+     "(8 > 4) but (L*)² = 4 < 8 and the eigenvalue (−0.1 + √16.01)/4 = +0.9753 > 0: unstable."),
+    ("linear criterion at equality", "For C = λx the printed criterion (L*)² ≥ 4Γ*I1ξ must be "
+     "strict: at equality an eigenvalue pair is 0 and the equilibrium is only marginal."),
+    ("eigenvalue claims", "The printed eigenvalues of figures 1 and 2 hold at the nominal "
+     "equilibrium (5, 3), not at the state the stated initial conditions relax to; figure 3 "
+     "prints four equal values −0.25 + 2i (conjugates missing); figure 7 (C = λx²/2, λ = 1) "
+     "prints the eigenvalues of λ = 0.1; see the table above for the deviations."),
 )
 
 
 def _match(printed: tuple[complex, ...], ours: np.ndarray) -> list[dict[str, Any]]:
-    """Pair printed and computed eigenvalues greedily by distance; relative deviations.
+    r"""Pair printed and computed eigenvalues by optimal assignment; deviations.
 
-    A real matrix has conjugate pairs; the thesis sometimes prints a pair twice without
-    conjugating (figure 3), so values are compared up to conjugation.
+    The pairing minimises :math:`\sum |\lambda_\text{printed} - \lambda_\text{computed}|`
+    (:func:`scipy.optimize.linear_sum_assignment`), each distance taken up to conjugation:
+    a real matrix has conjugate pairs and the thesis sometimes prints a pair twice without
+    conjugating (figure 3). A nonzero printed value gets the relative deviation
+    :math:`|p - q|/|p|`; a printed 0 the absolute deviation :math:`|q|` (never a percentage).
     """
-    left = list(np.asarray(ours, dtype=complex))
+    from scipy.optimize import linear_sum_assignment
+
+    comp = np.asarray(ours, dtype=complex)
+    pr = np.asarray(sorted(printed, key=lambda c: (c.real, abs(c.imag))), dtype=complex)
+    cost = np.minimum(np.abs(pr[:, None] - comp[None, :]),
+                      np.abs(pr[:, None] - comp[None, :].conj()))
+    rows_i, cols_i = linear_sum_assignment(cost)
     rows = []
-    for p in sorted(printed, key=lambda c: (c.real, abs(c.imag))):
-        k = int(np.argmin([min(abs(p - q), abs(p - q.conjugate())) for q in left]))
-        q = left.pop(k)
+    for i, k in zip(rows_i, cols_i, strict=True):
+        p, q = complex(pr[i]), complex(comp[k])
         if abs(p - q.conjugate()) < abs(p - q):
             q = q.conjugate()
-        dev = abs(p - q) / abs(p) if p != 0 else abs(q)
-        rows.append({"printed": [p.real, p.imag], "computed": [float(q.real), float(q.imag)],
-                     "relative_deviation" if p != 0 else "absolute_deviation": float(dev)})
+        entry: dict[str, Any] = {"printed": [p.real, p.imag], "computed": [q.real, q.imag]}
+        if p != 0:
+            entry["relative_deviation"] = abs(p - q) / abs(p)
+        else:
+            entry["absolute_deviation"] = abs(q)
+        rows.append(entry)
     return rows
 
 
@@ -156,7 +183,8 @@ def maps_section(out: Path, resolution: int, tick: Callable[[], Any] = lambda: N
                      "t_final": MAP_T_FINAL, "fractions": smap.fractions(),
                      "nonlinear_vs_linear_disagreements": int(smap.nonlinear_vs_linear().sum()),
                      "printed_criterion_disagreements": disagree,
-                     "files": [p.name for p in files], "summary": smap.summary()})
+                     "files": [p.name for p in files], "summary": smap.summary(),
+                     "title": map_title(smap)})
         tick()
     return rows
 
@@ -200,8 +228,9 @@ def reproduce(out_dir: Any = "rpgeom-results", *, t_final: float = 200.0, n_out:
         if figures:
             title = (f"Figure {sc.figure}: C {sc.entropy}, λ = {sc.lam:g}, "
                      f"L(0) = {sc.L0}, Γ(0) = {sc.G0}")
-            plot_states(traj, out / f"figure{sc.figure}.png", title)
-            plot_invariants(traj, out / f"figure{sc.figure}_invariants.png", title)
+            plot_states(traj, out / f"figure{sc.figure}.png", title, log_time=True)
+            plot_invariants(traj, out / f"figure{sc.figure}_invariants.png", title,
+                            log_time=True)
             entry["files"] = [f"figure{sc.figure}.png", f"figure{sc.figure}_invariants.png"]
         eq = sysm.relax(sc.z0)
         entry["relaxed"] = {"converged": eq.converged, "z": eq.z.tolist(), "message": eq.message,
@@ -235,7 +264,8 @@ def reproduce(out_dir: Any = "rpgeom-results", *, t_final: float = 200.0, n_out:
 
 
 def _worst(rows: list[dict[str, Any]]) -> float:
-    return max((r.get("relative_deviation", r.get("absolute_deviation", 0.0)) for r in rows),
+    """The largest relative deviation (printed zeros, compared absolutely, are left out)."""
+    return max((r["relative_deviation"] for r in rows if "relative_deviation" in r),
                default=0.0)
 
 
@@ -265,6 +295,12 @@ def _fmt(c: list[float]) -> str:
     return f"{re:.4g}" if abs(im) < 1e-9 else f"{re:.4g}{'+' if im >= 0 else '-'}{abs(im):.4g}i"
 
 
+def _pair_text(x: dict[str, Any]) -> str:
+    dev = (f"{x['relative_deviation']:.1%}" if "relative_deviation" in x
+           else f"|λ| = {x['absolute_deviation']:.2g}")
+    return f"{_fmt(x['printed'])} ↔ {_fmt(x['computed'])} ({dev})"
+
+
 def _markdown(r: dict[str, Any]) -> str:
     lines = ["# rpgeom reproduction of the metriplectic heavy top thesis", "",
              f"Parameters I1 = 1, I3 = 2, ξ = 1; t ∈ [0, {r['t_final']:g}]; CVODES rtol 1e-10.",
@@ -285,6 +321,15 @@ def _markdown(r: dict[str, Any]) -> str:
         pr = ", ".join(_fmt(x) for x in e["printed_eigenvalues"] or []) or "—"
         lines.append(f"| {e['figure']} | {e['entropy']} | {e['lam']:g} | {e['status']} | "
                      f"({z[2]:.5g}, {z[5]:.5g}) | {ev} | {pr} | {e['verdict']} |")
+    lines += ["", "Printed and computed eigenvalues are paired by optimal assignment (minimal "
+              "total distance, up to conjugation; scipy's linear_sum_assignment). Deviations are "
+              "relative, |printed − computed| / |printed|; a printed 0 is compared absolutely.",
+              ""]
+    for e in r["figures"]:
+        for key, where in (("printed_vs_relaxed", "reached"), ("printed_vs_nominal", "nominal")):
+            if key in e:
+                pairs = "; ".join(_pair_text(x) for x in e[key])
+                lines.append(f"- figure {e['figure']}, at the {where} equilibrium: {pairs}")
     lines += ["", "Where a nominal equilibrium is stated, eigenvalues there:", ""]
     for e in r["figures"]:
         if "nominal" in e:
@@ -296,9 +341,9 @@ def _markdown(r: dict[str, Any]) -> str:
                   "see map_*.png)", ""]
         for m in r["maps"]:
             fr = ", ".join(f"{k} {v:.1%}" for k, v in m["fractions"].items())
-            crit = ", ".join(f"{k}: {v} cells"
+            crit = ", ".join(f"{greek(k)}: {v} cells"
                              for k, v in m["printed_criterion_disagreements"].items())
-            lines += [f"- **C {m['entropy']}**, λ = {m['lam']:g} "
+            lines += [f"- **{m['title']}**, "
                       f"({m['shape'][0]}×{m['shape'][1]}): {fr}; nonlinear "
                       f"outcome vs linear stability disagree in "
                       f"{m['nonlinear_vs_linear_disagreements']} cells"

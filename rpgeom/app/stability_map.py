@@ -105,6 +105,7 @@ class StabilityMap:
     parameters: dict[str, float]
     options: dict[str, Any]
     timing: dict[str, Any]
+    entropy: str = ""  # the system's S, for titles
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -321,7 +322,7 @@ def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[floa
         max_real=grid(max_real),
         criteria={k: grid(np.where(use, v, False)) for k, (v, _) in printed.items()},
         criteria_applies={k: grid(use & a) for k, (_, a) in printed.items()},
-        parameters=dict(system.parameters),
+        parameters=dict(system.parameters), entropy=str(system.entropy or ""),
         options={"method": method, "dt": res.dt, "field_tol": field_tol,
                  "align_tol": align_tol, "linear_tol": linear_tol, **opts},
         timing={k: res.timing[k] for k in ("build_s", "compile_s", "run_s",
