@@ -138,8 +138,48 @@ def _marker(precision: str) -> str:
     )
 
 
+_HELPER_DEFINE = re.compile(r"^#define casadi_(\w+) CASADI_PREFIX\(\1\)$", re.M)
+
+
+def _helper_definition(text: str, name: str) -> tuple[int, int] | None:
+    """Start and end (after the closing brace) of the definition of ``casadi_<name>``."""
+    m = re.search(rf"^(?:static )?[A-Za-z_][\w \*]*?\bcasadi_{name}\([^;{{}}]*?\)\s*\{{",
+                  text, re.M)
+    if m is None:
+        return None
+    return m.start(), _matching_brace(text, m.end() - 1) + 1
+
+
+def _static_helpers(text: str) -> str:
+    """Give CasADi's runtime helpers (``casadi_sq``, ...) internal linkage; drop unused ones.
+
+    The helpers are file-local by nature: external linkage would clash between two
+    exports linked together and trips ``-Wmissing-prototypes``. CasADi also emits
+    helpers nothing calls (e.g. the QR family beside a linear solve); as static
+    functions they would trip ``-Wunused-function``, so those definitions are removed
+    (repeatedly: one unused helper may be the only caller of another).
+    """
+    names = _HELPER_DEFINE.findall(text)
+    changed = True
+    while changed:
+        changed = False
+        for name in names:
+            span = _helper_definition(text, name)
+            if span is None:
+                continue
+            rest = text[:span[0]] + text[span[1]:]
+            uses = len(re.findall(rf"\bcasadi_{name}\b", rest)) - 1  # minus its #define
+            if uses == 0:
+                text, changed = rest, True
+    for name in names:
+        span = _helper_definition(text, name)
+        if span is not None and not text.startswith("static ", span[0]):
+            text = text[:span[0]] + "static " + text[span[0]:]
+    return text
+
+
 def postprocess_c(text: str, cname: str, precision: str) -> str:
-    text = _void_unused_parameters(text)
+    text = _static_helpers(_void_unused_parameters(text))
     if precision == "single":
         text = _single_precision(text)
     anchor = "#ifndef casadi_int\n#define casadi_int int\n#endif\n"

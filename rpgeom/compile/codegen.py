@@ -32,9 +32,9 @@ CasADi's raw output trips ``-Wunused-parameter``; the post-processing adds
 single precision, floating literals get an ``f`` suffix and ``<tgmath.h>``
 replaces ``<math.h>`` (so ``sqrt`` on a float is ``sqrtf``), which also makes
 the code ``-Wdouble-promotion`` clean.  CasADi's runtime helpers (e.g.
-``<name>_sq``) stay non-static, external symbols: ``-Wmissing-prototypes``
-will flag them, and making them static would instead trip
-``-Wunused-function`` for helpers CasADi emits but does not call.
+``<name>_sq``) are made ``static`` and those nothing calls are removed, so the export
+is ``-Wmissing-prototypes`` and ``-Wunused-function`` clean and two exports link
+together.
 
 Loading back into Python
 ------------------------
@@ -73,6 +73,7 @@ from rpgeom.compile.c_output import (
     size_macros,
 )
 from rpgeom.compile.identifiers import CASADI_API, c_identifier, check_suffixes
+from rpgeom.compile.target import Target, get_target, measure
 from rpgeom.compile.toolchain import (
     DEFAULT_FLAGS,
     build_shared,
@@ -86,7 +87,7 @@ __all__ = ["c_identifier", "export_c", "compile_shared", "load", "MARKER", "GENE
 
 _RESERVED_METADATA = frozenset(
     {"functions", "function_order", "generator", "casadi_version", "precision", "files",
-     "c_name"}
+     "c_name", "target"}
 )
 
 
@@ -162,7 +163,8 @@ def export_c(
     out_dir: str | os.PathLike,
     *,
     metadata: Mapping,
-    precision: str = "double",
+    precision: str | None = None,
+    target: str | Target = "host",
     force: bool = False,
 ) -> list[Path]:
     """Generate ``<name>.c``, ``<name>.h`` and ``manifest.json`` in ``out_dir``.
@@ -183,8 +185,17 @@ def export_c(
         lists), ``parameter_values``, ``source_hash`` and anything else.  If
         given, ``state`` and ``parameters`` must match the sizes of inputs
         named ``z`` and ``p``.
-    precision : {"double", "single"}
-        ``casadi_real`` is ``double`` or ``float``.
+    precision : {"double", "single"}, optional
+        ``casadi_real`` is ``double`` or ``float``; default the target's.
+    target : str or Target
+        The machine the code is for (:data:`rpgeom.compile.target.TARGETS`). For a
+        target other than ``"host"`` whose compiler is on ``PATH``, the export is
+        compiled with the target's flags and the manifest's ``"target"`` entry records,
+        per function, the code size and the worst-case stack use (call graph of
+        ``-fcallgraph-info=su``), the library symbols the object needs, and any
+        double-precision helper or recursion found. Parameters are baked in by the
+        caller (:func:`rpgeom.compile.target.bake_parameters`), who says so in
+        ``metadata``.
     force : bool
         Overwrite target files that rpgeom did not generate.
 
@@ -206,8 +217,13 @@ def export_c(
     sorted keys) and each file is replaced atomically after all three have
     been written to temporary files in ``out_dir``.
     """
+    tgt = get_target(target) if isinstance(target, str) else target
+    if precision is None:
+        precision = tgt.precision
     if precision not in ("double", "single"):
         raise ValueError(f"precision must be 'double' or 'single', got {precision!r}")
+    if tgt.name != "host" and precision != tgt.precision:
+        raise ValueError(f"target {tgt.name} is {tgt.precision} precision, not {precision}")
     cname = c_identifier(name)
     if not isinstance(functions, Mapping) or not functions:
         raise ValueError("functions must be a non-empty mapping {suffix: casadi.Function}")
@@ -240,7 +256,12 @@ def export_c(
     c_text = postprocess_c(c_raw, cname, precision)
     h_text = postprocess_h(h_raw, cname, precision, size_macros(cname, funs, work, metadata))
     sources = [(f"{cname}.c", c_text), (f"{cname}.h", h_text)]
-    manifest = _manifest(name, cname, funs, work, metadata, precision, sources)
+    described = {"name": tgt.name, "description": tgt.description,
+                 "compiler": tgt.compiler, "cflags": list(tgt.cflags)}
+    if tgt.name != "host":
+        described["measured"] = measure(c_text, h_text, cname, [f.name() for _, f in funs], tgt)
+    manifest = _manifest(name, cname, funs, work, {**metadata, "target": described}, precision,
+                         sources)
     files = sources + [("manifest.json", manifest)]
 
     out = Path(out_dir)

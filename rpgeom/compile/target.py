@@ -17,13 +17,21 @@ rewritten instruction list.
 
 from __future__ import annotations
 
+import re
+import shutil
+import subprocess
+import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import final
+from pathlib import Path
+from typing import Any, final
 
 import casadi as ca
 
-__all__ = ["Target", "TARGETS", "get_target", "bake_parameters", "fold_constant_divisions"]
+from rpgeom.compile.toolchain import CompilationError
+
+__all__ = ["Target", "TARGETS", "get_target", "bake_parameters", "fold_constant_divisions",
+           "measure", "worst_case_stack"]
 
 
 @final
@@ -135,3 +143,107 @@ def fold_constant_divisions(fun: ca.Function) -> ca.Function:
         else:
             work[o[0]] = ca.SX.unary(op, work[i[0]])
     return ca.Function(fun.name(), ins, outs, fun.name_in(), fun.name_out())
+
+
+def _binutil(compiler: str, tool: str) -> str | None:
+    """``arm-none-eabi-gcc`` -> ``arm-none-eabi-nm``; ``gcc`` -> ``nm``."""
+    prefix = compiler[: -len("gcc")] if compiler.endswith("gcc") else ""
+    return shutil.which(prefix + tool)
+
+
+def _call_graph(ci_text: str) -> tuple[dict[str, int], dict[str, set[str]]]:
+    """Frame sizes and call edges from GCC's ``-fcallgraph-info=su`` (VCG) output."""
+    frames = {m.group(1): int(m.group(2)) for m in re.finditer(
+        r'node: \{ title: "([^"]+)" label: "[^"]*\\n(\d+) bytes', ci_text)}
+    calls: dict[str, set[str]] = {}
+    for m in re.finditer(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', ci_text):
+        calls.setdefault(m.group(1), set()).add(m.group(2))
+    return frames, calls
+
+
+def _reachable(root: str, calls: Mapping[str, set[str]]) -> set[str]:
+    seen: set[str] = set()
+    todo = [root]
+    while todo:
+        f = todo.pop()
+        if f not in seen:
+            seen.add(f)
+            todo.extend(calls.get(f, ()))
+    return seen
+
+
+def worst_case_stack(root: str, frames: Mapping[str, int],
+                     calls: Mapping[str, set[str]]) -> int | None:
+    """Largest sum of frame sizes along a call chain from ``root``; None if recursive.
+
+    Callees outside the object (libm) count 0 here; the manifest lists them.
+    """
+    best: dict[str, int] = {}
+    active: set[str] = set()
+
+    def visit(f: str) -> int | None:
+        if f in best:
+            return best[f]
+        if f in active:
+            return None
+        active.add(f)
+        deepest = 0
+        for g in calls.get(f, ()):
+            d = visit(g)
+            if d is None:
+                return None
+            deepest = max(deepest, d)
+        active.discard(f)
+        best[f] = frames.get(f, 0) + deepest
+        return best[f]
+
+    return visit(root)
+
+
+def measure(c_text: str, h_text: str, cname: str, function_names: Sequence[str],
+            target: Target) -> dict[str, Any]:
+    """Compile the export for ``target`` and read code size and stack use per function.
+
+    Returns a JSON-ready dict: ``compiler`` (its ``--version`` line), ``functions``
+    (``{name: {"code_bytes", "stack_bytes"}}``, the stack being the worst case over the
+    call graph from ``-fcallgraph-info=su``), ``undefined_symbols`` (what the object needs
+    from the C library, e.g. ``sqrtf``), ``double_precision_helpers`` (``__aeabi_d*`` and
+    the like: must be empty for a single-precision target) and ``recursive`` (functions
+    whose call graph has a cycle). ``{"skipped": reason}`` if the compiler is missing.
+    """
+    cc = shutil.which(target.compiler)
+    nm = _binutil(target.compiler, "nm")
+    if cc is None or nm is None:
+        return {"skipped": f"{target.compiler} (and its nm) not on PATH"}
+    with tempfile.TemporaryDirectory(prefix="rpgeom-measure-") as tmp:
+        d = Path(tmp)
+        (d / f"{cname}.c").write_text(c_text)
+        (d / f"{cname}.h").write_text(h_text)
+        cmd = [cc, *target.cflags, "-ffunction-sections", "-fstack-usage",
+               "-fcallgraph-info=su", "-c", f"{cname}.c", "-o", f"{cname}.o"]
+        run = subprocess.run(cmd, cwd=d, capture_output=True, text=True)
+        if run.returncode != 0:
+            raise CompilationError(f"{' '.join(cmd)} failed:\n{run.stderr}")
+        frames, calls = _call_graph((d / f"{cname}.ci").read_text())
+        sizes = {}
+        for line in subprocess.run([nm, "-S", "--defined-only", f"{cname}.o"], cwd=d,
+                                   capture_output=True, text=True, check=True).stdout.splitlines():
+            parts = line.split()
+            if len(parts) == 4:
+                sizes[parts[3]] = int(parts[1], 16)
+        undefined = sorted(subprocess.run([nm, "-u", f"{cname}.o"], cwd=d, capture_output=True,
+                                          text=True, check=True).stdout.split()[1::2])
+        version = subprocess.run([cc, "--version"], capture_output=True,
+                                 text=True).stdout.splitlines()[0]
+    funcs, recursive = {}, []
+    for name in function_names:
+        stack = worst_case_stack(name, frames, calls)
+        if stack is None:
+            recursive.append(name)
+        # everything the function pulls in from the object (its static body casadi_fN,
+        # helpers): the code a controller links to call this one function
+        code = sum(sizes.get(g, 0) for g in _reachable(name, calls))
+        funcs[name] = {"code_bytes": code, "stack_bytes": stack}
+    return {"compiler": version, "flags": list(cmd[1:-4]), "functions": funcs,
+            "undefined_symbols": undefined, "recursive": recursive,
+            "double_precision_helpers": [s for s in undefined if s.startswith("__aeabi_d")]}

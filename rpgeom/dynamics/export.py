@@ -10,12 +10,15 @@ from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 
+from rpgeom.compile.codegen import export_c
+from rpgeom.compile.target import bake_parameters, get_target
 from rpgeom.dynamics.steps import midpoint_unrolled_step, rk4_step
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["step_functions", "control_function", "export_functions", "export_metadata"]
+__all__ = ["step_functions", "control_function", "export_functions", "export_metadata",
+           "export_system"]
 
 
 def step_functions(system: MetriplecticSystem, newton_iterations: int = 4
@@ -65,3 +68,34 @@ def export_metadata(system: MetriplecticSystem, newton_iterations: int = 4) -> d
     return {"state": system.state_names, "parameters": system.parameter_names,
             "parameter_values": dict(system.parameters), "source_hash": system.source_hash,
             "invariants": system.invariant_names, "newton_iterations": newton_iterations}
+
+
+def export_system(system: MetriplecticSystem, out_dir: Any, *, target: str = "host",
+                  precision: str | None = None, bake: bool | None = None, force: bool = False,
+                  newton_iterations: int = 4) -> list[Any]:
+    """Write ``<name>.c``, ``<name>.h`` and ``manifest.json`` for ``target``.
+
+    Parameters
+    ----------
+    target : str
+        ``"host"`` (double, parameters at run time) or ``"cortex-m4f"`` (float,
+        parameters baked), see :data:`rpgeom.compile.target.TARGETS`.
+    precision : {"double", "single"}, optional
+        Default the target's.
+    bake : bool, optional
+        Compile the current parameter values in as constants (the functions lose their
+        ``p`` input; divisions by constants become multiplications by precomputed
+        reciprocals). Default the target's. The manifest records the baked values under
+        ``baked_parameters`` and lists no run-time ``parameters``.
+    """
+    tgt = get_target(target)
+    bake = tgt.bake if bake is None else bake
+    functions = export_functions(system, newton_iterations)
+    meta = export_metadata(system, newton_iterations)
+    if bake:
+        values = {"p": list(system.parameter_vector)}
+        functions = {k: bake_parameters(f, values) for k, f in functions.items()}
+        meta = {**meta, "parameters": [], "parameter_values": {},
+                "baked_parameters": dict(system.parameters)}
+    return export_c(system.name, functions, out_dir, metadata=meta, precision=precision,
+                    target=tgt, force=force)
