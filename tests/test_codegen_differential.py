@@ -29,7 +29,8 @@ outputs that are identically zero. (C and CasADi's virtual machine execute the s
 instruction sequence, so in practice the results are bit-identical.)
 
 Single (casadi_int = int, called through ``ctypes``): a first-order *running error
-bound* (Wilkinson) computed along the function's own instruction list
+bound* (Wilkinson, :func:`rpgeom.compile.float_error.running_error_bound`) computed along
+the function's own instruction list
 (``Function.instruction_*``): inputs and constants carry their float rounding error
 ``|x - fl32(x)|``; every ``+ - * /``, square, sqrt, inverse adds ``u |result|``
 (``u = 2^-24``, the unit roundoff of float) to the propagated errors of its operands
@@ -59,7 +60,6 @@ import shutil
 import tempfile
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 import pytest
 import sympy
@@ -70,6 +70,7 @@ from strategies import constant_metrics, lie_algebras, small_rationals
 
 from rpgeom import LiePoisson
 from rpgeom.compile.codegen import c_identifier, compile_shared, load
+from rpgeom.compile.float_error import running_error_bound
 from rpgeom.dynamics.system import MetriplecticSystem, parameter_symbols
 
 GCC = shutil.which("gcc")
@@ -78,7 +79,6 @@ pytestmark = pytest.mark.skipif(GCC is None, reason="gcc not on PATH: the C diff
 STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 DOUBLE_RTOL = 1e-12
 DOUBLE_ATOL = 1e-300
-U32 = 2.0 ** -24
 SINGLE_SAFETY = 2.0
 NEWTON = 4
 
@@ -182,70 +182,6 @@ class CFunction:
         w = (self.c_real * self.sz[3])()
         assert self.fn(arg, res, iw, w, 0) == 0
         return [o.astype(float) for o in outs]
-
-
-def _fl32_err(x):
-    return abs(x - float(np.float32(x)))
-
-
-def running_error_bound(fun, args, u=U32):
-    """Per-output arrays (value in double, first-order bound on the float evaluation error)."""
-    ins = [np.ravel(np.asarray(a, dtype=float), order="F") for a in args]
-    val, err = {}, {}
-    outs = [np.zeros(fun.nnz_out(i)) for i in range(fun.n_out())]
-    bnds = [np.zeros(fun.nnz_out(i)) for i in range(fun.n_out())]
-    for k in range(fun.n_instructions()):
-        op = fun.instruction_id(k)
-        i, o = fun.instruction_input(k), fun.instruction_output(k)
-        if op == ca.OP_INPUT:
-            v = float(ins[i[0]][i[1]])
-            val[o[0]], err[o[0]] = v, _fl32_err(v)
-            continue
-        if op == ca.OP_OUTPUT:
-            outs[o[0]][o[1]], bnds[o[0]][o[1]] = val[i[0]], err[i[0]]
-            continue
-        if op == ca.OP_CONST:
-            v = float(fun.instruction_constant(k))
-            val[o[0]], err[o[0]] = v, _fl32_err(v)
-            continue
-        a, ea = val[i[0]], err[i[0]]
-        if len(i) > 1:
-            b, eb = val[i[1]], err[i[1]]
-        if op == ca.OP_ASSIGN:
-            v, e = a, ea
-        elif op == ca.OP_NEG:
-            v, e = -a, ea
-        elif op == ca.OP_TWICE:
-            v, e = 2 * a, 2 * ea
-        elif op in (ca.OP_ADD, ca.OP_SUB):
-            v = a + b if op == ca.OP_ADD else a - b
-            e = ea + eb + u * abs(v)
-        elif op == ca.OP_MUL:
-            v = a * b
-            e = abs(a) * eb + abs(b) * ea + ea * eb + u * abs(v)
-        elif op == ca.OP_SQ:
-            v = a * a
-            e = 2 * abs(a) * ea + ea * ea + u * v
-        elif op == ca.OP_DIV:
-            v = a / b
-            e = (ea + abs(v) * eb) / (abs(b) - eb) + u * abs(v) if abs(b) > eb else np.inf
-        elif op == ca.OP_INV:
-            v = 1 / a
-            e = abs(v) * ea / (abs(a) - ea) + u * abs(v) if abs(a) > ea else np.inf
-        elif op == ca.OP_SQRT:
-            v = np.sqrt(a)
-            e = ea / (np.sqrt(max(a - ea, 0.0)) + v) + u * v if v > 0 else np.sqrt(ea)
-        elif op == ca.OP_FABS:
-            v, e = abs(a), ea
-        elif op == ca.OP_CONSTPOW and float(b).is_integer() and eb == 0:
-            m = int(b)
-            v = a ** m
-            e = abs(m) * (abs(a) + ea) ** (m - 1) * ea * (1 + 2 * abs(m) * u) + 2 * u * abs(v) \
-                if m >= 1 else np.inf
-        else:
-            raise NotImplementedError(f"running error bound: CasADi op {op} in {fun.name()}")
-        val[o[0]], err[o[0]] = v, e
-    return outs, bnds
 
 
 # -- the test ----------------------------------------------------------------------------------
