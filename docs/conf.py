@@ -26,6 +26,9 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
+    # MathJax 3 shipped inside the package and copied into _static, so formulas render
+    # with no network (the docs are read offline; Sphinx's default loads it from a CDN).
+    "sphinx-mathjax-offline",
 ]
 
 # numpy-style docstrings only

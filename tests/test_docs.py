@@ -95,6 +95,12 @@ def test_sphinx_build(tmp_path: Path) -> None:
         capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, f"sphinx-build failed:\n{proc.stdout}\n{proc.stderr}"
     assert (tmp_path / "html" / "index.html").exists()
+    # the docs read offline: MathJax comes from _static, no script from the network
+    theory = (tmp_path / "html" / "theory.html").read_text()
+    scripts = re.findall(r'<script[^>]*src="([^"]+)"', theory)
+    assert "_static/mathjax/tex-chtml.js" in scripts, scripts
+    assert not [s for s in scripts if "//" in s], scripts
+    assert (tmp_path / "html" / "_static" / "mathjax" / "tex-chtml.js").stat().st_size > 10**5
 
 
 def _commands(block: Block) -> list[tuple[int, str, list[str]]]:
