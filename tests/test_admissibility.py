@@ -115,3 +115,19 @@ def test_cli_refuses_a_violated_system(tmp_path, capsys, monkeypatch):  # type: 
         main(["simulate", name, *common, "--allow-indefinite"])
     assert ex.value.code == 1
     assert "entropy_decreased" in capsys.readouterr().out
+
+
+def test_kulkarni_nomizu_remedy_is_certified_where_the_curvature_is_not() -> None:
+    from rpgeom import KulkarniNomizuBracket
+
+    curvature = _so3((1, 1, 5))
+    w = curvature.admissibility.witness
+    assert w is not None
+    g = sympy.diag(1, 1, 5)
+    kn = _so3((1, 1, 5), four_bracket=KulkarniNomizuBracket(g, g, curvature.coords))
+    assert kn.admissibility.verdict == adm.CERTIFIED and "Kulkarni" in kn.admissibility.reason
+    m = kn.bracket.matrix().subs(dict(zip(kn.coords, w.state, strict=True)))
+    assert adm.ldl_positive_semidefinite(m.tolist())
+    assert kn.source_hash != curvature.source_hash
+    indefinite = KulkarniNomizuBracket(sympy.diag(1, -1, 1), g, curvature.coords)
+    assert _so3((1, 1, 5), four_bracket=indefinite).admissibility.verdict != adm.CERTIFIED

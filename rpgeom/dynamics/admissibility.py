@@ -45,6 +45,7 @@ import sympy
 
 from rpgeom.core.exact import is_zero
 from rpgeom.dynamics.status import COMPLETED, ENTROPY_DECREASED
+from rpgeom.geometry.brackets import KulkarniNomizuBracket
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
@@ -321,6 +322,16 @@ def _entropy_witness(system: MetriplecticSystem, subs: Mapping[Any, Any]
     return None
 
 
+def _kn_semidefinite(four: KulkarniNomizuBracket, subs: Mapping[Any, Any]) -> bool:
+    r"""Both constant factors PSD: then on the plane of (dF, dH), with S, M their Gram
+    matrices, :math:`(F,F) = S_{11}M_{22} + S_{22}M_{11} - 2S_{12}M_{12}
+    = \mathrm{tr}(S\,\mathrm{cof}\,M) \ge 0` (cof M is PSD with M)."""
+    mats = [four.sigma.subs(subs), four.mu.subs(subs)]
+    if any(m.free_symbols for m in mats):
+        return False
+    return all(ldl_positive_semidefinite(m.tolist()) for m in mats)
+
+
 def decide(system: MetriplecticSystem) -> Admissibility:
     """The verdict on ``system`` (cached; see the module docstring)."""
     key = (system.source_hash, tuple(sorted(system.parameters.items())))
@@ -335,12 +346,19 @@ def _decide(system: MetriplecticSystem) -> Admissibility:
     if system.entropy is None:
         return Admissibility(CERTIFIED, "no entropy: a Hamiltonian system", True, state_names=names)
     subs = _parameter_values(system)
-    comp = system.connection.curvature().components()
+    four = system.four_bracket
+    comp = four.components() if four is not None else system.connection.curvature().components()
     if not comp:
+        why = ("the 4-bracket vanishes" if four is not None else
+               "the curvature of the metric vanishes (a flat metric)")
         return Admissibility(CERTIFIED, "the dissipation vanishes identically", casimir,
-                             warnings=("the dissipation is identically zero: the curvature of "
-                                       "the metric vanishes (a flat metric), so S is constant "
-                                       "and the system is Hamiltonian",), state_names=names)
+                             warnings=(f"the dissipation is identically zero: {why}, so S is "
+                                       "constant and the system is Hamiltonian",),
+                             state_names=names)
+    if isinstance(four, KulkarniNomizuBracket) and _kn_semidefinite(four, subs):
+        return Admissibility(CERTIFIED, "Kulkarni-Nomizu bracket of positive semi-definite "
+                             "sigma and mu (exact LDL^T): (F,F) >= 0 by construction", casimir,
+                             state_names=names)
     coords = set(system.coords)
     constant = all(not (sympy.sympify(v).free_symbols & coords) for v in comp.values())
     grad = [sympy.expand(sympy.diff(system.hamiltonian, z).subs(subs)) for z in system.coords]

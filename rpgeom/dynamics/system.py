@@ -48,7 +48,7 @@ from rpgeom.dynamics.declarations import (
     parameter_symbols,
 )
 from rpgeom.dynamics.recipe import Recipe, rebuild
-from rpgeom.geometry.brackets import MetriplecticBracket
+from rpgeom.geometry.brackets import FourBracket, MetriplecticBracket
 from rpgeom.geometry.connection import ContravariantLeviCivita
 from rpgeom.geometry.metric import Metric
 from rpgeom.geometry.poisson import PoissonStructure
@@ -97,6 +97,8 @@ class MetriplecticSystem:
         Published stability criteria for the maps (:data:`rpgeom.dynamics.families.Criteria`).
     allow_non_casimir_entropy : bool
         Build it although S is not a Casimir (then not metriplectic); default: refuse.
+    four_bracket : FourBracket, optional
+        Use this 4-bracket (e.g. Kulkarni–Nomizu) instead of the metric's curvature.
     origin : Recipe, optional
         How it was built (:func:`rpgeom.systems.get`); pickled as it (:mod:`.recipe`).
     """
@@ -117,6 +119,7 @@ class MetriplecticSystem:
     families: Mapping[str, Family] = field(default_factory=dict)
     criteria: Criteria | None = None
     allow_non_casimir_entropy: bool = False
+    four_bracket: FourBracket | None = None
     origin: Recipe | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -225,7 +228,8 @@ class MetriplecticSystem:
     @cached_property
     def bracket(self) -> MetriplecticBracket:
         """The metriplectic bracket :math:`(F,G) = (F,H;G,H)` (without the scale)."""
-        return MetriplecticBracket(self.connection.curvature(), self.hamiltonian)
+        return MetriplecticBracket(self.four_bracket or self.connection.curvature(),
+                                   self.hamiltonian)
 
     @cached_property
     def dissipation_matrix(self) -> sympy.Matrix:
@@ -291,7 +295,8 @@ class MetriplecticSystem:
         parts = [sympy.srepr(self.poisson.matrix()), sympy.srepr(self.metric.matrix()),
                  sympy.srepr(self.hamiltonian), sympy.srepr(self.entropy),
                  sympy.srepr(self.dissipation_scale), ",".join(self.parameter_names),
-                 ",".join(self.state_names)]
+                 ",".join(self.state_names), repr(self.four_bracket and sorted(
+                     self.four_bracket.components().items()))]
         return hashlib.sha256("\n".join(parts).encode()).hexdigest()
 
     # -- CasADi ------------------------------------------------------------------------------
@@ -359,28 +364,23 @@ class MetriplecticSystem:
     # -- dynamics (delegated) -------------------------------------------------------------
     def simulate(self, z0: Sequence[float] | np.ndarray, t_final: float,
                  **options: Any) -> Trajectory:
-        """Integrate from ``z0``; see :func:`rpgeom.dynamics.integrate.simulate`."""
-        return integrate.simulate(self, z0, t_final, **options)
+        """Integrate from ``z0``, monitoring S; see :func:`rpgeom.dynamics.integrate.simulate`."""
+        return adm.monitor_entropy(integrate.simulate(self, z0, t_final, **options))
 
     def relax(self, z0: Sequence[float] | np.ndarray, **options: Any) -> Equilibrium:
-        """The equilibrium reached from ``z0``; see :func:`rpgeom.dynamics.stability.relax`."""
-        return stability.relax(self, z0, **options)
+        return stability.relax(self, z0, **options)  # see dynamics.stability.relax
 
     def linearize(self, z_eq: Sequence[float] | np.ndarray, **options: Any) -> Linearization:
-        """Linearization at an equilibrium; see :func:`rpgeom.dynamics.stability.linearize`."""
-        return stability.linearize(self, z_eq, **options)
+        return stability.linearize(self, z_eq, **options)  # see dynamics.stability.linearize
 
     def step_functions(self, newton_iterations: int = 4) -> dict[str, ca.Function]:
-        """See :func:`rpgeom.dynamics.export.step_functions`."""
-        return export.step_functions(self, newton_iterations)
+        return export.step_functions(self, newton_iterations)  # see dynamics.export
 
     def control_function(self, name: str) -> ca.Function:
-        """See :func:`rpgeom.dynamics.export.control_function`."""
-        return export.control_function(self, name)
+        return export.control_function(self, name)  # see dynamics.export
 
     def export_functions(self, newton_iterations: int = 4) -> dict[str, ca.Function]:
-        """See :func:`rpgeom.dynamics.export.export_functions`."""
-        return export.export_functions(self, newton_iterations)
+        return export.export_functions(self, newton_iterations)  # see dynamics.export
 
     def codegen(self, out_dir: Any, *, precision: str = "double", force: bool = False,
                 newton_iterations: int = 4) -> list[Any]:
