@@ -127,6 +127,7 @@ def cmd_stability(args: argparse.Namespace) -> None:
 
 def cmd_codegen(args: argparse.Namespace) -> None:
     s = system_from_args(args)
+    refuse_indefinite(args, s)
     paths = s.codegen(args.out, precision=args.precision, force=args.force)
     data = {"system": s.name, "files": [str(p) for p in paths]}
     emit(args, data, "\n".join(str(p) for p in paths))
