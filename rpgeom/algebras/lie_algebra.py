@@ -21,6 +21,7 @@ from typing import Any, cast, final
 
 import sympy
 
+from rpgeom.core import display
 from rpgeom.core.exact import is_rational, to_exact, to_fraction
 from rpgeom.core.sparse_rational import SparseRational
 
@@ -339,6 +340,20 @@ class LieAlgebra:
                         table[(n + a, i, n + bb)] = -v
         names = tuple(basis) if basis else g.basis + tuple(f"f{a + 1}" for a in range(m))
         return LieAlgebra(table, basis=names, name=name, dim=n + m)
+
+    def _repr_latex_(self) -> str:
+        r"""The nonzero brackets :math:`[e_i, e_j] = C^{ij}_k e_k`, :math:`i < j`."""
+        names = [display.latex(sympy.Symbol(b)) for b in self.basis]
+        terms: dict[tuple[int, int], list[str]] = {}
+        for (i, j, k), c in sorted(self.constants.items()):
+            if i < j:
+                coeff = "" if c == 1 else ("-" if c == -1 else display.latex(c) + r"\,")
+                terms.setdefault((i, j), []).append(coeff + names[k])
+        rows = [rf"[{names[i]}, {names[j]}] &= " + " + ".join(t).replace("+ -", "- ")
+                for (i, j), t in list(terms.items())[:display.MAX_ROWS]]
+        title = display.text(f"{self.name or 'Lie algebra'}, dimension {self.dim}")
+        body = r"\\".join([title, *rows] if rows else [title, display.text("abelian")])
+        return r"$$\begin{aligned}" + body + r"\end{aligned}$$"
 
 
 def _disjoint_names(a: Iterable[str], b: Iterable[str]) -> tuple[str, ...]:

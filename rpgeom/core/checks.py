@@ -14,6 +14,8 @@ from typing import Any, final
 
 import sympy
 
+from rpgeom.core import display
+
 __all__ = ["CheckResult"]
 
 
@@ -45,6 +47,13 @@ class CheckResult:
 
     def __bool__(self) -> bool:
         return self.holds
+
+    def _repr_html_(self) -> str:
+        verdict = "holds" if self.holds else f"fails at {len(self.residuals)} components"
+        caption = f"{self.name}: {verdict}" + (f" ({self.formula})" if self.formula else "")
+        rows = [("".join(str(i + 1) for i in k) if isinstance(k, tuple) else k, v)
+                for k, v in sorted(self.residuals.items(), key=lambda kv: str(kv[0]))]
+        return display.html_table(caption, ["index (1-based)", "residual"], rows)
 
     def first(self) -> tuple[tuple[int, ...], Any] | None:
         """The first (lowest-index) nonzero residual, or ``None``."""

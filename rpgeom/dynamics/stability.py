@@ -25,6 +25,8 @@ from typing import TYPE_CHECKING, final
 
 import numpy as np
 
+from rpgeom.core import display
+
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
@@ -52,6 +54,15 @@ class Equilibrium:
     invariant_error: float
     message: str = ""
 
+    def _repr_html_(self) -> str:
+        state = ", ".join(f"{v:.10g}" for v in self.z)
+        rows = [("converged", self.converged), ("state z", state),
+                ("t reached", f"{self.t_reached:g}"), ("|f(z)|", f"{self.residual:.3g}"),
+                ("invariant error", f"{self.invariant_error:.3g}")]
+        if self.message:
+            rows.append(("message", self.message))
+        return display.html_table("Equilibrium", ["", ""], rows)
+
 
 @final
 @dataclass(frozen=True, eq=False)
@@ -67,6 +78,12 @@ class Linearization:
     classification: str
     expected_zeros: int
     tolerance: float
+
+    def _repr_html_(self) -> str:
+        rows = [(k + 1, f"{e.real:.6g}", f"{e.imag:.6g}") for k, e in enumerate(self.eigenvalues)]
+        caption = (f"Linearization: {self.classification} ({self.expected_zeros} zero "
+                   f"eigenvalues expected from the invariants)")
+        return display.html_table(caption, ["", "Re λ", "Im λ"], rows)
 
 
 def relax(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, *, t_max: float = 5000.0,

@@ -22,6 +22,7 @@ from typing import Any, final
 import numpy as np
 import sympy
 
+from rpgeom.core import display
 from rpgeom.core.checks import CheckResult
 from rpgeom.core.exact import is_zero
 from rpgeom.geometry.tensor_curvature import TensorCurvature
@@ -151,6 +152,10 @@ class MetriplecticBracket:
         So :math:`(F,G) = M^{ik}F_iG_k`; derived once and cached.
         """
         return self._matrix.copy()
+
+    def _repr_latex_(self) -> str:
+        r""":math:`M^{ik}` with :math:`(F, G) = M^{ik} F_i G_k`."""
+        return display.latex_matrix(self.matrix(), "M")
 
     @cached_property
     def _matrix(self) -> sympy.Matrix:

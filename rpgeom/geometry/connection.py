@@ -32,6 +32,7 @@ from typing import Any, final
 import numpy as np
 import sympy
 
+from rpgeom.core import display
 from rpgeom.core.checks import CheckResult
 from rpgeom.geometry import tensor_formulas as tf
 from rpgeom.geometry.backend import TensorBackend, select_backend
@@ -154,6 +155,15 @@ class ContravariantConnection(ABC):
     def curvature(self) -> TensorCurvature:
         """The exact curvature tensors of this connection (:class:`TensorCurvature`)."""
         return TensorCurvature(self)
+
+    def _repr_latex_(self) -> str:
+        r"""The nonzero Christoffel symbols :math:`\Gamma^{ij}_k` (1-based indices)."""
+        gamma = self.christoffel()
+        n = self.dim
+        nonzero = {(i, j, k): gamma[i, j, k] for i in range(n) for j in range(n)
+                   for k in range(n) if gamma[i, j, k] != 0}
+        return display.latex_components(r"\Gamma", nonzero, upper=2,
+                                        title=f"{type(self).__name__}, dimension {n}")
 
 
 @final
