@@ -29,7 +29,13 @@ extensions = [
     # MathJax 3 shipped inside the package and copied into _static, so formulas render
     # with no network (the docs are read offline; Sphinx's default loads it from a CDN).
     "sphinx-mathjax-offline",
+    # the tutorial notebook, executed at build time (it is stored without outputs); myst-nb
+    # rather than nbsphinx because it needs no pandoc binary, only PyPI packages
+    "myst_nb",
 ]
+nb_execution_mode = "auto"
+nb_execution_timeout = 300
+nb_execution_raise_on_error = True
 
 # numpy-style docstrings only
 napoleon_google_docstring = False
@@ -45,7 +51,7 @@ autodoc_typehints = "signature"
 autodoc_default_options = {"members": True, "show-inheritance": True}
 
 nitpicky = False
-exclude_patterns = ["_build", "Thumbs.db", ".DS_Store"]
+exclude_patterns = ["_build", "Thumbs.db", ".DS_Store", "**.ipynb_checkpoints"]
 templates_path: list[str] = []
 
 html_theme = "alabaster"

@@ -6,6 +6,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import final
 
+from rpgeom.core import display
 from rpgeom.core.checks import CheckResult
 
 __all__ = ["LawReport", "assert_report"]
@@ -52,6 +53,13 @@ class LawReport:
 
     def failures(self) -> tuple[CheckResult, ...]:
         return tuple(r for r in self.results if not r.holds)
+
+    def _repr_html_(self) -> str:
+        rows = [(r.name, "holds" if r.holds else r.describe(),
+                 "exact" if r.tolerance is None else f"tolerance {r.tolerance:g}")
+                for r in self.results]
+        verdict = "every law holds" if self.holds else f"{len(self.failures())} laws fail"
+        return display.html_table(f"{self.subject}: {verdict}", ["law", "result", "how"], rows)
 
     def describe(self) -> str:
         """One line per law: ``holds`` or the first failing component and its residual."""
