@@ -199,7 +199,8 @@ def test_truncated_cache_does_not_kill_the_next_run(tmp_path):
            "--z0", "1,0,4.2,1,0,2.8", "--t-final", "5", "--json"]
     first = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
     assert first.returncode == 0, first.stderr
-    (lib,) = (tmp_path / "cache").glob("*.so")
+    # the integrator's library (simulate also caches its compiled invariants map)
+    (lib,) = (tmp_path / "cache").glob("rpgeom_integrator_*.so")
     lib.write_bytes(lib.read_bytes()[: lib.stat().st_size // 2])
     second = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
     assert second.returncode == 0, second.stderr

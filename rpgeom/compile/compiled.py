@@ -28,7 +28,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -40,7 +40,7 @@ from rpgeom.compile.cache import cache_directory, cached_function, unchanged_sin
 from rpgeom.compile.toolchain import DEFAULT_FLAGS, check_flags, find_compiler
 
 __all__ = ["CompiledIntegrator", "compiled_integrator", "cache_directory", "DEFAULT_FLAGS",
-           "erk_integrator", "erk_options"]
+           "buffered_call", "erk_integrator", "erk_options"]
 
 _FUNCTION_PREFIX = "rpgeom_integrator"
 
@@ -82,6 +82,39 @@ class CompiledIntegrator:
         xf = self.function(x0=ca.DM(np.asarray(z0, dtype=float)),
                            p=ca.DM(np.asarray(p, dtype=float)))["xf"]
         return np.array(xf).T
+
+    def integrate(self, z0: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """As calling it, through :func:`buffered_call` (no DM conversions: ~1 µs of call
+        overhead instead of ~0.2 ms for a thousand samples).  A failure raises
+        :class:`RuntimeError` with CasADi's message.
+        """
+        z = np.ascontiguousarray(z0, dtype=float)
+        out = buffered_call(self.function, {"x0": z, "p": p}, {"xf": (self.grid.size, z.size)})
+        if out is None:
+            return self(z, p)  # the ordinary call raises with CasADi's message
+        return out["xf"]
+
+
+def buffered_call(f: ca.Function, args: Mapping[str, Any],
+                  outputs: Mapping[str, tuple[int, ...]]) -> dict[str, np.ndarray] | None:
+    """Evaluate ``f`` through CasADi's buffer interface, writing straight into numpy arrays.
+
+    ``args`` maps input names to arrays or numbers (a column-major ``n x m`` CasADi matrix
+    is the row-major ``(m, n)`` array, so pass ``zs`` of shape ``(samples, dim)`` for a
+    ``dim x samples`` input); inputs left out are zero.  ``outputs`` maps the output names
+    wanted to the shapes of the returned arrays (same convention).  Returns None if the
+    evaluation failed (CasADi's return flag), without its message.
+    """
+    buf, trigger = f.buffer()
+    b: Any = buf  # the stubs want (i, buffer, size); SWIG takes the size from the buffer
+    keep: list[Any] = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in args.values()]
+    for name, a in zip(args, keep, strict=True):
+        b.set_arg(f.index_in(name), memoryview(a))
+    out: dict[str, Any] = {name: np.empty(shape) for name, shape in outputs.items()}
+    for name, a in out.items():
+        b.set_res(f.index_out(name), memoryview(a))
+    trigger()
+    return None if b.ret() != 0 else out
 
 
 def erk_integrator(name: str, rhs: ca.Function, t0: float, grid: Sequence[float] | np.ndarray,
@@ -199,12 +232,21 @@ def compiled_integrator(
     rpgeom.compile.cache.CacheError
         If the cache directory (or the library's path in it) cannot be used.
     """
+    # a cheap in-process key first (the arguments as given, the cache location): on a hit
+    # nothing is rebuilt, regenerated or hashed (the C source alone costs ms)
+    times = np.asarray(grid, dtype=float).ravel()
+    key = (id(rhs), method, rtol, atol, step_size, t0, max_num_steps, compile, backend,
+           os.fspath(cache_dir) if cache_dir else os.environ.get("RPGEOM_CACHE_DIR"),
+           os.environ.get("HOME"), compiler, tuple(flags), times.tobytes())
+    hit = _LOADED.get(key)
+    if (hit is not None and hit[0] is rhs and hit[1].library is not None
+            and unchanged_since_verified(hit[1].library)):
+        return dataclasses.replace(hit[1], cache_hit=True)
     if not isinstance(rhs, ca.Function) or rhs.n_in() != 2:
         raise TypeError("rhs must be a casadi.Function rhs(z, p) -> zdot")
     if backend not in ("cache", "jit"):
         raise ValueError(f"backend must be 'cache' or 'jit', got {backend!r}")
     flags = check_flags(flags)
-    times = np.asarray(grid, dtype=float).ravel()
     if times.size == 0 or np.any(np.diff(times) <= 0):
         raise ValueError("grid must be a non-empty increasing sequence of times")
     start = float(times[0] if t0 is None else t0)
@@ -225,13 +267,6 @@ def compiled_integrator(
         return CompiledIntegrator(erk_integrator(_FUNCTION_PREFIX, rhs, start, times,
                                                  {**opts, **jit}),
                                   times, compiled=True, cache_hit=False, library=None)
-    # a cheap in-process key first: regenerating and hashing the C source costs ms
-    key = (id(rhs), method, float(rtol), float(atol), step_size, start, int(max_num_steps),
-           str(cache_dir or cache_directory()), compiler, flags, times.tobytes())
-    hit = _LOADED.get(key)
-    if (hit is not None and hit[0] is rhs and hit[1].library is not None
-            and unchanged_since_verified(hit[1].library)):
-        return dataclasses.replace(hit[1], cache_hit=True)
     cached = cached_function(uncompiled().function, cache_dir=cache_dir, compiler=compiler,
                              flags=flags)
     if cached is None:

@@ -28,10 +28,15 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from rpgeom.compile.compiled import compiled_integrator
+from rpgeom.compile.compiled import buffered_call, compiled_integrator
 from rpgeom.dynamics.methods import SIMULATE_METHODS, check_method
-from rpgeom.dynamics.midpoint import compiled_midpoint, midpoint_solver, run_midpoint
-from rpgeom.dynamics.sample_checks import check_rows, classify_stop, first_line, mapped, memo
+from rpgeom.dynamics.midpoint import (
+    NEWTON_ITERATIONS,
+    compiled_midpoint,
+    midpoint_solver,
+    run_midpoint,
+)
+from rpgeom.dynamics.sample_checks import check_rows, classify_stop, evaluate_rows, first_line, memo
 from rpgeom.dynamics.status import COMPLETED
 from rpgeom.dynamics.steps import midpoint_unrolled_step
 from rpgeom.dynamics.trajectory import Trajectory
@@ -104,11 +109,12 @@ def simulate(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, t_fin
                     lambda: midpoint_unrolled_step(system.rhs, system.jac, newton_iterations))
         ts, zs, status, msg, stats = run_midpoint(system, z, p, grid, h, step, stats, max_norm)
     samples = np.asarray(zs, dtype=float).reshape(-1, system.dim)
-    # one mapped call for all samples, the parameters shared (not tiled)
-    inv = mapped(system.invariants, len(ts))(samples.T, p)
-    invariants = {n: np.asarray(v).reshape(-1) for n, v in zip(system.invariant_names, inv,
-                                                                strict=True)}
-    return Trajectory(np.asarray(ts, dtype=float), samples, system.state_names, invariants,
+    # one compiled call for all samples, the parameters shared (not tiled)
+    inv = evaluate_rows(system.invariants, samples, p)
+    invariants = dict(zip(system.invariant_names, inv, strict=True))
+    # state_names prints sympy symbols (~40 µs): once per system
+    names = memo((system,), "state_names", lambda: system.state_names)
+    return Trajectory(np.asarray(ts, dtype=float), samples, list(names), invariants,
                       list(system.conserved), status, msg, stats)
 
 
@@ -209,24 +215,30 @@ def _run_segments(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
 def _run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
                 rtol: float, atol: float, segments: int, max_norm: float
                 ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
-    zs_sym, ps_sym = system.rhs.sx_in()
-    dae = {"x": zs_sym, "p": ps_sym, "ode": system.rhs(zs_sym, ps_sym)}
     # 10^5 steps per output interval is far above what a regular trajectory needs and
     # keeps a run into a singularity from grinding for seconds
     opts = {"abstol": atol, "reltol": rtol, "linear_multistep_method": "adams",
             "max_num_steps": 100_000}
     stats: dict[str, Any] = {"method": "cvodes", "rtol": rtol, "atol": atol}
 
-    stats["n_steps"] = 0
+    def build(local: np.ndarray, o: dict[str, Any]) -> ca.Function:
+        zs_sym, ps_sym = system.rhs.sx_in()
+        dae = {"x": zs_sym, "p": ps_sym, "ode": system.rhs(zs_sym, ps_sym)}
+        return ca.integrator("F", "cvodes", dae, 0.0, list(local), o)
 
     def make(local: np.ndarray, o: dict[str, Any] = opts) -> Any:
         f = memo((system.rhs,), ("cvodes", local.tobytes(), tuple(sorted(o.items()))),
-                 lambda: ca.integrator("F", "cvodes", dae, 0.0, list(local), o))
+                 lambda: build(local, o))
 
         def run(z: np.ndarray, pp: np.ndarray) -> np.ndarray:
+            # the buffer interface writes into numpy directly (a DM conversion of 10^3
+            # samples costs 0.2 ms) but leaves no CVODES statistics (n_steps) behind
+            got = buffered_call(f, {"x0": z, "p": pp}, {"xf": (local.size, z.size)})
+            if got is not None:
+                return got["xf"]
+            # on failure, the ordinary call raises with CVODES' message
             out = np.asarray(f(x0=z, p=pp)["xf"]).T
-            # CVODES' own step count (informative; absent in some CasADi builds)
-            stats["n_steps"] += int(f.stats().get("nsteps", 0) or 0)
+            stats["n_steps"] = stats.get("n_steps", 0) + int(f.stats().get("nsteps", 0) or 0)
             return out
 
         return run
@@ -245,12 +257,12 @@ def _run_compiled(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
                              else {"method": method, "dt": step_size})
 
     def make(local: np.ndarray, compile: bool = True) -> Any:
-        ci = compiled_integrator(system.rhs, grid=list(local), t0=0.0, method=method,
+        ci = compiled_integrator(system.rhs, grid=local, t0=0.0, method=method,
                                  rtol=rtol, atol=atol, step_size=step_size, compile=compile)
         if compile:
             stats["compiled"] = ci.compiled
             stats["cache_hit"] = ci.cache_hit
-        return lambda z, pp: np.asarray(ci.function(x0=z, p=pp)["xf"]).T
+        return ci.integrate
 
     # bisection near a failure: not worth compiling
     return _run_whole(system, z0, p, grid, segments, max_norm, make, stats,
@@ -265,18 +277,18 @@ def _run_midpoint_compiled(system: MetriplecticSystem, z0: np.ndarray, p: np.nda
     out_dt = float(grid[1] - grid[0])
     n = len(grid) - 1
     sub = max(1, int(round(out_dt / h)))
-    fun = compiled_midpoint(system, sub, n)
-    if fun is not None:
-        try:
-            zz, rr = fun(z0, p, out_dt / sub)
-        except RuntimeError:
-            zz = None
-        if zz is not None:
-            out, res = np.asarray(zz).T, np.asarray(rr).reshape(-1)
-            bad, status, msg = check_rows(system, grid[1:], out, p, max_norm)
-            if np.all(res[:bad] <= newton_tol):
-                stats.update({"dt": out_dt / sub, "n_steps": bad * sub, "compiled": True})
-                return grid[:bad + 1], np.vstack([z0[None, :], out[:bad]]), status, msg, stats
+    for iterations in NEWTON_ITERATIONS:
+        fun = compiled_midpoint(system, sub, n, iterations)
+        got = None if fun is None else buffered_call(fun, {"z": z0, "p": p, "dt": out_dt / sub},
+                                                     {"z_out": (n, system.dim), "res": (n,)})
+        if got is None:
+            break
+        out, res = got["z_out"], got["res"]
+        bad, status, msg = check_rows(system, grid[1:], out, p, max_norm)
+        if np.all(res[:bad] <= newton_tol):
+            stats.update({"dt": out_dt / sub, "n_steps": bad * sub, "compiled": True,
+                          "newton_iterations": iterations})
+            return grid[:bad + 1], np.vstack([z0[None, :], out[:bad]]), status, msg, stats
     stats["compiled"] = False
     solver = memo((system.rhs,), ("solver", newton_tol),
                   lambda: midpoint_solver(system, newton_tol))

@@ -27,45 +27,87 @@ if TYPE_CHECKING:
 
 __all__ = ["NEWTON_ITERATIONS", "compiled_midpoint", "midpoint_solver", "run_midpoint"]
 
-#: Simplified-Newton iterations per compiled step (each contracts the error by O(h^2)).
-NEWTON_ITERATIONS = 4
+#: Simplified-Newton iterations per compiled step, tried in this order until every
+#: residual of the run is within the tolerance (each contracts the error by ~h |J|).
+NEWTON_ITERATIONS = (2, 4)
 
 
-def _step(system: MetriplecticSystem) -> ca.Function:
-    """``step(z0, p, h) -> (z1, residual)``: one midpoint step, simplified Newton."""
+def _lu(a: ca.SX) -> tuple[list[list[Any]], list[Any]]:
+    """LU factors of the square SX matrix ``a`` without pivoting: the multipliers below
+    the diagonal and ``U`` above it in one table, and the reciprocals of the pivots."""
+    n = a.size1()
+    t = [[a[i, j] for j in range(n)] for i in range(n)]
+    inv = []
+    for k in range(n):
+        inv.append(1 / t[k][k])
+        for i in range(k + 1, n):
+            t[i][k] = t[i][k] * inv[k]
+            for j in range(k + 1, n):
+                t[i][j] = t[i][j] - t[i][k] * t[k][j]
+    return t, inv
+
+
+def _lu_solve(t: list[list[Any]], inv: list[Any], b: ca.SX) -> ca.SX:
+    n = len(inv)
+    y = [b[i] for i in range(n)]
+    for i in range(n):
+        for j in range(i):
+            y[i] = y[i] - t[i][j] * y[j]
+    for i in reversed(range(n)):
+        for j in range(i + 1, n):
+            y[i] = y[i] - t[i][j] * y[j]
+        y[i] = y[i] * inv[i]
+    return ca.vertcat(*y)
+
+
+def _step(system: MetriplecticSystem, iterations: int) -> ca.Function:
+    """``step(z0, p, h) -> (z1, residual)``: one midpoint step, simplified Newton.
+
+    The Newton matrix :math:`I - \tfrac h2 J(z_0 + d_0/2)` at the explicit guess
+    :math:`d_0 = h f(z_0)` is factored once per step (LU without pivoting: it is close to
+    the identity for the steps this is meant for; a step where it is not fails the
+    residual test and the run is repeated with the rootfinder).
+    """
     z0, p, _ = system.sx_symbols
     h = ca.SX.sym("h")
     d = h * system.rhs(z0, p)
-    a = ca.SX.eye(system.dim) - (h / 2) * system.jac(z0 + d / 2, p)
-    a_inv = ca.solve(a, ca.SX.eye(system.dim))
-    for _ in range(NEWTON_ITERATIONS):
-        d = d - ca.mtimes(a_inv, d - h * system.rhs(z0 + d / 2, p))
+    t, inv = _lu(ca.SX.eye(system.dim) - (h / 2) * system.jac(z0 + d / 2, p))
+    for _ in range(iterations):
+        d = d - _lu_solve(t, inv, d - h * system.rhs(z0 + d / 2, p))
     res = ca.norm_inf(d - h * system.rhs(z0 + d / 2, p)) / (1 + ca.norm_inf(z0))
-    return ca.Function("midpoint_step", [z0, p, h], [z0 + d, res])
+    return ca.Function("midpoint_step", [z0, p, h], [z0 + d, res], {"cse": True})
 
 
-def _grid_function(system: MetriplecticSystem, sub: int, n: int) -> ca.Function:
-    """``(z0, p, h) -> (Z, R)``: ``n`` output intervals of ``sub`` steps each; column ``k``
-    of ``Z`` is the state after interval ``k``, ``R[k]`` its largest step residual."""
-    block = _step(system).mapaccum("block", sub, [0], [0])
+def _interval(system: MetriplecticSystem, sub: int, iterations: int) -> ca.Function:
+    """``(z, p, h) -> (z_sub, r)``: ``sub`` steps and their largest residual (a loop of
+    step calls: unrolling the steps into one graph measured slower)."""
+    block = _step(system, iterations).mapaccum("block", sub, [0], [0])
     z, p, h = ca.MX.sym("z", system.dim), ca.MX.sym("p", len(system.parameters)), ca.MX.sym("h")
     zs, rs = block(z, ca.repmat(p, 1, sub), ca.repmat(h, 1, sub))
-    interval = ca.Function("interval", [z, p, h], [zs[:, -1], ca.mmax(rs)])
-    zz, rr = interval.mapaccum("grid", n, [0], [0])(z, ca.repmat(p, 1, n), ca.repmat(h, 1, n))
+    return ca.Function("interval", [z, p, h], [zs[:, -1], ca.mmax(rs)])
+
+
+def _grid_function(system: MetriplecticSystem, sub: int, n: int, iterations: int
+                   ) -> ca.Function:
+    """``(z0, p, h) -> (Z, R)``: ``n`` output intervals of ``sub`` steps each; column ``k``
+    of ``Z`` is the state after interval ``k``, ``R[k]`` its largest step residual."""
+    z, p, h = ca.MX.sym("z", system.dim), ca.MX.sym("p", len(system.parameters)), ca.MX.sym("h")
+    grid = _interval(system, sub, iterations).mapaccum("grid", n, [0], [0])
+    zz, rr = grid(z, ca.repmat(p, 1, n), ca.repmat(h, 1, n))
     return ca.Function("rpgeom_midpoint", [z, p, h], [zz, rr], ["z", "p", "dt"], ["z_out", "res"])
 
 
-def compiled_midpoint(system: MetriplecticSystem, sub: int, n: int) -> Any:
+def compiled_midpoint(system: MetriplecticSystem, sub: int, n: int, iterations: int) -> Any:
     """The compiled :func:`_grid_function` of ``system`` (memoised in process), or None
     without a C compiler."""
     def build() -> Any:
         try:
-            cached = cached_function(_grid_function(system, sub, n))
+            cached = cached_function(_grid_function(system, sub, n, iterations))
         except CompilationError:
             return None
         return None if cached is None else cached.function
 
-    return memo((system.rhs, system.jac), ("midpoint", NEWTON_ITERATIONS, sub, n), build)
+    return memo((system.rhs, system.jac), ("midpoint", iterations, sub, n), build)
 
 
 def midpoint_solver(system: MetriplecticSystem, newton_tol: float = 1e-15) -> ca.Function:

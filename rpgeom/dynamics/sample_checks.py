@@ -8,18 +8,22 @@ CasADi function) in process, so a second trajectory of the same system builds no
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Hashable
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
 
+from rpgeom.compile.cache import CacheError, cached_function
+from rpgeom.compile.compiled import buffered_call
+from rpgeom.compile.toolchain import CompilationError
 from rpgeom.dynamics.status import COMPLETED, DIVERGED, FAILED, LEFT_DOMAIN
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["check_rows", "classify_stop", "first_line", "mapped", "memo"]
+__all__ = ["check_rows", "classify_stop", "evaluate_rows", "first_line", "mapped", "memo"]
 
 #: In-process memo: key -> (the objects the key names by id, kept alive; the value).
 _MEMO: dict[Hashable, tuple[tuple[Any, ...], Any]] = {}
@@ -49,6 +53,39 @@ def mapped(fun: ca.Function, n: int) -> ca.Function:
                                                          int(n), [1], []))
 
 
+def _compiled_map(fun: ca.Function, n: int) -> ca.Function:
+    """:func:`mapped`, compiled through the cache when a compiler is there (memoised)."""
+    def build() -> ca.Function:
+        m = fun.map(f"rpgeom_map_{fun.name()}", "serial", int(n), [1], [])
+        try:
+            cached = cached_function(m)
+        except (CompilationError, CacheError):
+            cached = None
+        return m if cached is None else cached.function
+
+    return memo((fun,), ("compiled_map", int(n)), build)
+
+
+def evaluate_rows(fun: ca.Function, zs: np.ndarray, p: np.ndarray) -> list[np.ndarray]:
+    """Every output of ``fun(z, p)`` at every row of ``zs`` (``p`` shared), in one compiled
+    call: output ``k`` as an array of shape ``(rows,)`` (scalar outputs) or ``(rows, size)``.
+    """
+    zs = np.ascontiguousarray(zs, dtype=float)
+    n = zs.shape[0]
+    if n == 0:
+        return [np.zeros((0,) if fun.numel_out(k) == 1 else (0, fun.numel_out(k)))
+                for k in range(fun.n_out())]
+    f = _compiled_map(fun, n)
+    shapes = {f.name_out(k): (n,) if fun.numel_out(k) == 1 else (n, fun.numel_out(k))
+              for k in range(fun.n_out())}
+    out = buffered_call(f, {f.name_in(0): zs, f.name_in(1): p}, shapes)
+    if out is None:  # not expected of these plain expressions; the ordinary call says why
+        res = f(zs.T, p)
+        res = res if isinstance(res, (list, tuple)) else [res]
+        return [np.asarray(v).T.reshape(shapes[f.name_out(k)]) for k, v in enumerate(res)]
+    return [out[f.name_out(k)] for k in range(fun.n_out())]
+
+
 def check_rows(system: MetriplecticSystem, ts: np.ndarray, zs: np.ndarray, p: np.ndarray,
                max_norm: float) -> tuple[int, str, str]:
     """Index of the first bad row of ``zs`` (or its length), with the status and message.
@@ -60,14 +97,18 @@ def check_rows(system: MetriplecticSystem, ts: np.ndarray, zs: np.ndarray, p: np
     zs = np.asarray(zs, dtype=float).reshape(-1, system.dim)
     n = zs.shape[0]
     with np.errstate(invalid="ignore", over="ignore"):
-        diverged = ~np.all(np.isfinite(zs), axis=1) | (np.linalg.norm(zs, axis=1) > max_norm)
+        if math.isfinite(max_norm * max_norm):
+            # |z|^2 is NaN or inf exactly for a non-finite row (or beyond max_norm anyway)
+            diverged = ~(np.einsum("ij,ij->i", zs, zs) <= max_norm * max_norm)
+        else:
+            diverged = ~np.all(np.isfinite(zs), axis=1) | (np.linalg.norm(zs, axis=1) > max_norm)
     first = int(np.argmax(diverged)) if diverged.any() else n
     status, msg = (COMPLETED, "") if first == n else (
         DIVERGED, f"the state diverged (|z| > {max_norm:g} or not finite) at t = {ts[first]:.6g}")
     for c, f in zip(system.state_constraints, system.constraint_functions, strict=True):
         if first == 0:
             break
-        values = np.asarray(mapped(f, first)(zs[:first].T, p)).reshape(-1)
+        values = evaluate_rows(f, zs[:first], p)[0]
         outside = ~(values > 0)
         if outside.any():
             first = int(np.argmax(outside))
