@@ -90,16 +90,17 @@ class SparseRational:
         return int(self.values.size)
 
     def to_dict(self) -> dict[tuple[int, ...], sympy.Rational]:
-        """``{index: sympy.Rational}`` of the nonzero entries."""
-        cache: dict[int, sympy.Rational] = {}
-        den = self.denominator
-        out: dict[tuple[int, ...], sympy.Rational] = {}
-        for idx, v in zip(map(tuple, self.coords.tolist()), self.values.tolist(), strict=True):
-            r = cache.get(v)
-            if r is None:
-                r = cache[v] = sympy.Rational(v, den)
-            out[idx] = r
-        return out
+        """``{index: sympy.Rational}`` of the nonzero entries.
+
+        One Rational per distinct value, the index tuples built column-wise (building the
+        dict, not the arithmetic, is the cost of a large tensor's components).
+        """
+        n, rank = self.coords.shape
+        keys: Any = zip(*(c.tolist() for c in self.coords.T), strict=True) if rank else [()] * n
+        distinct, which = np.unique(self.values, return_inverse=True)
+        rationals = [sympy.Rational(v, self.denominator) for v in distinct.tolist()]
+        return dict(zip(keys, map(rationals.__getitem__, which.reshape(-1).tolist()),
+                        strict=True))
 
     def max_abs(self) -> int:
         return int(np.abs(self.values).max()) if self.values.size else 0
@@ -159,22 +160,26 @@ class SparseRational:
             raise ValueError("contracted dimensions differ")
         sa = [self.shape[m] for m in fa]
         sb = [other.shape[m] for m in fb]
-        nrow, ninner, ncol = math.prod(sa), math.prod(ca), math.prod(sb)
         if self.nnz == 0 or other.nnz == 0:
             return SparseRational(tuple(sa + sb), np.zeros((0, len(sa) + len(sb)), np.int64),
                                   np.zeros(0, np.int64), 1)
-        a = sp.csr_matrix((self.values, (_encode(self.coords[:, fa], sa),
-                                         _encode(self.coords[:, list(axes_self)], ca))),
-                          shape=(nrow, ninner))
-        b = sp.csr_matrix((other.values, (_encode(other.coords[:, list(axes_other)], ca),
-                                          _encode(other.coords[:, fb], sb))),
-                          shape=(ninner, ncol))
+        # only the rows, inner indices and columns that occur (a dense index range of
+        # prod(free dims) would cost O(dim^k) per product, whatever the sparsity)
+        rows, row_of = np.unique(_encode(self.coords[:, fa], sa), return_inverse=True)
+        cols, col_of = np.unique(_encode(other.coords[:, fb], sb), return_inverse=True)
+        inner, inner_of = np.unique(np.concatenate([
+            _encode(self.coords[:, list(axes_self)], ca),
+            _encode(other.coords[:, list(axes_other)], ca)]), return_inverse=True)
+        inner_of = inner_of.reshape(-1)
+        a = sp.csr_matrix((self.values, (row_of.reshape(-1), inner_of[:self.nnz])),
+                          shape=(rows.size, inner.size))
+        b = sp.csr_matrix((other.values, (inner_of[self.nnz:], col_of.reshape(-1))),
+                          shape=(inner.size, cols.size))
         # bound on any entry of a @ b: (max terms in a row of a) * max|a| * max|b|
         row_nnz = int(np.diff(a.indptr).max())
         if row_nnz * self.max_abs() * other.max_abs() >= _LIMIT:
             raise OverflowError("contraction overflows the integer fast path")
         c = (a @ b).tocoo()
-        rows, cols = c.row.astype(np.int64), c.col.astype(np.int64)
-        coords = np.concatenate([_decode(rows, sa), _decode(cols, sb)], axis=1)
+        coords = np.concatenate([_decode(rows[c.row], sa), _decode(cols[c.col], sb)], axis=1)
         return SparseRational(tuple(sa + sb), coords, c.data.astype(np.int64),
                               self.denominator * other.denominator)._reduced()

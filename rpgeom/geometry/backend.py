@@ -160,7 +160,7 @@ class SparseBackend(TensorBackend):
         return SparseRational.from_dict(nonzero_dict(a), a.shape)
 
     def components(self, t: SparseRational) -> dict[tuple[int, ...], Any]:
-        return dict(t.to_dict())
+        return t.to_dict()
 
 
 @final
