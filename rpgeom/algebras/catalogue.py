@@ -30,6 +30,8 @@ IX :math:`[e_i,e_j]=\epsilon_{ijk}e_k` (so(3)).
 
 from __future__ import annotations
 
+import os
+import re
 from collections.abc import Callable
 from typing import Any
 
@@ -39,7 +41,8 @@ from rpgeom.algebras.lie_algebra import LieAlgebra
 from rpgeom.core.exact import to_exact
 from rpgeom.core.registry import Registry
 
-__all__ = ["get", "names", "register", "entries", "REGISTRY", "parse_spec"]
+__all__ = ["get", "names", "register", "entries", "REGISTRY", "parse_spec", "check_number_text",
+           "MAX_ALGEBRA_DIM", "MAX_NUMBER_TEXT", "MAX_DECIMAL_EXPONENT"]
 
 REGISTRY: Registry[LieAlgebra] = Registry("algebra", entry_point_group="rpgeom.algebras")
 
@@ -65,22 +68,69 @@ def entries() -> list[Any]:
 
 
 def parse_spec(spec: str) -> LieAlgebra:
-    """Build an algebra from ``"NAME"`` or ``"NAME:key=value,..."`` (e.g. ``"so:n=10"``)."""
-    name, _, rest = spec.partition(":")
+    """Build an algebra from ``"NAME"`` or ``"NAME:key=value,..."`` (e.g. ``"so:n=10"``).
+
+    A key given twice, an empty field and a value longer than :data:`MAX_NUMBER_TEXT`
+    characters (or with a decimal exponent above :data:`MAX_DECIMAL_EXPONENT`) are refused
+    before any exact number is built.
+    """
+    name, colon, rest = spec.partition(":")
     params: dict[str, Any] = {}
-    for item in filter(None, (s.strip() for s in rest.split(","))):
-        key, eq, value = item.partition("=")
-        if not eq:
-            raise ValueError(f"algebra parameter {item!r} in {spec!r} is not of the form key=value")
-        params[key.strip()] = _parse_value(value.strip(), key.strip())
+    for item in (rest.split(",") if colon else []):
+        key, eq, value = (s.strip() for s in item.partition("="))
+        if not eq or not key:
+            raise ValueError(f"algebra parameter {item.strip()[:40]!r} in {spec[:60]!r} is not "
+                             "of the form key=value")
+        if key in params:
+            raise ValueError(f"algebra parameter {key!r} is given twice in {spec[:60]!r}")
+        params[key] = _parse_value(value, key)
     return get(name.strip(), **params)
 
 
+#: Longest number accepted in an algebra spec or a metric (``RPGEOM_MAX_NUMBER_TEXT``).
+MAX_NUMBER_TEXT = int(os.environ.get("RPGEOM_MAX_NUMBER_TEXT", "100"))
+#: Largest decimal exponent of such a number (``1e99`` yes, ``1e999999999`` no).
+MAX_DECIMAL_EXPONENT = 100
+#: Largest dimension of a registered family (``so:n``, ``heisenberg:m``), checked before
+#: any table is built (``RPGEOM_MAX_ALGEBRA_DIM``).
+MAX_ALGEBRA_DIM = int(os.environ.get("RPGEOM_MAX_ALGEBRA_DIM", "64"))
+_EXPONENT = re.compile(r"[eE]([+-]?\d+)\s*\Z")
+
+
+def check_number_text(text: str, what: str) -> str:
+    """Refuse number text that would be costly to make exact; returns it stripped.
+
+    Raises
+    ------
+    ValueError
+        If it is empty, longer than :data:`MAX_NUMBER_TEXT` characters or has a decimal
+        exponent larger than :data:`MAX_DECIMAL_EXPONENT` in size.
+    """
+    t = text.strip()
+    if not t:
+        raise ValueError(f"{what}: empty value")
+    if len(t) > MAX_NUMBER_TEXT:
+        raise ValueError(f"{what}: a number of {len(t)} characters (limit {MAX_NUMBER_TEXT}, "
+                         "RPGEOM_MAX_NUMBER_TEXT)")
+    m = _EXPONENT.search(t)
+    if m and abs(int(m.group(1))) > MAX_DECIMAL_EXPONENT:
+        raise ValueError(f"{what}: exponent {m.group(1)} of {t[:30]!r} is too large (limit "
+                         f"{MAX_DECIMAL_EXPONENT})")
+    return t
+
+
+def _check_dim(dim: int, what: str) -> None:
+    if dim > MAX_ALGEBRA_DIM:
+        raise ValueError(f"{what} has dimension {dim}, above the limit {MAX_ALGEBRA_DIM} "
+                         "(RPGEOM_MAX_ALGEBRA_DIM)")
+
+
 def _parse_value(text: str, key: str) -> Any:
+    t = check_number_text(text, f"parameter {key}")
     try:
-        return int(text)
+        return int(t)
     except ValueError:
-        return to_exact(text, f"parameter {key}")
+        return to_exact(t, f"parameter {key}")
 
 
 def _eps(i: int, j: int, k: int) -> int:
@@ -116,6 +166,7 @@ def so_n(n: int = 3) -> LieAlgebra:
     """so(n), n >= 2: basis E_ab = e_a e_b^T - e_b e_a^T (a<b, lexicographic)."""
     if not isinstance(n, int) or n < 2:
         raise ValueError(f"so(n) needs an integer n >= 2, got {n!r}")
+    _check_dim(n * (n - 1) // 2, f"so({n})")
     pairs = [(a, b) for a in range(n) for b in range(a + 1, n)]
     index = {p: m for m, p in enumerate(pairs)}
 
@@ -154,6 +205,7 @@ def heisenberg(m: int = 1) -> LieAlgebra:
     """Heisenberg algebra of dimension 2m+1: [x_i, y_i] = z."""
     if not isinstance(m, int) or m < 1:
         raise ValueError(f"heisenberg needs an integer m >= 1, got {m!r}")
+    _check_dim(2 * m + 1, f"heisenberg(m={m})")
     z = 2 * m
     t = _table({(i, m + i): {z: 1} for i in range(m)})
     basis = (tuple(f"x{i + 1}" for i in range(m)) + tuple(f"y{i + 1}" for i in range(m)) + ("z",))

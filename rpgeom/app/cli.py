@@ -20,13 +20,19 @@ from typing import NoReturn
 
 from rpgeom.app import geometry_commands as geo
 from rpgeom.app import system_commands as sc
-from rpgeom.app.cli_support import UsageError, add_json_argument, add_system_arguments
+from rpgeom.app.cli_support import (
+    EXIT_INTERRUPTED,
+    UsageError,
+    add_json_argument,
+    add_system_arguments,
+    sample_count,
+)
 from rpgeom.compile.target import TARGETS
 from rpgeom.dynamics.methods import SIMULATE_METHODS
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "EXIT_INTERRUPTED"]
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 #: Options whose value is a number or a comma-separated list of numbers: a value that
 #: starts with ``-`` (``--z0 -1,0,4.2``, ``--a -inf,1,3``) is taken as the value.
@@ -91,7 +97,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
                    help="relative tolerance of adaptive methods (default: %(default)g)")
     p.add_argument("--atol", type=float, default=1e-12,
                    help="absolute tolerance of adaptive methods (default: %(default)g)")
-    p.add_argument("--n-out", type=int, default=1000, metavar="N",
+    p.add_argument("--n-out", type=sample_count, default=1000, metavar="N",
                    help="number of output samples, evenly spaced in t (default: %(default)s)")
     p.add_argument("--out", metavar="FILE.csv",
                    help="also write the trajectory as CSV to this file (default: none)")
@@ -158,7 +164,7 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
                    help="output directory of the report and figures (default: %(default)s)")
     p.add_argument("--t-final", type=float, default=200.0, metavar="T",
                    help="integration time of the figures' runs (default: %(default)s)")
-    p.add_argument("--n-out", type=int, default=2000, metavar="N",
+    p.add_argument("--n-out", type=sample_count, default=2000, metavar="N",
                    help="output samples per run (default: %(default)s)")
     p.add_argument("--map-resolution", type=int, default=96, metavar="N",
                    help="cells per side of the stability maps, 0 for no maps "

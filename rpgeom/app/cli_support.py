@@ -12,8 +12,12 @@ from typing import Any
 
 __all__ = ["UsageError", "parse_floats", "parse_number", "parse_range", "parameter_values",
            "system_options", "system_from_args", "emit", "strict_json", "add_system_arguments",
-           "output_file", "output_dir", "plain_stem",
+           "output_file", "output_dir", "plain_stem", "check_map_budget", "sample_count",
+           "MAX_STEPS", "MAX_SAMPLES", "EXIT_INTERRUPTED",
            "add_json_argument", "MAX_NUMBER_TEXT", "MAX_GRID_CELLS"]
+
+#: Exit status of an interrupted run (Ctrl-C), after writing what is finished, marked partial.
+EXIT_INTERRUPTED = 130
 
 #: Longest number accepted on the command line, in characters (``RPGEOM_MAX_NUMBER_TEXT``).
 MAX_NUMBER_TEXT = int(os.environ.get("RPGEOM_MAX_NUMBER_TEXT", "100"))
@@ -232,3 +236,40 @@ def plain_stem(stem: str, flag: str = "--stem") -> str:
         raise UsageError(f"{flag} must be a plain file name (no '/', not empty, not starting "
                          f"with '.'), got {_short(stem)}")
     return stem
+
+
+#: Most fixed steps per trajectory of ``map`` (``RPGEOM_MAX_STEPS``), checked before any
+#: allocation.
+MAX_STEPS = int(os.environ.get("RPGEOM_MAX_STEPS", "1000000"))
+#: Most output samples of ``simulate --n-out`` (``RPGEOM_MAX_SAMPLES``).
+MAX_SAMPLES = int(os.environ.get("RPGEOM_MAX_SAMPLES", "1000000"))
+
+
+def check_map_budget(cells_a: int, cells_b: int, t_final: float, dt: float) -> None:
+    """Refuse a map whose grid (``cells_a x cells_b`` > :data:`MAX_GRID_CELLS`) or step count
+    (``t_final / dt`` > :data:`MAX_STEPS`) exceeds its budget, before anything is allocated."""
+    if not (math.isfinite(t_final) and t_final > 0):
+        raise UsageError(f"--t-final must be a finite number > 0, got {t_final}")
+    if not (math.isfinite(dt) and dt > 0):
+        raise UsageError(f"--dt must be a finite number > 0, got {dt}")
+    if cells_a * cells_b > MAX_GRID_CELLS:
+        raise UsageError(f"a grid of {cells_a} x {cells_b} cells exceeds the budget of "
+                         f"{MAX_GRID_CELLS} cells (RPGEOM_MAX_GRID_CELLS)")
+    steps = t_final / dt
+    if steps > MAX_STEPS:
+        raise UsageError(f"--t-final / --dt = {steps:.3g} steps per cell exceeds the budget of "
+                         f"{MAX_STEPS} (RPGEOM_MAX_STEPS)")
+
+
+def sample_count(text: str) -> int:
+    """``--n-out``: an integer from 2 to :data:`MAX_SAMPLES` (an argparse ``type``)."""
+    if len(text.strip()) > MAX_NUMBER_TEXT:
+        raise argparse.ArgumentTypeError(f"a number of {len(text.strip())} characters")
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{_short(text)} is not an integer") from None
+    if not 2 <= n <= MAX_SAMPLES:
+        raise argparse.ArgumentTypeError(f"{n} is not between 2 and {MAX_SAMPLES} "
+                                         "(RPGEOM_MAX_SAMPLES)")
+    return n

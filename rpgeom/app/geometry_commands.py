@@ -48,9 +48,11 @@ def metric_from_spec(spec: str, dim: int, algebra: Any) -> Any:
     if spec == "killing":
         return KillingMetric(algebra)
     if spec.startswith("diag:"):
+        from rpgeom.algebras.catalogue import check_number_text
         from rpgeom.core.exact import to_exact
 
-        vals = [to_exact(v.strip(), "metric entry") for v in spec[5:].split(",")]
+        vals = [to_exact(check_number_text(v, "--metric diag entry"), "--metric diag entry")
+                for v in spec[5:].split(",")]
         if len(vals) != dim:
             raise UsageError(f"--metric diag needs {dim} entries, got {len(vals)}")
         import sympy

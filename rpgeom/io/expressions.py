@@ -57,7 +57,11 @@ numeric exponent must satisfy ``|k| <= MAX_EXPONENT``, and a power of a
 number is refused *before* sympy computes it when its result would exceed
 :data:`MAX_NUMBER_BITS` bits; so is any numeric intermediate larger than
 that.  ``9**9**9**9`` is therefore refused at once.  Results containing
-``zoo``, ``nan`` or infinities (``1/0``, ``log(0)``) are refused too.
+``zoo``, ``nan`` or infinities (``1/0``, ``log(0)``) are refused too.  The
+expanded size is bounded before anything is expanded: at most
+:data:`MAX_EXPANDED_TERMS` monomials (estimated by :func:`expanded_terms`) and
+:data:`MAX_FUNCTION_CALLS` function calls.  Complex values (``sqrt(-1)``,
+``acos(2)``, ``I``) are refused: every quantity is real.
 
 Examples
 --------
@@ -71,6 +75,7 @@ from __future__ import annotations
 
 import ast
 import keyword
+import os
 import re
 from collections.abc import Mapping
 
@@ -81,12 +86,15 @@ __all__ = [
     "FUNCTIONS",
     "MAX_DEPTH",
     "MAX_DIGITS",
+    "MAX_EXPANDED_TERMS",
+    "MAX_FUNCTION_CALLS",
     "MAX_EXPONENT",
     "MAX_LENGTH",
     "MAX_NODES",
     "MAX_NUMBER_BITS",
     "ExpressionError",
     "parse_expression",
+    "expanded_terms",
 ]
 
 MAX_LENGTH = 10_000
@@ -95,6 +103,11 @@ MAX_DEPTH = 100
 MAX_DIGITS = 100
 MAX_EXPONENT = 1_000
 MAX_NUMBER_BITS = 10_000  # about 3000 decimal digits (printable: Python limits str(int) to 4300)
+#: Most monomials the expression may have once expanded (``(a+b+c+1)**1000`` or a product of
+#: 400 sums is refused); adjustable with ``RPGEOM_MAX_EXPANDED_TERMS``.
+MAX_EXPANDED_TERMS = int(os.environ.get("RPGEOM_MAX_EXPANDED_TERMS", "100000"))
+#: Most calls of non-polynomial functions (``sqrt``, ``exp``, ...) in one expression.
+MAX_FUNCTION_CALLS = int(os.environ.get("RPGEOM_MAX_FUNCTION_CALLS", "100"))
 
 FUNCTIONS = {
     "sqrt": sympy.sqrt,
@@ -218,9 +231,21 @@ class _Converter:
         count = sum(isinstance(node, ast.expr) for node in ast.walk(tree))
         if count > MAX_NODES:
             raise self.error(f"expression is too large ({count} nodes, limit {MAX_NODES})")
+        calls = sum(isinstance(node, ast.Call) for node in ast.walk(tree))
+        if calls > MAX_FUNCTION_CALLS:
+            raise self.error(f"expression has {calls} function calls (limit "
+                             f"{MAX_FUNCTION_CALLS}, RPGEOM_MAX_FUNCTION_CALLS)")
         result = self.convert(tree.body, 0)
+        terms = expanded_terms(result, MAX_EXPANDED_TERMS)
+        if terms > MAX_EXPANDED_TERMS:
+            raise self.error(f"expression would expand to more than {MAX_EXPANDED_TERMS} terms "
+                             "(RPGEOM_MAX_EXPANDED_TERMS)")
         if result.has(*_UNDEFINED):
             raise self.error("expression is undefined (division by zero or similar)")
+        for node in sympy.preorder_traversal(result):
+            if isinstance(node, sympy.Expr) and not node.free_symbols and node.is_real is False:
+                raise self.error(f"expression has the non-real value {_shorten(str(node), 30)} "
+                                 "(every quantity is real)")
         return result
 
     def syntax_error(self, exc):
@@ -350,6 +375,43 @@ class _Converter:
             raise self.node_error(node, f"function '{func.id}' takes exactly 1 argument "
                                         f"({len(node.args)} given)")
         return self.check_size(node, FUNCTIONS[func.id](self.convert(node.args[0], depth + 1)))
+
+
+def expanded_terms(expr: sympy.Basic, limit: int) -> int:
+    """An upper bound on the number of monomials of ``expand(expr)``, capped at ``limit + 1``.
+
+    Sums add, products multiply, a power ``b**k`` (integer ``k > 0``) of a ``t``-term
+    ``b`` gives ``C(t + k - 1, k)``; anything else (a symbol, a number, a function call, a
+    negative or symbolic power) counts as one term of its own, whose arguments are
+    bounded the same way.
+    """
+    cap = limit + 1
+
+    def bound(e: sympy.Basic) -> int:
+        if e.is_Add:
+            return min(cap, sum(bound(a) for a in e.args))
+        if e.is_Mul:
+            n = 1
+            for a in e.args:
+                n = min(cap, n * bound(a))
+            return n
+        if e.is_Pow and e.exp.is_Integer and e.exp > 0:
+            t = bound(e.base)
+            if t <= 1:
+                return 1
+            k = int(e.exp)
+            n = 1
+            for i in range(1, min(k, t - 1) + 1):  # C(t + k - 1, k) = C(t + k - 1, t - 1)
+                n = n * (k + i) // i
+                if n > cap:
+                    return cap
+            return n
+        for a in e.args:
+            if bound(a) > limit:
+                return cap
+        return 1
+
+    return bound(expr)
 
 
 def parse_expression(text: str, names: Mapping[str, sympy.Basic], *,
