@@ -55,3 +55,22 @@ def test_long_listings_are_cut():
 def test_index_string_uses_commas_past_nine():
     assert display.index_string((0, 1, 0, 1)) == "1212"
     assert display.index_string((0, 9)) == "1,10"
+
+
+def test_curvature_lists_one_component_per_orbit():
+    conn = ContravariantLeviCivita(LiePoisson(algebras.get("so3")), EuclideanMetric(3))
+    text = conn.curvature()._repr_latex_()
+    # so3 Euclidean: R^{1212} = R^{1313} = R^{2323} = 1/4, each orbit R^{ijij}, R^{jiji},
+    # -R^{ijji}, -R^{jiij} has 4 members: 12 nonzero components in 3 orbits
+    assert "12 nonzero components in 3 orbits" in text
+    for rep in ("1212", "1313", "2323"):
+        assert rf"R^{{{rep}}} &= \frac{{1}}{{4}}\quad \text{{(4 components)}}" in text
+
+
+def test_system_displays_its_equations_of_motion():
+    from rpgeom import systems
+
+    text = systems.get("rigid_body")._repr_latex_()
+    # the Hamiltonian part of the rigid body, L-dot = L x omega: L2 L3 / I3 - L2 L3 / I2
+    assert r"\dot{L_{1}} &= \frac{L_{2} L_{3}}{I_{3}} - \frac{L_{2} L_{3}}{I_{2}}" in text
+    assert text.count(r"\dot{") == 3

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any, cast, final
 import numpy as np
 import sympy
 
+from rpgeom.core import display
 from rpgeom.core.checks import CheckResult
 from rpgeom.geometry import tensor_formulas as tf
 from rpgeom.geometry.curvature import Curvature, Index4, canonical_index
@@ -124,6 +125,19 @@ class TensorCurvature(Curvature):
     def independent_components(self) -> int:
         """Number of symmetry orbits among the nonzero components."""
         return len(self.orbits())
+
+    def _repr_latex_(self) -> str:
+        r"""The nonzero :math:`R^{ijkl}` (1-based), one per symmetry orbit with its size."""
+        comps = self.components()
+        orbits = sorted(self.orbits().items())
+        rows = [rf"R^{{{display.index_string(rep)}}} &= {display.latex(comps[rep])}"
+                rf"\quad \text{{({len(members)} components)}}"
+                for rep, members in orbits[:display.MAX_ROWS]]
+        if len(orbits) > display.MAX_ROWS:
+            rows.append(display.text(f"... and {len(orbits) - display.MAX_ROWS} more orbits"))
+        head = display.text(f"curvature 4-tensor, dimension {self.dim}: {len(comps)} nonzero "
+                            f"components in {len(orbits)} orbits")
+        return r"$$\begin{aligned}" + r"\\".join([head, *rows]) + r"\end{aligned}$$"
 
     # -- identities ---------------------------------------------------------------------
     def check_antisymmetry(self) -> CheckResult:
