@@ -1,0 +1,227 @@
+"""Benchmark of rpgeom as a user calls it, beside its peers, in one run (not a test).
+
+Run ``python benchmarks/bench_as_called.py`` (with rpgeom importable). Every figure in a
+table is measured in the same process, interleaved, best of ``REPEAT`` runs.
+
+Part 1, the figure-1 trajectory: the heavy top from ``rpgeom_systems`` (C = lam x,
+lam = 0.1), z0 = L(1, 0, 4.2), Gamma(1, 0, 2.8), t in [0, 200], the default output grid
+(1001 samples), rtol 1e-10 / atol 1e-12.  Rows: ``top.simulate(...)`` as called (state
+check, compiled-integrator lookup, integration, sample checks, invariants, the
+Trajectory) for the default method (cvodes), ``erk`` and ``midpoint``; the integrators
+alone on the same grid (what ``simulate`` wraps: no checks, no invariants, no lookup, the
+result left as CasADi's DM, not converted to numpy);
+scipy DOP853 with a numpy RHS; numba Dormand-Prince 5(4) (same error test) and numba RK4
+(dt 0.02, the midpoint's step).  Errors: largest deviation on the grid from scipy
+DOP853 at rtol 1e-13.  The numba rows are skipped, with the reason printed, when numba
+is not installed (``pip install rpgeom[bench]``).
+
+Part 2, the right-hand side ``rpgeom codegen`` writes (``top.rhs``: the system's own SX
+function) against the hand-written C RHS, both in the C loop of ``bench_rhs.py``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "systems"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import bench_rhs  # noqa: E402
+
+from rpgeom import systems  # noqa: E402
+from rpgeom.compile.compiled import compiled_integrator  # noqa: E402
+
+REPEAT = 7
+Z0 = np.array([1.0, 0.0, 4.2, 1.0, 0.0, 2.8])
+T_END, RTOL, ATOL, N_OUT = 200.0, 1e-10, 1e-12, 1000
+GRID = np.linspace(0.0, T_END, N_OUT + 1)
+
+try:
+    import numba
+    NUMBA_REASON = ""
+except ImportError:  # the bench extra is not installed
+    numba = None
+    NUMBA_REASON = "numba is not installed (pip install 'rpgeom[bench]')"
+
+
+def _numba_integrators():
+    """(dp54(z0, grid, rtol, atol), rk4(z0, grid, dt)) compiled by numba."""
+    njit = numba.njit(cache=False, fastmath=False)
+
+    @njit
+    def f(z, out):
+        i1, i3, xi, lam = 1.0, 2.0, 1.0, 0.1
+        w1, w2, w3 = z[0] / i1, z[1] / i1, z[2] / i3
+        ww = w1 * w1 + w2 * w2 + w3 * w3
+        wg = w1 * z[3] + w2 * z[4] + w3 * z[5]
+        out[0] = z[1] * w3 - z[2] * w2 + xi * z[4] + lam * (ww * z[3] - wg * w1)
+        out[1] = z[2] * w1 - z[0] * w3 - xi * z[3] + lam * (ww * z[4] - wg * w2)
+        out[2] = z[0] * w2 - z[1] * w1 + lam * (ww * z[5] - wg * w3)
+        out[3] = z[4] * w3 - z[5] * w2
+        out[4] = z[5] * w1 - z[3] * w3
+        out[5] = z[3] * w2 - z[4] * w1
+
+    a = np.array([[0, 0, 0, 0, 0, 0], [1 / 5, 0, 0, 0, 0, 0], [3 / 40, 9 / 40, 0, 0, 0, 0],
+                  [44 / 45, -56 / 15, 32 / 9, 0, 0, 0],
+                  [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0, 0],
+                  [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0]])
+    b5 = np.array([35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0])
+    b4 = np.array([5179 / 57600, 0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100,
+                   1 / 40])
+
+    @njit
+    def dp54(z0, grid, rtol, atol):
+        n = z0.size
+        out = np.empty((grid.size, n))
+        out[0] = z0
+        k = np.zeros((7, n))
+        y, yn, tmp = z0.copy(), np.empty(n), np.empty(n)
+        t, h = grid[0], 1e-3
+        for m in range(1, grid.size):
+            while t < grid[m]:
+                step = min(h, grid[m] - t)
+                f(y, k[0])
+                for s in range(1, 7):
+                    for i in range(n):
+                        acc = y[i]
+                        for r in range(s):
+                            acc += step * (a[s, r] if s < 6 else b5[r]) * k[r, i]
+                        tmp[i] = acc
+                    f(tmp, k[s])
+                err = 0.0
+                for i in range(n):
+                    acc5, acc4 = y[i], y[i]
+                    for r in range(7):
+                        acc5 += step * b5[r] * k[r, i]
+                        acc4 += step * b4[r] * k[r, i]
+                    yn[i] = acc5
+                    e = abs(acc5 - acc4) / (atol + rtol * max(abs(y[i]), abs(acc5)))
+                    err = max(err, e)
+                if err <= 1.0:
+                    t += step
+                    y[:] = yn
+                h = step * min(5.0, max(0.2, 0.9 * (err + 1e-300) ** -0.2))
+            out[m] = y
+        return out
+
+    @njit
+    def rk4(z0, grid, dt):
+        n = z0.size
+        out = np.empty((grid.size, n))
+        out[0] = z0
+        y = z0.copy()
+        k1, k2, k3, k4, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+        for m in range(1, grid.size):
+            sub = max(1, int(round((grid[m] - grid[m - 1]) / dt)))
+            h = (grid[m] - grid[m - 1]) / sub
+            for _ in range(sub):
+                f(y, k1)
+                tmp[:] = y + 0.5 * h * k1
+                f(tmp, k2)
+                tmp[:] = y + 0.5 * h * k2
+                f(tmp, k3)
+                tmp[:] = y + h * k3
+                f(tmp, k4)
+                y += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            out[m] = y
+        return out
+
+    return dp54, rk4
+
+
+def _rows(top):
+    """{label: callable returning the (1001, 6) samples}, all warmed up."""
+    p = top.parameter_vector
+    ci = compiled_integrator(top.rhs, grid=GRID[1:], t0=0.0, method="erk", rtol=RTOL,
+                             atol=ATOL)
+    z, pp = top.rhs.sx_in()
+    cv = ca.integrator("F", "cvodes", {"x": z, "p": pp, "ode": top.rhs(z, pp)}, 0.0,
+                       list(GRID[1:]), {"abstol": ATOL, "reltol": RTOL,
+                                        "linear_multistep_method": "adams",
+                                        "max_num_steps": 100_000})
+
+    rows = {
+        "simulate() default (cvodes), as called": lambda: top.simulate(Z0, T_END).z,
+        "CVODES integrator alone": lambda: cv(x0=Z0, p=p)["xf"],
+        "simulate(method='erk'), as called": lambda: top.simulate(Z0, T_END, method="erk").z,
+        "compiled erk integrator alone": lambda: ci.function(x0=Z0, p=p)["xf"],
+        "simulate(method='midpoint'), as called":
+            lambda: top.simulate(Z0, T_END, method="midpoint").z,
+        "scipy DOP853 + numpy RHS": lambda: solve_ivp(
+            bench_rhs.numpy_rhs, (0, T_END), Z0, method="DOP853", t_eval=GRID, rtol=RTOL,
+            atol=ATOL).y.T,
+    }
+    if numba is not None:
+        dp54, rk4 = _numba_integrators()
+        rows["numba Dormand-Prince 5(4)"] = lambda: dp54(Z0, GRID, RTOL, ATOL)
+        rows["numba RK4, dt 0.02"] = lambda: rk4(Z0, GRID, 0.02)
+    for fn in rows.values():
+        fn()
+    return rows
+
+
+def part1() -> dict[str, float]:
+    top = systems.get("heavy_top", entropy="linear", I1=1, I3=2, xi=1, lam=0.1)
+    ref = solve_ivp(lambda t, z: bench_rhs.scalar_rhs(t, z), (0, T_END), Z0, method="DOP853",
+                    t_eval=GRID, rtol=1e-13, atol=1e-15).y.T
+    rows = _rows(top)
+    best = {k: np.inf for k in rows}
+    for _ in range(REPEAT):  # interleaved: load changes hit every row alike
+        for k, fn in rows.items():
+            t0 = time.perf_counter()
+            fn()
+            best[k] = min(best[k], time.perf_counter() - t0)
+    print("Figure-1 trajectory as called, t = 200, 1001 samples, rtol 1e-10 / atol 1e-12")
+    print(f"  {'work':<44}{'time [ms]':>11}{'max error on grid':>19}")
+    for k, fn in rows.items():
+        got = fn()  # the integrators alone give CasADi's DM (not converted in the timing)
+        got = np.vstack([Z0, np.asarray(got).T]) if isinstance(got, ca.DM) else got
+        print(f"  {k:<44}{best[k] * 1e3:>11.3f}{np.abs(got - ref).max():>19.2e}")
+    if NUMBA_REASON:
+        print(f"  (numba rows skipped: {NUMBA_REASON})")
+    mid = top.simulate(Z0, T_END, method="midpoint")
+    drifts = {n: mid.drift(n, relative=True) for n in ("H", "Gamma^2")}
+    b = best
+    print("  ratios:")
+    print(f"    simulate default / CVODES alone          {b[list(b)[0]] / b[list(b)[1]]:6.2f}"
+          "   (target <= 1.5)")
+    print(f"    simulate erk / compiled erk alone         {b[list(b)[2]] / b[list(b)[3]]:6.2f}"
+          "   (target <= 1.5)")
+    print(f"    scipy DOP853+numpy / simulate erk         {b[list(b)[5]] / b[list(b)[2]]:6.0f}"
+          "   (target >= 100)")
+    print(f"    simulate midpoint / simulate erk          {b[list(b)[4]] / b[list(b)[2]]:6.2f}"
+          f"   (target <= 3); midpoint drifts H {drifts['H']:.1e}, |Gamma|^2 "
+          f"{drifts['Gamma^2']:.1e} (target <= 1e-12)")
+    if numba is not None:
+        print(f"    simulate erk / numba DP5(4)               "
+              f"{b[list(b)[2]] / b['numba Dormand-Prince 5(4)']:6.2f}   (target <= 3)")
+    return best
+
+
+def part2() -> None:
+    top = systems.get("heavy_top", entropy="linear", I1=1, I3=2, xi=1, lam=0.1)
+    divs = sum(top.rhs.instruction_id(k) == ca.OP_DIV for k in range(top.rhs.n_instructions()))
+    gen, hand = bench_rhs.c_loop_ns(top.rhs, 2_000_000)
+    print()
+    print("Heavy-top RHS in a C loop: what `rpgeom codegen` writes (top.rhs) vs hand-written C")
+    print(f"  generated (top.rhs, {divs} divisions) {gen:8.2f} ns/call")
+    print(f"  hand-written C (3 divisions)       {hand:8.2f} ns/call")
+    print(f"  ratio {gen / hand:.2f}   (target <= 1.2)")
+
+
+def main() -> None:
+    t0 = time.perf_counter()
+    part1()
+    part2()
+    print(f"\n(total benchmark time {time.perf_counter() - t0:.1f} s; machine shared, "
+          "ratios measured in one run)")
+
+
+if __name__ == "__main__":
+    main()
