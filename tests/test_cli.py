@@ -206,3 +206,64 @@ def test_reproduce_is_deterministic(tmp_path):
     assert names == sorted(p.name for p in outs[1].iterdir())
     for name in names:
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
+
+
+from rpgeom.app.cli import main  # noqa: E402
+
+
+def _all_actions(parser):
+    import argparse
+
+    for action in parser._actions:  # noqa: SLF001 - argparse has no public walk
+        if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
+            for name, sub in action.choices.items():
+                for a in _all_actions(sub):
+                    yield f"{name} {a[0]}", a[1]
+        else:
+            yield "/".join(action.option_strings) or action.dest, action
+
+
+def test_every_option_has_help_and_states_its_default():
+    from rpgeom.app.cli import build_parser
+
+    for where, action in _all_actions(build_parser()):
+        if where.endswith("-h/--help"):
+            continue
+        assert action.help, f"{where}: no help text"
+        if (action.option_strings and action.default not in (None, False, "==SUPPRESS==")
+                and not action.required):
+            assert "default" in action.help, f"{where}: help does not state the default"
+
+
+def test_version_and_one_line_usage_errors(capsys):
+    from rpgeom import __version__
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and __version__ in capsys.readouterr().out
+    for argv in (["simulat"], [], ["simulate", "heavy_top"], ["simulate", "heavy_top", "--z0",
+                                                               "1,0,4.2,1,0,2.8", "--t-final",
+                                                               "x"]):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        err = capsys.readouterr().err
+        assert exc.value.code == 2, argv
+        assert len(err.strip().splitlines()) == 1, (argv, err)
+
+
+def test_negative_first_values_and_empty_fields(capsys):
+    rc = main(["stability", "rigid_body", "--equilibrium", "-1,0,0", "--json"])
+    assert rc == 0
+    assert json.loads(capsys.readouterr().out)["equilibrium"] == [-1.0, 0.0, 0.0]
+    assert main(["stability", "rigid_body", "--equilibrium", "-1,,0"]) == 2
+    assert "empty field" in capsys.readouterr().err
+
+
+def test_json_is_strict_with_a_non_finite_flag(capsys):
+    with pytest.raises(SystemExit) as exc:  # the run fails (exit 1), the JSON stays strict
+        main(["simulate", "heavy_top", "--z0", "1e300,0,4.2,1,0,2.8", "--t-final", "1",
+              "--json"])
+    assert exc.value.code == 1
+    out = capsys.readouterr().out
+    data = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-strict JSON: {c}"))
+    assert data["non_finite"] and all(p.startswith("/") for p in data["non_finite"])

@@ -248,8 +248,35 @@ def test_malicious_strings_are_not_executed(tmp_path, monkeypatch):
 
 
 def test_module_source_has_no_eval_exec_or_sympify():
-    source = Path(expressions.__file__).read_text(encoding="utf-8")
-    for token in ("eval(", "exec(", "sympify(", "parse_expr("):
-        assert token not in source, token
-    imports = set(re.findall(r"^(?:from|import) (\w+)", source, flags=re.M))
-    assert imports <= {"__future__", "ast", "keyword", "re", "collections", "sympy"}
+    from rpgeom.io import expression_limits
+
+    for module in (expressions, expression_limits):
+        source = Path(module.__file__).read_text(encoding="utf-8")
+        for token in ("eval(", "exec(", "sympify(", "parse_expr("):
+            assert token not in source, token
+        imports = set(re.findall(r"^(?:from|import) ([\w.]+)", source, flags=re.M))
+        assert imports <= {"__future__", "ast", "keyword", "os", "re", "collections.abc",
+                           "sympy", "rpgeom.io.expression_limits"}
+
+
+def test_expansion_and_call_budgets_refuse_before_expanding():
+    import time
+
+    y, z = sympy.symbols("y z")
+    names = {"L1": x, "L2": y, "L3": z}
+    start = time.monotonic()
+    for text, reason in (("(L1+L2+L3+1)**1000", "expand to more than"),
+                         ("*".join(["(L1+L2+L3+1)"] * 400), "expand to more than"),
+                         ("+".join(f"sqrt(10**99+{i})" for i in range(200)), "function calls")):
+        with pytest.raises(ExpressionError, match=reason):
+            parse_expression(text, names)
+    assert time.monotonic() - start < 5
+    assert expressions.expanded_terms(sympy.expand((x + y + 1) ** 3), 10**6) == 10
+    assert expressions.expanded_terms((x + y + 1) ** 3, 10**6) == 10  # C(5, 3), not expanded
+    assert parse_expression("(L1+L2+1)**20", names) == (x + y + 1) ** 20
+
+
+@pytest.mark.parametrize("text", ["sqrt(-1)*L1", "acos(2)*L1", "log(-1)*L1", "(-1)**(1/2)"])
+def test_non_real_values_are_refused(text):
+    with pytest.raises(ExpressionError, match="non-real"):
+        parse_expression(text, {"L1": x})

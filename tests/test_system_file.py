@@ -617,3 +617,51 @@ def test_line_found_for_dotted_and_inline_keys(tmp_path):
     with pytest.raises(SystemFileError, match="singular") as info:
         load_system(write(tmp_path, text, "inline.toml"))
     assert info.value.line == 4
+
+
+@pytest.mark.parametrize("key, match", [
+    ('"x */ int rpgeom_injected = 1; /* y"', "not a C identifier"),
+    ('"c\\n#include \\"/etc/passwd\\""', "not a C identifier"),
+    ('""', "empty"),
+    ('"int"', "C keyword"),
+    ('"H"', "clashes with the invariant H"),
+    ('"L1"', "clashes with the name L1"),
+    ('"Ｌ2"', "not ASCII"),
+])
+def test_casimir_names_that_could_reach_c_are_refused_with_their_line(tmp_path, key, match):
+    text = BASE + f'\n[casimirs]\n{key} = "L1**2 + L2**2 + L3**2"\n'
+    with pytest.raises(SystemFileError, match=match) as exc:
+        load_system(write(tmp_path, text))
+    if "\\" not in key:  # the line finder does not unescape TOML keys
+        assert exc.value.line == text.splitlines().index("[casimirs]") + 2
+
+
+def test_casimir_names_like_the_built_in_ones_are_accepted(tmp_path):
+    text = BASE + '\n[casimirs]\n"L^2" = "L1**2 + L2**2 + L3**2"\n'
+    assert list(load_system(write(tmp_path, text)).casimirs) == ["L^2"]
+
+
+def test_python_api_checks_names_too():
+    p = LiePoisson(algebras.get("so3"))
+    L1 = p.coords[0]
+    for bad, match in (({"x */ y": L1**2}, "not a C identifier"), ({"S": L1**2}, "reserved")):
+        with pytest.raises(ValueError, match=match):
+            MetriplecticSystem(name="body", poisson=p, metric=EuclideanMetric(3),
+                               hamiltonian=L1**2, casimirs=bad)
+    with pytest.raises(ValueError, match="not ASCII"):
+        MetriplecticSystem(name="bödy", poisson=p, metric=EuclideanMetric(3), hamiltonian=L1**2)
+
+
+def test_fifo_and_device_are_refused_without_blocking(tmp_path):
+    import os
+
+    fifo = tmp_path / "f.toml"
+    os.mkfifo(fifo)
+    for path in (fifo, Path("/dev/zero")):
+        with pytest.raises(SystemFileError, match="not a regular file"):
+            load_system(path)
+
+
+def test_deeply_nested_toml_is_one_error(tmp_path):
+    with pytest.raises(SystemFileError, match="nested too deeply"):
+        load_system(write(tmp_path, "x = " + "[" * 100000 + "]" * 100000 + "\n"))

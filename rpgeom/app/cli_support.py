@@ -40,7 +40,8 @@ def parse_number(text: str, what: str) -> float:
     try:
         value = float(t)
     except ValueError:
-        raise UsageError(f"{what}: {t!r} is not a number") from None
+        raise UsageError(f"{what} must be comma-separated numbers: {t!r} is not a number"
+                         ) from None
     if not math.isfinite(value):
         raise UsageError(f"{what}: {t!r} is not a finite number")
     return value

@@ -353,7 +353,10 @@ class _Reader:
                                     "RPGEOM_MAX_CASIMIRS)", "casimirs")
             casimirs = {}
             for k, v in cas_table.items():
-                self.src.identifier(k, "Casimir name", k, "casimirs")
+                try:  # Casimirs may be named like the built-in ones: L^2, Gamma.L
+                    check_name(k, "Casimir", display=True)
+                except ValueError as exc:
+                    raise self.src.fail(str(exc), k, "casimirs") from None
                 if k in RESERVED_INVARIANTS or k in names:
                     other = "the invariant" if k in RESERVED_INVARIANTS else "the name"
                     raise self.src.fail(f"Casimir name {k!r} clashes with {other} {k}", k,

@@ -222,16 +222,18 @@ def _read_regular(shown: str) -> bytes:
         raise SystemFileError(shown, "is a directory, not a system file") from None
     except OSError as exc:
         raise SystemFileError(shown, f"cannot read: {exc.strerror or exc}") from None
-    with os.fdopen(fd, "rb") as fh:
-        st = os.fstat(fh.fileno())
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        os.close(fd)
         if stat.S_ISDIR(st.st_mode):
             raise SystemFileError(shown, "is a directory, not a system file")
-        if not stat.S_ISREG(st.st_mode):
-            raise SystemFileError(shown, "is not a regular file (a FIFO, device or socket); "
-                                         "system files must be regular files")
-        if st.st_size > MAX_FILE_BYTES:
-            raise SystemFileError(shown, f"file of {st.st_size} bytes is too large (limit "
-                                         f"{MAX_FILE_BYTES}, RPGEOM_MAX_FILE_BYTES)")
+        raise SystemFileError(shown, "is not a regular file (a FIFO, device or socket); "
+                                     "system files must be regular files")
+    if st.st_size > MAX_FILE_BYTES:
+        os.close(fd)
+        raise SystemFileError(shown, f"file of {st.st_size} bytes is too large (limit "
+                                     f"{MAX_FILE_BYTES}, RPGEOM_MAX_FILE_BYTES)")
+    with os.fdopen(fd, "rb") as fh:
         try:
             raw = fh.read(MAX_FILE_BYTES + 1)
         except OSError as exc:
