@@ -67,8 +67,8 @@ def c_identifier(name: str) -> str:
     if not isinstance(name, str):
         raise TypeError(f"system name must be a str, got {type(name).__name__}")
     if not name.isascii():
-        raise ValueError(f"system name {name[:40]!r} is not ASCII (it names generated C files "
-                         "and symbols)")
+        raise ValueError(f"system name {name[:40]!r} is not ASCII, so not a valid C identifier "
+                         "(it names generated C files and symbols)")
     ident = name.lower().replace("-", "_").replace(" ", "_")
     if not _C_IDENT.fullmatch(ident):
         raise ValueError(f"system name {name!r} -> {ident!r} is not a valid C identifier")
