@@ -178,6 +178,8 @@ def maps_section(out: Path, resolution: int, tick: Callable[[], Any] = lambda: N
         smap = stability_map(sysm, "equilibrium", ga, gb, MAP_T_FINAL, progress=False)
         stem = f"map_{entropy}"
         files = smap.save(out, stem)
+        if not smap.complete:  # the saved map says it is partial; no report from it
+            raise KeyboardInterrupt(f"interrupted in {stem}")
         disagree = {k: int(v.sum()) for k, v in smap.criterion_disagreements().items()}
         rows.append({"entropy": entropy, "lam": MAP_LAMBDA[entropy], "shape": list(smap.shape),
                      "t_final": MAP_T_FINAL, "fractions": smap.fractions(),

@@ -31,7 +31,7 @@ from typing import IO, TYPE_CHECKING, Any, final
 
 import numpy as np
 
-from rpgeom.batch.result import CONVERGED, NOT_CONVERGED
+from rpgeom.batch.result import CONVERGED, INTERRUPTED, NOT_CONVERGED
 from rpgeom.batch.run import simulate_batch
 from rpgeom.core.files import atomic_write_all
 from rpgeom.dynamics.stability import MARGINAL, STABLE, UNSTABLE, linear_classification
@@ -111,9 +111,19 @@ class StabilityMap:
     def shape(self) -> tuple[int, int]:
         return (self.grid_a.size, self.grid_b.size)
 
+    @property
+    def completed(self) -> int:
+        """Cells computed; an interrupted run leaves the others ``"interrupted"``."""
+        return int(self.outcome.size - np.sum(self.status == INTERRUPTED))
+
+    @property
+    def complete(self) -> bool:
+        return self.completed == self.outcome.size
+
     def fractions(self) -> dict[str, float]:
-        """Fraction of cells per outcome class (sums to 1)."""
-        total = self.outcome.size
+        """Fraction of the computed cells per outcome class (sums to 1; unfinished cells of
+        an interrupted run are no outcome and not counted)."""
+        total = max(self.completed, 1)
         return {c: float(np.sum(self.outcome == c)) / total for c in self.outcomes}
 
     def linear_stable(self) -> np.ndarray:
@@ -135,7 +145,7 @@ class StabilityMap:
         """
         relaxed = np.isin(self.outcome, self.outcomes[:2])
         if self.at_equilibria:
-            decided = self.outcome != NOT_CONV
+            decided = (self.outcome != NOT_CONV) & (self.status != INTERRUPTED)
             return decided & (self.linear != NOT_AVAILABLE) & (self.linear_stable()
                                                                != self.returned)
         return relaxed & (self.linear != STABLE)
@@ -156,8 +166,11 @@ class StabilityMap:
                  + ", ".join(f"{k} = {v:g}" for k, v in self.parameters.items()),
                  "  options " + ", ".join(f"{k} = {v}" for k, v in self.options.items()),
                  "outcome fractions:"]
+        if not self.complete:
+            lines.insert(0, f"INTERRUPTED after {self.completed} of {self.outcome.size} cells: "
+                            "a partial map; unfinished cells are not counted below")
         for k, v in self.fractions().items():
-            lines.append(f"  {k:16s} {v:.6f}  ({int(round(v * self.outcome.size))} cells)")
+            lines.append(f"  {k:16s} {v:.6f}  ({int(np.sum(self.outcome == k))} cells)")
         lines.append("linear stability (cells):")
         for k in (STABLE, UNSTABLE, MARGINAL, NOT_AVAILABLE):
             lines.append(f"  {LINEAR_SHORT[k]:16s} {int(np.sum(self.linear == k))}")
@@ -295,10 +308,12 @@ def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[floa
     outcome[converged] = fam.other
     outcome[converged & (fam.side(zf) > 0) & aligned] = fam.target
     outcome[res.status == NOT_CONVERGED] = NOT_CONV
+    outcome[res.status == INTERRUPTED] = INTERRUPTED  # no outcome: never counted
     returned = converged & aligned & (fam.side(zf) == fam.side(z0))
     # linear stability: at the family's equilibria, or at the relaxed end states
     at = z_eq if z_eq is not None else zf
-    use = np.ones(zf.shape[0], dtype=bool) if z_eq is not None else converged.copy()
+    use = (np.ones(zf.shape[0], dtype=bool) if z_eq is not None else converged.copy()) & (
+        res.status != INTERRUPTED)
     for f in system.constraint_functions:
         use &= np.asarray(f.map(at.shape[0])(at.T, res.params.T)).reshape(-1) > 0
     linear = np.full(zf.shape[0], NOT_AVAILABLE, dtype="<U60")
