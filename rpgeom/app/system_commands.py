@@ -8,10 +8,15 @@ import sys
 from typing import Any
 
 from rpgeom.app.cli_support import (
+    EXIT_INTERRUPTED,
     UsageError,
+    check_map_budget,
     emit,
+    output_dir,
+    output_file,
     parse_floats,
     parse_range,
+    plain_stem,
     system_from_args,
 )
 from rpgeom.dynamics.status import COMPLETED
@@ -72,6 +77,7 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     s = system_from_args(args)
     refuse_indefinite(args, s)
     z0 = parse_floats(args.z0, "--z0")
+    output_file(args.out, "--out"), output_file(args.plot, "--plot")
     traj = s.simulate(z0, args.t_final, method=args.method, rtol=args.rtol, atol=args.atol,
                       n_out=args.n_out)
     if args.out:
@@ -128,7 +134,9 @@ def cmd_stability(args: argparse.Namespace) -> None:
 def cmd_codegen(args: argparse.Namespace) -> None:
     s = system_from_args(args)
     refuse_indefinite(args, s)
-    paths = s.codegen(args.out, precision=args.precision, force=args.force)
+    out = output_dir(args.out, "--out")
+    paths = s.codegen(out, target=args.target, precision=args.precision, bake=args.bake,
+                      force=args.force)
     data = {"system": s.name, "files": [str(p) for p in paths]}
     emit(args, data, "\n".join(str(p) for p in paths))
 
@@ -136,7 +144,10 @@ def cmd_codegen(args: argparse.Namespace) -> None:
 def cmd_reproduce(args: argparse.Namespace) -> None:
     from rpgeom.app.reproduce import reproduce
 
-    rep = reproduce(args.out, t_final=args.t_final, n_out=args.n_out, progress=not args.json,
+    if args.map_resolution < 0 or args.n_out < 2 or not args.t_final > 0:
+        raise UsageError("reproduce needs --map-resolution >= 0, --n-out >= 2 and --t-final > 0")
+    out = output_dir(args.out, "--out")
+    rep = reproduce(out, t_final=args.t_final, n_out=args.n_out, progress=not args.json,
                     map_resolution=args.map_resolution)
     data = {"out": args.out, "figures": [{"figure": f["figure"], "verdict": f["verdict"]}
                                          for f in rep["figures"]]}
@@ -151,13 +162,18 @@ def cmd_map(args: argparse.Namespace) -> None:
     s = system_from_args(args)
     refuse_indefinite(args, s)
     ga, gb = parse_range(args.a, "--a"), parse_range(args.b, "--b")
+    output_dir(args.out, "--out"), plain_stem(args.stem)
+    check_map_budget(len(ga), len(gb), args.t_final, args.dt)
     extra = {"dask": args.dask} if args.dask else {}
     smap = stability_map(s, args.family, ga, gb, args.t_final, dt=args.dt, **extra)
-    paths = smap.save(args.out, args.stem)
+    paths = smap.save(args.out, args.stem)  # both checked before the run
     data = {"system": s.name, "family": args.family, "shape": list(smap.shape),
+            "complete": smap.complete, "completed_cells": smap.completed,
             "fractions": smap.fractions(), "files": [str(p) for p in paths],
             "summary": smap.summary()}
     emit(args, data, smap.summary() + "\n" + "\n".join(f"wrote {p}" for p in paths))
+    if not smap.complete:
+        sys.exit(EXIT_INTERRUPTED)
 
 
 def cmd_check(args: argparse.Namespace) -> None:

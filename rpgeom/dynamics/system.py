@@ -146,7 +146,7 @@ class MetriplecticSystem:
             raise ValueError(f"metric dimension {self.metric.dim} != state dimension "
                              f"{self.poisson.dim}")
         object.__setattr__(self, "blocks", check_blocks(self.blocks, self.poisson.dim))
-        object.__setattr__(self, "controls", check_controls(self.controls, self.blocks))
+        object.__setattr__(self, "controls", check_controls(self.controls, self.blocks, self))
         object.__setattr__(self, "families", dict(self.families))
         self.check_parameters(params)
         adm.admit(self)
@@ -282,12 +282,12 @@ class MetriplecticSystem:
         return {k: v for k, v in (self.casimirs or {}).items() if k not in self.conserved}
 
     def latex(self) -> str:
-        """The equations of motion as a LaTeX ``align`` environment."""
-        lines = []
-        for z, rhs in zip(self.coords, self.equations, strict=True):
-            collected = sympy.collect(rhs, self.parameter_symbols)
-            lines.append(rf"\dot{{{sympy.latex(z)}}} &= {sympy.latex(collected)}")
-        return "\\begin{align}\n" + " \\\\\n".join(lines) + "\n\\end{align}"
+        """The equations of motion, a LaTeX ``align`` environment (a notebook shows it)."""
+        eqs = [sympy.latex(sympy.collect(f, self.parameter_symbols)) for f in self.equations]
+        rows = [rf"\dot{{{sympy.latex(z)}}} &= {e}" for z, e in zip(self.coords, eqs, strict=True)]
+        return "\\begin{align}\n" + " \\\\\n".join(rows) + "\n\\end{align}"
+
+    _repr_latex_ = latex  # Jupyter's hook: the notebook displays the equations of motion
 
     @cached_property
     def source_hash(self) -> str:
@@ -382,17 +382,16 @@ class MetriplecticSystem:
     def export_functions(self, newton_iterations: int = 4) -> dict[str, ca.Function]:
         return export.export_functions(self, newton_iterations)  # see dynamics.export
 
-    def codegen(self, out_dir: Any, *, precision: str = "double", force: bool = False,
+    def codegen(self, out_dir: Any, *, target: str = "host", precision: str | None = None,
+                bake: bool | None = None, force: bool = False,
                 newton_iterations: int = 4) -> list[Any]:
-        """Write ``<name>.c``, ``<name>.h``, ``manifest.json``.
+        """Write ``<name>.c``, ``<name>.h``, ``manifest.json`` for ``target``.
 
-        See :func:`rpgeom.compile.codegen.export_c`.
+        See :func:`rpgeom.dynamics.export.export_system` (targets, baking) and
+        :func:`rpgeom.compile.codegen.export_c` (the C calling convention).
         """
-        from rpgeom.compile.codegen import export_c
-
-        return export_c(self.name, self.export_functions(newton_iterations), out_dir,
-                        metadata=export.export_metadata(self, newton_iterations),
-                        precision=precision, force=force)
+        return export.export_system(self, out_dir, target=target, precision=precision,
+                                    bake=bake, force=force, newton_iterations=newton_iterations)
 
 
 def _from_fields(declared: dict[str, Any]) -> MetriplecticSystem:
