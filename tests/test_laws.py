@@ -210,18 +210,23 @@ def test_broken_curvature_fails():
         assert_curvature(bad)
 
 
-def _rigid_body(metric, entropy):
+def _rigid_body(metric, entropy, **options):
     lp = LiePoisson(ra.get("so3"))
     l1, l2, l3 = lp.coords
     h = (l1**2 + l2**2 / 2 + l3**2 / 3) / 2
     return MetriplecticSystem(name="broken", poisson=lp, metric=metric, hamiltonian=h,
-                              entropy=entropy(lp.coords)), lp.coords
+                              entropy=entropy(lp.coords), **options), lp.coords
 
 
 def test_entropy_not_a_casimir_fails():
     """S = L1 on so3 ({L^i, L^j} = −ε^{ijk}L^k): (J∇S)^i = J^{i0} = −ε^{i0k}L^k, i.e.
-    (0, L3, −L2); only that law fails (H stays conserved: M∇H = 0 for any S)."""
-    system, (l1, l2, l3) = _rigid_body(EuclideanMetric(3), lambda z: z[0])
+    (0, L3, −L2); only that law fails (H stays conserved: M∇H = 0 for any S). The
+    constructor refuses such a system unless asked explicitly; the law check still names
+    the failure when it was built anyway."""
+    with pytest.raises(ValueError, match="the entropy L1 is not a Casimir"):
+        _rigid_body(EuclideanMetric(3), lambda z: z[0])
+    system, (l1, l2, l3) = _rigid_body(EuclideanMetric(3), lambda z: z[0],
+                                       allow_non_casimir_entropy=True)
     report = check_system(system, samples=4)
     assert report["entropy is a Casimir"].residuals == {(1,): l3, (2,): -l2}
     assert report.failures() == (report["entropy is a Casimir"],)

@@ -93,7 +93,7 @@ MAX_NUMBER_TEXT = int(os.environ.get("RPGEOM_MAX_NUMBER_TEXT", "100"))
 MAX_DECIMAL_EXPONENT = 100
 #: Largest dimension of a registered family (``so:n``, ``heisenberg:m``), checked before
 #: any table is built (``RPGEOM_MAX_ALGEBRA_DIM``).
-MAX_ALGEBRA_DIM = int(os.environ.get("RPGEOM_MAX_ALGEBRA_DIM", "64"))
+MAX_ALGEBRA_DIM = int(os.environ.get("RPGEOM_MAX_ALGEBRA_DIM", "500"))
 _EXPONENT = re.compile(r"[eE]([+-]?\d+)\s*\Z")
 
 

@@ -29,8 +29,11 @@ class UsageError(Exception):
     """A bad argument: reported in one line, exit status 2."""
 
 
-def parse_number(text: str, what: str) -> float:
-    """One finite number; refused: empty, longer than :data:`MAX_NUMBER_TEXT`, not finite."""
+def parse_number(text: str, what: str, listed: bool = False) -> float:
+    """One finite number; refused: empty, longer than :data:`MAX_NUMBER_TEXT`, not finite.
+
+    ``listed``: the number is a field of a comma-separated list (the message says so).
+    """
     t = text.strip()
     if not t:
         raise UsageError(f"{what}: empty number")
@@ -40,8 +43,8 @@ def parse_number(text: str, what: str) -> float:
     try:
         value = float(t)
     except ValueError:
-        raise UsageError(f"{what} must be comma-separated numbers: {t!r} is not a number"
-                         ) from None
+        expected = " must be comma-separated numbers" if listed else ""
+        raise UsageError(f"{what}{expected}: {t!r} is not a number") from None
     if not math.isfinite(value):
         raise UsageError(f"{what}: {t!r} is not a finite number")
     return value
@@ -53,7 +56,7 @@ def parse_floats(text: str, what: str) -> list[float]:
     if any(not f.strip() for f in fields):
         raise UsageError(f"{what} must be comma-separated numbers with no empty field, got "
                          f"{_short(text)}")
-    return [parse_number(f, what) for f in fields]
+    return [parse_number(f, what, listed=True) for f in fields]
 
 
 def _short(text: str, width: int = 60) -> str:
