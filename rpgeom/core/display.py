@@ -51,7 +51,7 @@ def _cut(rows: list[str], total: int) -> list[str]:
     return rows
 
 
-def latex_components(symbol: str, components: Mapping[tuple[int, ...], Any], *,
+def latex_components(symbol: str, components: Mapping[Any, Any], *,
                      upper: int, title: str = "") -> str:
     r"""An ``align*`` block listing ``symbol^{upper indices}_{lower} = value``.
 
