@@ -107,9 +107,12 @@ def systems(draw, max_dim=4):
         entropy, what = lam_sym * (cvec.T * z)[0], f"lam * {(cvec.T * z)[0]}"
     params = {"a": draw(st.floats(0.5, 2.0)) * draw(st.sampled_from([1, -1])),
               "lam": draw(st.floats(0.5, 2.0)) * draw(st.sampled_from([1, -1]))}
+    # without a Casimir the linear S is not one: the export is compared all the same, and
+    # such a system must be asked for explicitly (it is not metriplectic)
     system = MetriplecticSystem(
         "rand_sys", poisson, mcase.metric, h, entropy, params,
-        casimirs={f"C{i + 1}": c for i, c in enumerate(casimirs)})
+        casimirs={f"C{i + 1}": c for i, c in enumerate(casimirs)},
+        allow_non_casimir_entropy=not casimirs)
     return SystemCase(system, f"{case!r}; {mcase!r}; H = {h}; S = {what}; p = {params}")
 
 

@@ -284,8 +284,11 @@ def test_system_conserves_energy_and_produces_entropy_consistently(data):
     cas = poisson.casimirs(2)
     s_expr = cas[data.draw(st.integers(0, len(cas) - 1), label="Casimir")] if cas else \
         poisson.coords[0]
+    # without a Casimir, S = z^1 is not one: the identities below hold all the same, and
+    # the system must be asked for explicitly (it is not metriplectic)
     system = MetriplecticSystem("prop", poisson, mcase.metric, h, s_expr, {},
-                                casimirs={f"C{i}": c for i, c in enumerate(cas)})
+                                casimirs={f"C{i}": c for i, c in enumerate(cas)},
+                                allow_non_casimir_entropy=not cas)
     z = poisson.coords
     grad = lambda f: [sympy.diff(f, x) for x in z]  # noqa: E731
     dot = lambda u, v: sympy.expand(sum(a * b for a, b in zip(u, v, strict=True)))  # noqa: E731
