@@ -3,7 +3,7 @@
  *
  * Every call is logged as the bit patterns of its inputs and outputs, so the host can
  * re-evaluate each call in double precision and check it against rpgeom's running error
- * bound for single precision (tests/test_firmware.py). At the end the firmware prints the
+ * bound for single precision (tests/firmware/test_firmware.py). At the end the firmware prints the
  * relative energy drift of the closed loop and the final state.
  *
  * All work arrays are static and sized by the header's *_SZ_* macros (+1: a size may be

@@ -35,7 +35,7 @@ import rpgeom
 from rpgeom.compile.float_error import running_error_bound
 from rpgeom.compile.target import TARGETS, bake_parameters
 
-EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "cortex_m4"
+EXAMPLE = Path(__file__).resolve().parent.parent.parent / "examples" / "cortex_m4"
 TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-nm", "qemu-system-arm", "make")
 MISSING = [t for t in TOOLS if shutil.which(t) is None]
 if MISSING and os.environ.get("RPGEOM_REQUIRE_FIRMWARE") == "1":
