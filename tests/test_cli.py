@@ -193,6 +193,7 @@ def test_map_subcommand(tmp_path):
     assert r.returncode == 2 and "LO,HI,N" in r.stderr
 
 
+@pytest.mark.slow  # two full reproductions (~30 s): CI step 3
 def test_reproduce_is_deterministic(tmp_path):
     """Two runs with the same arguments write byte-identical reports and figures."""
     outs = []

@@ -12,7 +12,10 @@ def _metric(n):
                                        (sympy.Rational(1, 2) if abs(i - j) == 1 else 0)))
 
 
-@pytest.mark.parametrize("name", ["heavy_top", "sl2", "bianchi_IV", "e2"])
+@pytest.mark.parametrize("name", [
+    # the symbolic D R of the 6-dimensional heavy top with a non-diagonal metric takes
+    # ~17 s: a long check (CI step 3), the other cases run everywhere
+    pytest.param("heavy_top", marks=pytest.mark.slow), "sl2", "bianchi_IV", "e2"])
 @pytest.mark.parametrize("diagonal", [True, False])
 def test_sparse_dr_equals_dense_dr(name, diagonal):
     p = LiePoisson(algebras.get(name))
