@@ -74,3 +74,20 @@ def test_system_displays_its_equations_of_motion():
     # the Hamiltonian part of the rigid body, L-dot = L x omega: L2 L3 / I3 - L2 L3 / I2
     assert r"\dot{L_{1}} &= \frac{L_{2} L_{3}}{I_{3}} - \frac{L_{2} L_{3}}{I_{2}}" in text
     assert text.count(r"\dot{") == 3
+
+
+def test_trajectory_and_map_draw_themselves():
+    from matplotlib.figure import Figure
+
+    from rpgeom import systems
+
+    top = systems.get("heavy_top")
+    traj = top.simulate([1, 0, 4.2, 1, 0, 2.8], 5.0, n_out=51)
+    fig = traj.plot()
+    assert isinstance(fig, Figure) and len(fig.axes) == 6
+    # each panel holds exactly that component of the computed states
+    for k, ax in enumerate(fig.axes):
+        x, y = ax.lines[0].get_data()
+        assert list(x) == list(traj.t) and list(y) == list(traj.z[:, k])
+    assert fig.axes[0].get_xscale() == "linear"
+    assert traj.plot(log_time=True).axes[0].get_xscale() == "log"

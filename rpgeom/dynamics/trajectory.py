@@ -73,6 +73,28 @@ class Trajectory:
         s = self.entropy
         return bool(np.all(np.diff(s) >= -tol * max(1.0, float(np.abs(s).max()))))
 
+    def plot(self, log_time: bool = False) -> Any:
+        """A matplotlib ``Figure``: each state component against t (and a notebook shows it).
+
+        ``log_time`` puts t on a logarithmic axis (from the first positive sample), so an
+        early transient is not squeezed into the start. Built without pyplot (no global
+        figure state); save it with ``fig.savefig(path)``.
+        """
+        from matplotlib.figure import Figure
+
+        n = self.z.shape[1]
+        fig = Figure(figsize=(8, 1.6 * n + 0.6), layout="constrained")
+        axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
+        keep = self.t > 0 if log_time else np.ones(self.t.size, dtype=bool)
+        for k, ax in enumerate(axes):
+            ax.plot(self.t[keep], self.z[keep, k], lw=1)
+            ax.set_ylabel(self.state_names[k])
+            if log_time:
+                ax.set_xscale("log")
+        axes[-1].set_xlabel("t")
+        fig.suptitle(f"status: {self.status}")
+        return fig
+
     def to_csv(self, path: str | os.PathLike[str]) -> None:
         """Write t, states and invariants as CSV (atomically, :mod:`rpgeom.core.files`)."""
         cols = ["t", *self.state_names, *self.invariants]
