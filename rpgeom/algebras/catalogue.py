@@ -97,8 +97,12 @@ MAX_ALGEBRA_DIM = int(os.environ.get("RPGEOM_MAX_ALGEBRA_DIM", "500"))
 _EXPONENT = re.compile(r"[eE]([+-]?\d+)\s*\Z")
 
 
-def check_number_text(text: str, what: str) -> str:
+def check_number_text(text: str, what: str,
+                      max_exponent: int | None = MAX_DECIMAL_EXPONENT) -> str:
     """Refuse number text that would be costly to make exact; returns it stripped.
+
+    ``max_exponent=None`` skips the exponent check (a float read as a float, not made
+    exact, may have any exponent a double has).
 
     Raises
     ------
@@ -113,9 +117,9 @@ def check_number_text(text: str, what: str) -> str:
         raise ValueError(f"{what}: a number of {len(t)} characters (limit {MAX_NUMBER_TEXT}, "
                          "RPGEOM_MAX_NUMBER_TEXT)")
     m = _EXPONENT.search(t)
-    if m and abs(int(m.group(1))) > MAX_DECIMAL_EXPONENT:
+    if max_exponent is not None and m and abs(int(m.group(1))) > max_exponent:
         raise ValueError(f"{what}: exponent {m.group(1)} of {t[:30]!r} is too large (limit "
-                         f"{MAX_DECIMAL_EXPONENT})")
+                         f"{max_exponent})")
     return t
 
 

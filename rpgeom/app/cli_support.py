@@ -10,6 +10,8 @@ import os
 from collections.abc import Sequence
 from typing import Any
 
+from rpgeom.algebras.catalogue import MAX_NUMBER_TEXT, check_number_text
+
 __all__ = ["UsageError", "parse_floats", "parse_number", "parse_range", "parameter_values",
            "system_options", "system_from_args", "emit", "strict_json", "add_system_arguments",
            "output_file", "output_dir", "plain_stem", "check_map_budget", "sample_count",
@@ -19,8 +21,6 @@ __all__ = ["UsageError", "parse_floats", "parse_number", "parse_range", "paramet
 #: Exit status of an interrupted run (Ctrl-C), after writing what is finished, marked partial.
 EXIT_INTERRUPTED = 130
 
-#: Longest number accepted on the command line, in characters (``RPGEOM_MAX_NUMBER_TEXT``).
-MAX_NUMBER_TEXT = int(os.environ.get("RPGEOM_MAX_NUMBER_TEXT", "100"))
 #: Most cells of a ``map`` grid (``RPGEOM_MAX_GRID_CELLS``), checked before any allocation.
 MAX_GRID_CELLS = int(os.environ.get("RPGEOM_MAX_GRID_CELLS", "1000000"))
 
@@ -34,12 +34,11 @@ def parse_number(text: str, what: str, listed: bool = False) -> float:
 
     ``listed``: the number is a field of a comma-separated list (the message says so).
     """
-    t = text.strip()
-    if not t:
-        raise UsageError(f"{what}: empty number")
-    if len(t) > MAX_NUMBER_TEXT:
-        raise UsageError(f"{what}: number of {len(t)} characters (limit {MAX_NUMBER_TEXT}, "
-                         "RPGEOM_MAX_NUMBER_TEXT)")
+    try:
+        # the one length budget for number text; a float may have any double's exponent
+        t = check_number_text(text, what, max_exponent=None)
+    except ValueError as err:
+        raise UsageError(str(err)) from None
     try:
         value = float(t)
     except ValueError:
