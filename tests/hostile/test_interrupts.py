@@ -102,8 +102,14 @@ from rpgeom import simulate_batch, systems
 s = systems.get("heavy_top")
 z0 = np.tile([1.0, 0.0, 4.2, 1.0, 0.0, 2.8], (4000, 1))
 simulate_batch(s, z0[:4], 0.1, method="rk4", dt=0.02)       # compile first
-open(sys.argv[1], "w").close()                              # ready: interrupt now
-res = simulate_batch(s, z0, 400.0, method="rk4", dt=0.02, chunk_size=8)
+
+def ready(done, total):  # inside the batch, after its first chunk: interrupt now
+    if done and not ready.said:
+        ready.said = True
+        open(sys.argv[1], "w").close()
+ready.said = False
+
+res = simulate_batch(s, z0, 400.0, method="rk4", dt=0.02, chunk_size=8, progress=ready)
 print(res.completed, len(res), int(np.sum(res.status == "interrupted")))
 """
 
@@ -114,9 +120,10 @@ def test_sigint_batch_keeps_finished_chunks(tmp_path, warm_cache):
                             cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env={**os.environ, **warm_cache})
     start = time.monotonic()
-    while not marker.exists() and time.monotonic() - start < 20:
+    while not marker.exists() and time.monotonic() - start < 60:
         time.sleep(0.05)
-    time.sleep(1.0)
+    assert marker.exists(), "the batch never reported its first chunk"
+    time.sleep(0.2)
     proc.send_signal(signal.SIGINT)
     try:
         out, err = proc.communicate(timeout=30)
