@@ -50,18 +50,25 @@ static int finite(const casadi_real *v, int n)
     return 1;
 }
 
-static void invariants(const casadi_real *z, casadi_real *out, int log)
+/* One log line: "call <name> in <bits of in[0..n_in)> | out <bits of out[0..n_out)>". */
+static void log_call(const char *name, const casadi_real *in, int n_in,
+                     const casadi_real *out, int n_out)
+{
+    board_puts("call ");
+    board_puts(name);
+    board_puts(" in");
+    put_vec(in, n_in);
+    board_puts(" | out");
+    put_vec(out, n_out);
+    board_puts("\n");
+}
+
+static void invariants(const casadi_real *z, casadi_real *out)
 {
     arg[0] = z;
     res[0] = out;
     (void)INVARIANTS(arg, res, iw, w, 0);
-    if (log) {
-        board_puts("call invariants in");
-        put_vec(z, 6);
-        board_puts(" | out");
-        put_vec(out, N_INV);
-        board_puts("\n");
-    }
+    log_call("invariants", z, 6, out, N_INV);
 }
 
 int main(void)
@@ -73,7 +80,7 @@ int main(void)
     int k, i, ok = 1;
 
     board_puts("rpgeom firmware: heavy_top on cortex-m4f\n");
-    invariants(z, inv0, 1);
+    invariants(z, inv0);
     for (k = 0; k < N_STEPS; ++k) {
         int log = (k % LOG_EVERY == 0) || (k == N_STEPS - 1);
         /* the controller: measured L and Gamma in, torque on L out */
@@ -87,23 +94,20 @@ int main(void)
         res[0] = z_next;
         (void)STEP(arg, res, iw, w, 0);
         if (log) {
-            board_puts("call torque in");
-            put_vec(z, 6);
-            board_puts(" | out");
-            put_vec(torque, 3);
-            board_puts("\ncall step_midpoint in");
-            put_vec(z, 6);
-            put_vec(&dt, 1);
-            board_puts(" | out");
-            put_vec(z_next, 6);
-            board_puts("\n");
+            casadi_real step_in[7]; /* the step's inputs as logged: z, then dt */
+            for (i = 0; i < 6; ++i) {
+                step_in[i] = z[i];
+            }
+            step_in[6] = dt;
+            log_call("torque", z, 6, torque, 3);
+            log_call("step_midpoint", step_in, 7, z_next, 6);
         }
         ok = ok && finite(torque, 3) && finite(z_next, 6);
         for (i = 0; i < 6; ++i) {
             z[i] = z_next[i];
         }
     }
-    invariants(z, inv1, 1);
+    invariants(z, inv1);
     drift = (inv1[0] - inv0[0]) / inv0[0];
     board_puts("steps ");
     board_put_uint((uint32_t)N_STEPS);
