@@ -218,12 +218,13 @@ class ContravariantLeviCivita(ContravariantConnection):
         return self.fast
 
     def operator_curvature(self) -> OperatorCurvature:
-        """The matrix-free curvature (:class:`OperatorCurvature`): R(α, β)γ and the
-        metriplectic field in floats at O(nnz C) per evaluation, without Γ or R arrays.
+        """The matrix-free curvature (:class:`OperatorCurvature`, structure-constant backend):
+        R(α, β)γ and the metriplectic field in floats at O(nnz C) per evaluation, without Γ or
+        R arrays.
 
         Needs a Lie–Poisson structure with rational structure constants and a constant metric.
         """
-        return OperatorCurvature(self)
+        return OperatorCurvature.from_connection(self)
 
     def christoffel_in(self, backend: TensorBackend) -> Any:
         return tf.koszul_christoffel(backend)

@@ -102,8 +102,14 @@ class Curvature(ABC):
     Covectors are sequences of length ``n``: exact sympy entries (results are object
     arrays of sympy expressions) or floats (results are float arrays).
 
-    Implementations hold ``connection`` (its ``metric`` lowers and raises indices). Optional
-    hooks: :meth:`sharp` (for a faster metric) and :meth:`metriplectic_field`.
+    The derived methods use only :meth:`action`, :attr:`dim` and :meth:`sharp` (and, for the
+    exact Ricci and scalar curvature, :attr:`metric`). Their defaults read ``connection``
+    (its ``dim`` and ``metric``), which is what
+    :class:`~rpgeom.geometry.tensor_curvature.TensorCurvature` holds; an implementation
+    without a connection (the matrix backend of
+    :class:`~rpgeom.geometry.operator_curvature.OperatorCurvature`) overrides ``dim``,
+    ``sharp`` and ``metric``. Optional hook: :meth:`metriplectic_field` (one action
+    instead of ``n``).
     """
 
     connection: ContravariantConnection
@@ -115,6 +121,7 @@ class Curvature(ABC):
     # -- derived -----------------------------------------------------------------------
     @property
     def dim(self) -> int:
+        """The dimension n (default: the connection's)."""
         return self.connection.dim
 
     @property
@@ -123,6 +130,7 @@ class Curvature(ABC):
 
     @property
     def metric(self) -> Metric:
+        """The exact metric (default: the connection's)."""
         metric = self.connection.metric
         if metric is None:
             raise ValueError("this curvature's connection has no metric")
@@ -137,7 +145,8 @@ class Curvature(ABC):
         return np.array(self._cometric, dtype=float)
 
     def sharp(self, alpha: Any) -> np.ndarray:
-        r""":math:`(g^\sharp\alpha)^i = g^{ij}\alpha_j`, shape ``(n,)``."""
+        r""":math:`(g^\sharp\alpha)^i = g^{ij}\alpha_j`, shape ``(n,)`` (default: from
+        :attr:`metric`, exact for sympy entries)."""
         a = _vector(alpha)
         if a.dtype.kind in "fc":
             return self._cometric_float @ a

@@ -1,148 +1,333 @@
-r"""The operator (matrix-free) curvature: R(α, β)γ without materializing Γ or R.
+r"""The operator (matrix-free) curvature: Γ, R(α, β)γ and the metriplectic field as brackets.
 
-For a Lie–Poisson structure :math:`J^{ij} = c^{ij}_k z^k` (:math:`c` = sign times the
-structure constants) with a constant metric, Γ and R are constant, and for constant covectors
+For a Lie–Poisson structure :math:`J^{ij} = c^{ij}_k z^k` with :math:`c = \mathrm{sign}\,C`
+(:math:`[e_i, e_j] = C^{ij}_k e_k`) and a constant metric, Γ and R are constant, and for
+constant covectors :math:`a, b \in \mathfrak g` the Koszul formula of
+:mod:`rpgeom.geometry.connection` contracted with :math:`a_ib_j` is
 
 .. math::
-   \Gamma(\alpha,\beta)_l = \Gamma^{ij}_l\alpha_i\beta_j
-   = \tfrac12\big(c^{ij}_l\alpha_i\beta_j - g_{lm}c^{jm}_a\beta_j(g\alpha)^a
-   + g_{lm}c^{mi}_a\alpha_i(g\beta)^a\big),
+   \Gamma(a, b) = D_a b = \tfrac{\mathrm{sign}}{2}\Big([a, b]
+   - \flat\,\mathrm{coad}(b, \sharp a) - \flat\,\mathrm{coad}(a, \sharp b)\Big),
 
-the Koszul formula of :mod:`rpgeom.geometry.connection` contracted with
-:math:`\alpha_i\beta_j`; then :math:`R(\alpha,\beta)\gamma = \Gamma(\alpha,\Gamma(\beta,\gamma))
-- \Gamma(\beta,\Gamma(\alpha,\gamma)) - \Gamma([\alpha,\beta],\gamma)` with the Koszul bracket
-:math:`[\alpha,\beta]_k = c^{ij}_k\alpha_i\beta_j` (the derivative terms vanish for constant
-covectors and constant tensors). Each Γ is three gathers and bincounts over the nonzero
-structure constants: one evaluation costs :math:`O(\mathrm{nnz}(c))` plus :math:`O(n^2)` for a
-non-diagonal metric, instead of :math:`O(\mathrm{nnz}(R))`.
+with :math:`\mathrm{coad}(b, \mu)_m = \mu([b, e_m]) = C^{jm}_p b_j\mu_p`, :math:`\sharp` the
+cometric :math:`g^{ij}` and :math:`\flat` its inverse; since
+:math:`\flat\,\mathrm{coad}(b, \sharp a) = \mathrm{ad}_b^\dagger a` (the g-adjoint), this is
+Arnold's :math:`D_a b = \mathrm{sign}\,(\tfrac12[a,b] - \tfrac12\mathrm{ad}_b^\dagger a
+- \tfrac12\mathrm{ad}_a^\dagger b)`, the Levi-Civita connection of the left-invariant metric.
+The derivative terms of R vanish, and with the Koszul bracket of constant covectors
+:math:`[a, b]_J = \mathrm{sign}\,[a, b]`,
+
+.. math::
+   R(a, b)c = \Gamma(a, \Gamma(b, c)) - \Gamma(b, \Gamma(a, c)) - \Gamma(\mathrm{sign}\,[a, b], c).
 
 The metriplectic field needs one action only: with the pair symmetry of the Levi-Civita
-curvature of a Poisson tensor (antisymmetries and the first Bianchi identity),
+curvature (antisymmetries and the first Bianchi identity),
 
 .. math::
    R^{ijkl}u_j w_k u_l = g(R(dz^i, u)u, w) = g(R(w, u)u, dz^i) = -\big(g^\sharp R(u, w)u\big)^i .
 
-Numbers are floats; the exact tensors (:class:`~rpgeom.geometry.tensor_curvature.TensorCurvature`)
-remain the reference and the tests compare the two.
+These three formulas are written once, here, over the primitives of
+:class:`~rpgeom.geometry.lie_operations.LieOperations`; its two backends evaluate them by
+bincounts over the structure constants (:math:`O(\mathrm{nnz}\,C)`) or by matrix products
+(:math:`O(N^3)`, nothing of size :math:`\dim^2`).
+
+**Bi-invariant metrics.** If :math:`g([x,a],b) + g(a,[x,b]) = 0` then
+:math:`\mathrm{ad}_b^\dagger = -\mathrm{ad}_b`, the two coadjoint terms cancel and
+:math:`D_a b = \tfrac{\mathrm{sign}}{2}[a, b]`; by the Jacobi identity
+:math:`R(a,b)c = \tfrac14[a,[b,c]] - \tfrac14[b,[a,c]] - \tfrac12[[a,b],c] = -\tfrac14[[a,b],c]`,
+so the field is the double bracket :math:`\tfrac14 g^\sharp[[dH, dS], dH]`,
+:math:`(a, b; a, b) = \tfrac14|[a,b]|^2` and :math:`\dot S = \tfrac{s}{4}|[dH, dS]|^2 \ge 0`.
+The code does not special-case this; the tests show it, and
+:meth:`OperatorCurvature.dissipation_verdict` uses it.
+
+Numbers are floats; the exact tensors
+(:class:`~rpgeom.geometry.tensor_curvature.TensorCurvature`) remain the reference and the
+tests compare the two.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from fractions import Fraction
+from functools import cached_property
 from typing import TYPE_CHECKING, Any, final
 
 import numpy as np
+import sympy
 
+from rpgeom.algebras.lie_algebra import LieAlgebra
 from rpgeom.geometry.curvature import Curvature
-from rpgeom.geometry.metric import EuclideanMetric
+from rpgeom.geometry.lie_operations import (
+    LieOperations,
+    MatrixOperations,
+    StructureConstantOperations,
+)
+from rpgeom.geometry.metric import ConstantMetric, EuclideanMetric, Metric
+from rpgeom.geometry.metric_operator import MetricOperator, TraceForm
 from rpgeom.geometry.poisson import LiePoisson
 
 if TYPE_CHECKING:
     from rpgeom.geometry.connection import ContravariantConnection
 
-__all__ = ["OperatorCurvature"]
+__all__ = ["OperatorCurvature", "DissipationVerdict", "EXACT_BUDGET"]
+
+#: Largest dimension for which the exact Lie–Poisson structure and metric are built.
+EXACT_BUDGET = 120
+
+
+@final
+@dataclass(frozen=True)
+class DissipationVerdict:
+    """Whether the metriplectic form is positive semi-definite for every H.
+
+    ``verdict`` is ``"certified"`` or ``"undecided"`` (the vocabulary of
+    :mod:`rpgeom.dynamics.admissibility`); ``reason`` says why.
+    """
+
+    verdict: str
+    reason: str
 
 
 @final
 @dataclass(frozen=True, eq=False)
 class OperatorCurvature(Curvature):
-    """Matrix-free curvature of a contravariant Levi-Civita connection (Lie–Poisson, constant g).
+    """Matrix-free curvature of the contravariant Levi-Civita connection (Lie–Poisson, constant g).
+
+    Build it with :meth:`from_connection` (what
+    :meth:`ContravariantLeviCivita.operator_curvature` does), :meth:`for_algebra` or
+    :meth:`for_matrices`.
 
     Parameters
     ----------
-    connection : ContravariantConnection
-        A Levi-Civita connection (``connection.is_levi_civita``) of a
-        :class:`~rpgeom.geometry.poisson.LiePoisson` structure with rational structure
-        constants and a constant metric with numeric entries.
+    operations : LieOperations
+        The backend evaluating the algebra primitives.
+    source : ContravariantConnection, optional
+        The exact connection this curvature was built from (``None`` for the matrix
+        backend; see :attr:`connection`).
     """
 
-    connection: ContravariantConnection
-    _i: np.ndarray = field(init=False, repr=False)
-    _j: np.ndarray = field(init=False, repr=False)
-    _k: np.ndarray = field(init=False, repr=False)
-    _v: np.ndarray = field(init=False, repr=False)
-    _g: np.ndarray | None = field(init=False, repr=False)
-    _gi: np.ndarray | None = field(init=False, repr=False)
+    operations: LieOperations
+    source: ContravariantConnection | None = None
 
-    def __post_init__(self) -> None:
-        conn, poisson = self.connection, self.connection.poisson
-        if not conn.is_levi_civita:
+    # -- construction --------------------------------------------------------------------
+    @classmethod
+    def from_connection(cls, connection: ContravariantConnection) -> OperatorCurvature:
+        """From a Levi-Civita connection of a rational Lie–Poisson structure and a constant
+        numeric metric."""
+        poisson = connection.poisson
+        if not connection.is_levi_civita:
             raise ValueError("the operator curvature needs the contravariant Levi-Civita "
                              "connection (its Γ is the Koszul formula)")
         if not isinstance(poisson, LiePoisson) or not poisson.algebra.exact_rational():
             raise ValueError("the operator curvature needs a Lie–Poisson structure with "
                              "numeric (rational) structure constants")
-        items = list(poisson.algebra.constants.items())
-        idx = np.array([k for k, _ in items], dtype=np.int64).reshape(-1, 3)
-        # the private arrays are derived from the connection, never given (init=False)
-        object.__setattr__(self, "_i", idx[:, 0])
-        object.__setattr__(self, "_j", idx[:, 1])
-        object.__setattr__(self, "_k", idx[:, 2])
-        object.__setattr__(self, "_v", np.array([float(v) for _, v in items]) * poisson.sign)
-        g = gi = None
-        if not isinstance(conn.metric, EuclideanMetric):  # identity: skip the n x n products
-            metric = self.metric
+        metric = connection.metric
+        g = None
+        if metric is not None and not isinstance(metric, EuclideanMetric):
             if not metric.is_constant():
                 raise ValueError("the operator curvature needs a constant metric")
             g = np.array(metric.matrix().evalf(), dtype=float)
-            gi = np.linalg.inv(g)
-        object.__setattr__(self, "_g", g)
-        object.__setattr__(self, "_gi", gi)
+        ops = StructureConstantOperations(poisson.algebra, int(poisson.sign), g)
+        return cls(ops, connection)
 
+    @classmethod
+    def for_algebra(cls, algebra: LieAlgebra, cometric: Any = None,
+                    sign: int = -1) -> OperatorCurvature:
+        """Structure-constant backend for ``algebra`` with a float cometric (None: Euclidean)."""
+        return cls(StructureConstantOperations(algebra, sign, cometric))
+
+    @classmethod
+    def for_matrices(cls, representation: Any, metric: MetricOperator | None = None,
+                     sign: int = -1) -> OperatorCurvature:
+        """Matrix backend: ``representation`` a ``MatrixRepresentation``, ``metric`` a
+        :class:`~rpgeom.geometry.metric_operator.MetricOperator` (default the trace form)."""
+        return cls(MatrixOperations(representation, TraceForm() if metric is None else metric,
+                                    sign))
+
+    # -- the formulas, written once --------------------------------------------------------
+    def _gamma(self, a: Any, b: Any, sa: Any = None, sb: Any = None) -> Any:
+        ops = self.operations
+        sa = ops.sharp(a) if sa is None else sa
+        sb = ops.sharp(b) if sb is None else sb
+        # flat is linear: one solve for both adjoint terms
+        return (0.5 * ops.sign) * (ops.bracket(a, b)
+                                   - ops.flat(ops.coad(b, sa) + ops.coad(a, sb)))
+
+    def _action(self, a: Any, b: Any, c: Any) -> Any:
+        ops, gam = self.operations, self._gamma
+        sa, sb = ops.sharp(a), ops.sharp(b)
+        sc = sa if c is a else ops.sharp(c)  # the field's R(dH, dS)dH: one metric solve less
+        return (gam(a, gam(b, c, sb, sc), sa) - gam(b, gam(a, c, sa, sc), sb)
+                - gam(ops.sign * ops.bracket(a, b), c, None, sc))
+
+    def _field(self, dh: Any, ds: Any) -> Any:
+        return -self.operations.sharp(self._action(dh, ds, dh))
+
+    def _hamiltonian(self, z: Any, dh: Any) -> Any:
+        # J^{ij} h_j = sign C^{ij}_k z^k h_j = -sign coad(h, z)_i
+        return -self.operations.sign * self.operations.coad(dh, z)
+
+    # -- coordinate level (the Curvature ABC) ------------------------------------------------
     @property
     def dim(self) -> int:
-        return self.connection.poisson.dim
+        return self.operations.dim
+
+    def _element(self, x: Any, name: str = "covector") -> Any:
+        a = np.asarray(x, dtype=float).reshape(-1)
+        if a.size != self.dim:
+            raise ValueError(f"{name} has {a.size} entries, the algebra dimension is {self.dim}")
+        return self.operations.element(a)
 
     def sharp(self, alpha: Any) -> np.ndarray:
-        a = np.asarray(alpha, dtype=float)
-        return a if self._g is None else self._g @ a
+        ops = self.operations
+        return ops.dual_coordinates(ops.sharp(self._element(alpha)))
 
-    def _flat(self, a: np.ndarray) -> np.ndarray:
-        return a if self._gi is None else self._gi @ a
-
-    def _sum(self, index: np.ndarray, weights: np.ndarray) -> np.ndarray:
-        return np.bincount(index, weights=weights, minlength=self.dim)
-
-    # -- the pieces ----------------------------------------------------------------------
     def koszul(self, a: Any, b: Any) -> np.ndarray:
-        """:math:`[a, b]_k = c^{ij}_k a_i b_j` for constant covectors, shape ``(n,)``."""
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        return self._sum(self._k, self._v * a[self._i] * b[self._j])
+        """:math:`[a, b]_J = \\mathrm{sign}\\,[a, b]`, i.e. :math:`c^{ij}_k a_i b_j`, shape
+        ``(n,)``."""
+        ops = self.operations
+        return ops.sign * ops.coordinates(ops.bracket(self._element(a), self._element(b)))
 
     def christoffel(self, a: Any, b: Any) -> np.ndarray:
-        """:math:`D_a b = \\Gamma(a, b)_l = \\Gamma^{ij}_l a_i b_j` (constant covectors)."""
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        i, j, k, v = self._i, self._j, self._k, self._v
-        ga, gb = self.sharp(a), self.sharp(b)
-        t1 = self._sum(k, v * a[i] * b[j])
-        t2 = self._sum(j, v * b[i] * ga[k])  # c^{jm}_a b_j (g a)^a, indexed by m
-        t3 = self._sum(i, v * a[j] * gb[k])  # c^{mi}_a a_i (g b)^a, indexed by m
-        return 0.5 * (t1 - self._flat(t2) + self._flat(t3))
+        """:math:`D_a b = \\Gamma^{ij}_l a_i b_j` (constant covectors), shape ``(n,)``."""
+        return self.operations.coordinates(self._gamma(self._element(a), self._element(b)))
 
     def action(self, alpha: Any, beta: Any, gamma: Any) -> np.ndarray:
         """:math:`R(\\alpha, \\beta)\\gamma` for constant covectors, shape ``(n,)``."""
-        gm = self.christoffel
-        return (gm(alpha, gm(beta, gamma)) - gm(beta, gm(alpha, gamma))
-                - gm(self.koszul(alpha, beta), gamma))
+        a, b, c = (self._element(x) for x in (alpha, beta, gamma))
+        return self.operations.coordinates(self._action(a, b, c))
 
-    # -- vector fields ---------------------------------------------------------------------
     def metriplectic_field(self, dh: Any, ds: Any) -> np.ndarray:
         """:math:`R^{ijkl}\\partial_jH\\,\\partial_kS\\,\\partial_lH = -(g^\\sharp R(dH, dS)dH)^i`.
 
         One action instead of ``n`` (pair symmetry; see the module docstring).
         """
-        return -self.sharp(self.action(dh, ds, dh))
+        h, s = self._element(dh, "dH"), self._element(ds, "dS")
+        return self.operations.dual_coordinates(self._field(h, s))
 
     def hamiltonian_field(self, z: Any, dh: Any) -> np.ndarray:
         """:math:`J^{ij}\\partial_j H = c^{ij}_k z^k\\,\\partial_jH`."""
-        z, dh = np.asarray(z, dtype=float), np.asarray(dh, dtype=float)
-        return self._sum(self._i, self._v * z[self._k] * dh[self._j])
+        ops = self.operations
+        zz = np.asarray(z, dtype=float).reshape(-1)
+        if zz.size != self.dim:
+            raise ValueError(f"z has {zz.size} entries, the algebra dimension is {self.dim}")
+        return ops.dual_coordinates(self._hamiltonian(ops.dual(zz), self._element(dh, "dH")))
 
     def vector_field(self, z: Any, dh: Any, ds: Any, scale: float = 1.0) -> np.ndarray:
         """:math:`\\dot z = J\\nabla H + s\\,M\\nabla S` from the numeric gradients at ``z``."""
-        z, dh, ds = (np.asarray(x, dtype=float).reshape(-1) for x in (z, dh, ds))
-        for name, x in (("z", z), ("dH", dh), ("dS", ds)):
-            if x.size != self.dim:
-                raise ValueError(f"{name} has {x.size} entries, the algebra dimension is "
-                                 f"{self.dim}")
         return self.hamiltonian_field(z, dh) + scale * self.metriplectic_field(dh, ds)
+
+    # -- matrix level -----------------------------------------------------------------------
+    def _matrices(self, *xs: Any) -> list[np.ndarray]:
+        ops = self.operations
+        if not isinstance(ops, MatrixOperations):
+            raise TypeError("the *_matrix methods need the matrix backend "
+                            "(OperatorCurvature.for_matrices)")
+        n = int(ops.representation.n)
+        out = [np.asarray(x) for x in xs]
+        for x in out:
+            if x.shape != (n, n):
+                raise ValueError(f"expected an ({n}, {n}) matrix of the algebra, got shape "
+                                 f"{x.shape}")
+        return out
+
+    def christoffel_matrix(self, a: Any, b: Any) -> np.ndarray:
+        """:math:`D_A B` for matrices ``A``, ``B`` of the algebra, an ``(N, N)`` matrix."""
+        return np.asarray(self._gamma(*self._matrices(a, b)))
+
+    def action_matrix(self, a: Any, b: Any, c: Any) -> np.ndarray:
+        """:math:`R(A, B)C`, an ``(N, N)`` matrix of the algebra."""
+        return np.asarray(self._action(*self._matrices(a, b, c)))
+
+    def metriplectic_field_matrix(self, dh: Any, ds: Any) -> np.ndarray:
+        """The dual matrix M (Frobenius-identified, :math:`z_k = \\langle M, E_k\\rangle_F`)
+        of :math:`-g^\\sharp R(DH, DS)DH`."""
+        return np.asarray(self._field(*self._matrices(dh, ds)))
+
+    def vector_field_matrix(self, z: Any, dh: Any, ds: Any, scale: float = 1.0) -> np.ndarray:
+        """The dual matrix of :math:`J\\nabla H + s\\,M\\nabla S` at the dual matrix ``Z``."""
+        zz, h, s = self._matrices(z, dh, ds)
+        return np.asarray(self._hamiltonian(zz, h) + scale * self._field(h, s))
+
+    # -- admissibility ----------------------------------------------------------------------
+    def dissipation_verdict(self) -> DissipationVerdict:
+        r"""Whether :math:`(F, G) = (F, H; G, H)` is positive semi-definite for every H.
+
+        ``"certified"`` when the metric is bi-invariant and positive-definite: then
+        :math:`R(a,b)c = -\tfrac14[[a,b],c]` and :math:`K(a, b) = \tfrac14|[a,b]|^2/\mathrm{area}
+        \ge 0` (module docstring). Otherwise ``"undecided"``: for a small algebra the exact
+        :math:`LDL^T` certificate of :mod:`rpgeom.dynamics.admissibility` decides it.
+        """
+        ops = self.operations
+        positive = ops.metric_is_positive()
+        if ops.metric_is_bi_invariant() and positive:
+            return DissipationVerdict("certified", (
+                f"the metric is bi-invariant ({ops.bi_invariance_reason()}) and positive-"
+                "definite: R(a,b)c = -1/4 [[a,b],c], so K(a,b) = 1/4 |[a,b]|^2 / area >= 0 and "
+                "the metriplectic form (F,H;F,H) = 1/4 |[dF,dH]|^2 is positive semi-definite"))
+        why = ("the metric is not bi-invariant" if positive else
+               "the metric is not known to be positive-definite")
+        return DissipationVerdict("undecided", (
+            f"{why}; the sign of the sectional curvature is not decided here: for a small "
+            "algebra the exact LDL^T certificate of rpgeom.dynamics.admissibility decides it"))
+
+    # -- the exact side (small dimensions) ------------------------------------------------
+    def _budget(self, what: str) -> None:
+        if self.dim > EXACT_BUDGET:
+            raise ValueError(f"the exact {what} of a dimension-{self.dim} algebra is not built: "
+                             f"above the budget EXACT_BUDGET = {EXACT_BUDGET}")
+
+    @cached_property
+    def poisson(self) -> LiePoisson:
+        """The exact Lie–Poisson structure (``source``'s, else built; small dims only)."""
+        if self.source is not None and isinstance(self.source.poisson, LiePoisson):
+            return self.source.poisson
+        self._budget("Lie–Poisson structure")
+        ops = self.operations
+        if isinstance(ops, StructureConstantOperations):
+            return LiePoisson(ops.algebra, sign=ops.sign)
+        assert isinstance(ops, MatrixOperations)
+        rep = ops.representation
+        c = rep.structure_constants()
+        table = {(int(i), int(j), int(k)): sympy.Rational(int(p), int(q))
+                 for i, j, k, p, q in zip(c.i, c.j, c.k, c.numerator, c.denominator,
+                                          strict=True)}
+        algebra = LieAlgebra(table, basis=rep.basis_names, name=f"{rep.family}({rep.n})",
+                             dim=rep.dim)
+        return LiePoisson(algebra, sign=ops.sign)
+
+    @property
+    def metric(self) -> Metric:
+        if self.source is not None and self.source.metric is not None:
+            return self.source.metric
+        return self._exact_metric
+
+    @cached_property
+    def _exact_metric(self) -> Metric:
+        self._budget("metric")
+        g = self.operations.cometric()
+        # float entries of a rational cometric read back exactly (checked to rounding)
+        exact = sympy.Matrix(g.shape[0], g.shape[1], lambda i, j: sympy.Rational(
+            Fraction(float(g[i, j])).limit_denominator(10**9)))
+        if np.abs(np.array(exact, dtype=float) - g).max() > 1e-12 * max(np.abs(g).max(), 1):
+            raise ValueError("the cometric is not rational to rounding: no exact metric")
+        return ConstantMetric(exact)
+
+    @property
+    def coords(self) -> tuple[sympy.Symbol, ...]:
+        return tuple(self.poisson.coords)
+
+    @property
+    def connection(self) -> ContravariantConnection:  # type: ignore[override]
+        """The exact connection this was built from.
+
+        The matrix backend holds none: ``rpgeom.geometry.connection`` imports this module,
+        so it cannot build one here; use
+        ``ContravariantLeviCivita(curv.poisson, curv.metric)`` (small dimensions).
+        """
+        if self.source is None:
+            self._budget("connection")
+            raise ValueError("this operator curvature was not built from a connection; "
+                             "ContravariantLeviCivita(curv.poisson, curv.metric) builds the exact "
+                             f"one (dimension <= EXACT_BUDGET = {EXACT_BUDGET})")
+        return self.source
