@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import sympy
 
-from rpgeom.algebras import matrix_family
-from rpgeom.algebras.lie_algebra import LieAlgebra
+from rpgeom.algebras import constant_tables, entries, get, matrix_family, parse_spec
+from rpgeom.algebras.lie_algebra import LieAlgebra, LieAlgebraError
 from rpgeom.algebras.matrix_family import MatrixRepresentation, representation
 
 SMALL = ([("so", n) for n in range(3, 7)] + [("su", n) for n in range(2, 6)]
@@ -233,3 +235,74 @@ def test_bad_shapes() -> None:
         rep.from_matrix(np.zeros((2, 2)))
     with pytest.raises(IndexError):
         rep.basis_matrix(8)
+
+
+# -- LieAlgebra from a representation, and the registry ------------------------------------
+
+def test_from_representation_is_lazy_and_exact() -> None:
+    rep = representation("su", 3)
+    alg = LieAlgebra.from_representation(rep)
+    assert (alg.name, alg.dim, alg.basis, alg.representation) == ("su(3)", 8, rep.basis_names, rep)
+    assert not alg.constants.materialised()  # type: ignore[attr-defined]
+    table = dict(alg.constants)
+    assert alg.constants.materialised()  # type: ignore[attr-defined]
+    assert all(isinstance(v, sympy.Rational) for v in table.values())
+    assert table == {key: sympy.Rational(p, q) for key, (p, q) in _dense_constants(rep).items()}
+    assert alg.jacobiator() == {} and alg.is_semisimple()
+    with pytest.raises(TypeError):
+        alg.constants[(0, 1, 2)] = 1  # type: ignore[index]
+    # The same table through the validating constructor gives the same algebra.
+    assert LieAlgebra(table, basis=alg.basis, dim=8).constants == alg.constants
+
+
+def test_replace_keeps_working() -> None:
+    alg = LieAlgebra.from_representation(representation("so", 4))
+    renamed = dataclasses.replace(alg, name="rigid4")
+    assert renamed.name == "rigid4" and renamed.representation is alg.representation
+    assert renamed.constants is alg.constants  # still lazy, not re-proved
+    plain = dataclasses.replace(alg, representation=None)  # becomes a validated table
+    assert plain.representation is None and plain.constants == alg.constants
+    assert isinstance(plain.constants, dict)
+    other = LieAlgebra.from_representation(representation("so", 3)).constants
+    with pytest.raises(LieAlgebraError, match="does not match the representation"):
+        dataclasses.replace(alg, constants=dict(other), dim=None)  # type: ignore[arg-type]
+    with pytest.raises(LieAlgebraError, match="basis names"):
+        dataclasses.replace(alg, basis=("a", "b"))
+
+
+def test_materialising_above_the_budget_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(constant_tables, "MAX_ALGEBRA_DIM", 10)
+    alg = get("su", n=4)  # dimension 15: building is fine
+    assert alg.dim == 15 and alg.representation is not None
+    with pytest.raises(ValueError, match=r"MAX_ALGEBRA_DIM = 10 \(env RPGEOM_MAX_ALGEBRA_DIM\)"
+                                         ".*representation"):
+        alg.constants[(0, 1, 2)]
+    assert "matrix algebra" in alg._repr_latex_()
+    assert get("su", n=3).constants  # dimension 8 is below
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5, 6])
+def test_registry_so_is_the_previous_table(n: int) -> None:
+    alg = get("so", n=n)
+    assert alg.name == f"so({n})" and alg.representation is not None
+    assert alg.constants == _old_so_n(n)
+    assert alg.basis == tuple(f"M{a + 1}{b + 1}" for a in range(n) for b in range(a + 1, n))
+
+
+@pytest.mark.parametrize(("name", "n", "dim"), [("su", 4, 15), ("sl", 3, 8), ("sp", 2, 10),
+                                                ("u", 3, 9), ("so", 5, 10)])
+def test_registry_families_and_specs(name: str, n: int, dim: int) -> None:
+    alg = parse_spec(f"{name}:n={n}")
+    assert alg.dim == dim and alg.representation is not None
+    assert alg.representation.family == name
+    assert get(name, n=n).constants == alg.constants
+
+
+def test_registry_defaults_and_errors() -> None:
+    assert {e.name: e.parameters for e in entries() if e.name in ("su", "sl", "sp", "u")} == {
+        "su": {"n": 2}, "sl": {"n": 2}, "sp": {"n": 1}, "u": {"n": 2}}
+    with pytest.raises(ValueError, match="needs n >= 2"):
+        parse_spec("su:n=1")
+    with pytest.raises(ValueError, match="MAX_MATRIX_SIZE"):
+        get("so", n=10**6)
+    assert get("su2").basis == ("s1", "s2", "s3") and get("sl2").basis == ("H", "E", "F")

@@ -1,5 +1,6 @@
 """Lie algebras: the exact structure-constant table (:class:`LieAlgebra`), its
-constructions, and the registry of built-in algebras.
+constructions, the matrix families (:class:`MatrixRepresentation`, :func:`representation`)
+and the registry of built-in algebras.
 
 ``rpgeom.algebras.get(name, **params)`` builds one, ``names()`` lists them,
 ``register(name, factory)`` adds one.
@@ -7,6 +8,7 @@ constructions, and the registry of built-in algebras.
 
 from rpgeom.algebras.catalogue import REGISTRY, entries, get, names, parse_spec, register
 from rpgeom.algebras.lie_algebra import LieAlgebra, LieAlgebraError
+from rpgeom.algebras.matrix_family import MatrixRepresentation, representation
 
 __all__ = ["get", "names", "register", "entries", "REGISTRY", "parse_spec", "LieAlgebra",
-           "LieAlgebraError"]
+           "LieAlgebraError", "MatrixRepresentation", "representation"]

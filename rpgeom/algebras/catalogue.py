@@ -2,14 +2,26 @@ r"""The registry of built-in Lie algebras.
 
 ``rpgeom.algebras.get(name, **params)`` builds an algebra, ``names()`` lists them,
 ``register(name, factory)`` adds one. Every table below is validated (antisymmetry
-and Jacobi) when built.
+and Jacobi) when built, except the matrix families (``so``, ``su``, ``sl``, ``sp``, ``u``):
+they are commutator algebras of a :class:`~rpgeom.algebras.matrix_family.MatrixRepresentation`
+(bases in :mod:`rpgeom.algebras.matrix_bases`), Jacobi holds by construction, their size is
+limited by ``MAX_MATRIX_SIZE`` (``RPGEOM_MAX_MATRIX_SIZE``, default 256) and their exact
+sympy table is materialised on first access only up to ``MAX_ALGEBRA_DIM``.
 
 =================  =========================================================================
 name               brackets (zero-based storage, one-based names)
 =================  =========================================================================
 ``so3``            :math:`[e_i, e_j] = \epsilon_{ijk} e_k`
 ``su2``            from the matrices :math:`-\tfrac{i}{2}\sigma_k` (isomorphic to so3)
-``so`` (``n``)     :math:`E_{ab}=e_a e_b^T - e_b e_a^T`, :math:`a<b`, commutator bracket
+``so`` (``n``)     :math:`M_{ab}=e_{ab} - e_{ba}`, :math:`a<b` lexicographic, :math:`n \ge 2`
+``su`` (``n``)     :math:`X_{jk}=e_{jk}-e_{kj}`, :math:`Y_{jk}=i(e_{jk}+e_{kj})` (:math:`j<k`),
+                   :math:`H_l=i(\sum_{m\le l}e_{mm}-l\,e_{l+1,l+1})`; :math:`n \ge 2`
+``sl`` (``n``)     sl(n, R): :math:`E_{jk}=e_{jk}` (:math:`j\ne k`), the real :math:`H_l`;
+                   :math:`n \ge 2`
+``sp`` (``n``)     sp(2n, R), :math:`X^TJ+JX=0`: :math:`A_{jk}=\mathrm{diag}(e_{jk},-e_{kj})`,
+                   :math:`B_{jk}, C_{jk}` from symmetric :math:`e_{jk}+e_{kj}`, :math:`e_{jj}`;
+                   :math:`n \ge 1`
+``u`` (``n``)      the su(n) basis and :math:`T=iI`; :math:`n \ge 1`
 ``sl2``            :math:`[H,E]=2E,\ [H,F]=-2F,\ [E,F]=H`
 ``heisenberg``     (``m``) :math:`[x_i, y_i] = z`
 ``e2``             so(2) ⋉ R²: :math:`[J,P_1]=P_2,\ [J,P_2]=-P_1`
@@ -37,12 +49,13 @@ from typing import Any
 
 import sympy
 
+from rpgeom.algebras import constant_tables, matrix_family
 from rpgeom.algebras.lie_algebra import LieAlgebra
 from rpgeom.core.exact import to_exact
 from rpgeom.core.registry import Registry
 
 __all__ = ["get", "names", "register", "entries", "REGISTRY", "parse_spec", "check_number_text",
-           "MAX_ALGEBRA_DIM", "MAX_NUMBER_TEXT", "MAX_DECIMAL_EXPONENT"]
+           "MAX_ALGEBRA_DIM", "MAX_MATRIX_SIZE", "MAX_NUMBER_TEXT", "MAX_DECIMAL_EXPONENT"]
 
 REGISTRY: Registry[LieAlgebra] = Registry("algebra", entry_point_group="rpgeom.algebras")
 
@@ -91,9 +104,13 @@ def parse_spec(spec: str) -> LieAlgebra:
 MAX_NUMBER_TEXT = int(os.environ.get("RPGEOM_MAX_NUMBER_TEXT", "100"))
 #: Largest decimal exponent of such a number (``1e99`` yes, ``1e999999999`` no).
 MAX_DECIMAL_EXPONENT = 100
-#: Largest dimension of a registered family (``so:n``, ``heisenberg:m``), checked before
-#: any table is built (``RPGEOM_MAX_ALGEBRA_DIM``).
-MAX_ALGEBRA_DIM = int(os.environ.get("RPGEOM_MAX_ALGEBRA_DIM", "500"))
+#: Largest dimension of an exact table (``RPGEOM_MAX_ALGEBRA_DIM``): checked before a table
+#: family (``heisenberg:m``) is built, and when a matrix family's table is materialised.
+#: Defined (and read at call time) in :mod:`rpgeom.algebras.constant_tables`.
+MAX_ALGEBRA_DIM = constant_tables.MAX_ALGEBRA_DIM
+#: Largest matrix size of a matrix family (``RPGEOM_MAX_MATRIX_SIZE``), from
+#: :mod:`rpgeom.algebras.matrix_family`.
+MAX_MATRIX_SIZE = matrix_family.MAX_MATRIX_SIZE
 _EXPONENT = re.compile(r"[eE]([+-]?\d+)\s*\Z")
 
 
@@ -124,8 +141,9 @@ def check_number_text(text: str, what: str,
 
 
 def _check_dim(dim: int, what: str) -> None:
-    if dim > MAX_ALGEBRA_DIM:
-        raise ValueError(f"{what} has dimension {dim}, above the limit {MAX_ALGEBRA_DIM} "
+    limit = constant_tables.MAX_ALGEBRA_DIM
+    if dim > limit:
+        raise ValueError(f"{what} has dimension {dim}, above the limit {limit} "
                          "(RPGEOM_MAX_ALGEBRA_DIM)")
 
 
@@ -166,35 +184,33 @@ def su2() -> LieAlgebra:
     return LieAlgebra.from_matrices([-i * s / 2 for s in sig], basis=("s1", "s2", "s3"), name="su2")
 
 
+def _family(family: str, n: int) -> LieAlgebra:
+    return LieAlgebra.from_representation(matrix_family.representation(family, n))
+
+
 def so_n(n: int = 3) -> LieAlgebra:
-    """so(n), n >= 2: basis E_ab = e_a e_b^T - e_b e_a^T (a<b, lexicographic)."""
-    if not isinstance(n, int) or n < 2:
-        raise ValueError(f"so(n) needs an integer n >= 2, got {n!r}")
-    _check_dim(n * (n - 1) // 2, f"so({n})")
-    pairs = [(a, b) for a in range(n) for b in range(a + 1, n)]
-    index = {p: m for m, p in enumerate(pairs)}
+    """so(n), n >= 2: basis M_ab = e_a e_b^T - e_b e_a^T (a<b, lexicographic), Gram 2."""
+    return _family("so", n)
 
-    def e(a: int, b: int) -> tuple[int, int] | None:
-        if a == b:
-            return None
-        return (index[(a, b)], 1) if a < b else (index[(b, a)], -1)
 
-    table: dict[tuple[int, int, int], Any] = {}
-    for p, (a, b) in enumerate(pairs):
-        for q, (c, d) in enumerate(pairs):
-            # [E_ab, E_cd] = d_bc E_ad - d_ac E_bd - d_bd E_ac + d_ad E_bc
-            acc: dict[int, int] = {}
-            for cond, (x, y), s in (((b == c), (a, d), 1), ((a == c), (b, d), -1),
-                                    ((b == d), (a, c), -1), ((a == d), (b, c), 1)):
-                if cond:
-                    r = e(x, y)
-                    if r is not None:
-                        acc[r[0]] = acc.get(r[0], 0) + s * r[1]
-            for k, v in acc.items():
-                if v:
-                    table[(p, q, k)] = sympy.Integer(v)
-    basis = tuple(f"M{a + 1}{b + 1}" if n < 10 else f"M{a + 1}_{b + 1}" for a, b in pairs)
-    return LieAlgebra(table, basis=basis, name=f"so({n})", dim=len(pairs))
+def su_n(n: int = 2) -> LieAlgebra:
+    """su(n), n >= 2: X_jk, Y_jk (j<k) then the Cartan H_1..H_{n-1}, dimension n^2 - 1."""
+    return _family("su", n)
+
+
+def sl_n(n: int = 2) -> LieAlgebra:
+    """sl(n, R), n >= 2: E_jk (j != k) then H_1..H_{n-1}, dimension n^2 - 1."""
+    return _family("sl", n)
+
+
+def sp_n(n: int = 1) -> LieAlgebra:
+    """sp(2n, R), n >= 1: A_jk, B_jk, C_jk (2n x 2n matrices), dimension n(2n + 1)."""
+    return _family("sp", n)
+
+
+def u_n(n: int = 2) -> LieAlgebra:
+    """u(n), n >= 1: the su(n) basis then T = iI, dimension n^2."""
+    return _family("u", n)
 
 
 def sl2() -> LieAlgebra:
@@ -295,7 +311,8 @@ def _bianchi_factories() -> dict[str, Callable[..., LieAlgebra]]:
             "bianchi_IX": b9}
 
 
-for _name, _factory in {"so3": so3, "su2": su2, "so": so_n, "sl2": sl2, "heisenberg": heisenberg,
+for _name, _factory in {"so3": so3, "su2": su2, "so": so_n, "su": su_n, "sl": sl_n, "sp": sp_n,
+                        "u": u_n, "sl2": sl2, "heisenberg": heisenberg,
                         "e2": e2, "heavy_top": heavy_top, "se3": se3,
                         **_bianchi_factories()}.items():
     register(_name, _factory)

@@ -9,60 +9,36 @@ For a basis :math:`e_1, \dots, e_n`,
 and ``LieAlgebra.constants[(i, j, k)]`` is :math:`C^{ij}_k` (zero-based indices,
 only nonzero entries stored, both orders ``(i, j)`` and ``(j, i)`` present).
 Structure constants are exact: integers, rationals or sympy symbols.
+
+An algebra built by :meth:`LieAlgebra.from_representation` from a matrix family
+(:mod:`rpgeom.algebras.matrix_family`) keeps its :attr:`~LieAlgebra.representation`;
+its ``constants`` are then a read-only mapping materialised on first access.
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any, cast, final
 
 import sympy
 
+from rpgeom.algebras.constant_tables import (
+    LieAlgebraError,
+    RepresentationConstants,
+    disjoint_names,
+    normalize_table,
+)
+from rpgeom.algebras.matrix_family import MatrixRepresentation
 from rpgeom.core import display
-from rpgeom.core.exact import is_rational, to_exact, to_fraction
+from rpgeom.core.exact import is_rational, to_fraction
 from rpgeom.core.sparse_rational import SparseRational
 
 __all__ = ["LieAlgebra", "LieAlgebraError"]
 
 Index3 = tuple[int, int, int]
-
-
-class LieAlgebraError(ValueError):
-    """An invalid table of structure constants (antisymmetry or Jacobi fails)."""
-
-
-def _normalize(table: Any, dim: int | None) -> tuple[int, dict[Index3, sympy.Expr]]:
-    """Dense nested ``n x n x n`` table or sparse ``{(i, j, k): value}`` -> sparse dict."""
-    out: dict[Index3, sympy.Expr] = {}
-    if isinstance(table, Mapping):
-        if dim is None:
-            idx = [i for key in table for i in key]
-            dim = max(idx) + 1 if idx else 0
-        for key, value in table.items():
-            if len(key) != 3 or not all(isinstance(i, int) and 0 <= i < dim for i in key):
-                raise LieAlgebraError(
-                    f"structure-constant index {key!r} is not a triple in 0..{dim - 1}")
-            v = to_exact(value, f"C{key}")
-            if v != 0:
-                out[tuple(key)] = v  # type: ignore[index]
-        return dim, out
-    arr = sympy.Array(table) if not isinstance(table, sympy.NDimArray) else table
-    shape = arr.shape
-    if len(shape) != 3 or len(set(shape)) != 1:
-        raise LieAlgebraError(f"structure constants must have shape (n, n, n), got {shape}")
-    n = shape[0]
-    if dim is not None and dim != n:
-        raise LieAlgebraError(f"structure constants have dimension {n}, basis has {dim}")
-    for i in range(n):
-        for j in range(n):
-            for k in range(n):
-                v = to_exact(arr[i, j, k], f"C[{i},{j},{k}]")
-                if v != 0:
-                    out[(i, j, k)] = v
-    return n, out
 
 
 @final
@@ -87,6 +63,10 @@ class LieAlgebra:
     dim : int, optional
         Dimension, needed only for a sparse table of an algebra with abelian tail
         (default: from ``basis``, else from the largest index).
+    representation : MatrixRepresentation, optional
+        The matrix family the algebra comes from (default ``None``). Prefer
+        :meth:`from_representation`; given here with a different table, the table must equal
+        the representation's.
 
     Raises
     ------
@@ -96,22 +76,55 @@ class LieAlgebra:
         the message names the first failing index triple and the residual.
     """
 
-    constants: dict[Index3, sympy.Expr] = field(repr=False)
+    constants: Mapping[Index3, sympy.Expr] = field(repr=False)
     basis: tuple[str, ...]
     name: str
     dim: int
+    representation: MatrixRepresentation | None = field(default=None, repr=False)
 
     def __init__(self, constants: Any, basis: Sequence[str] = (), name: str = "",
-                 dim: int | None = None) -> None:
-        n, c = _normalize(constants, dim if dim is not None else (len(basis) if basis else None))
+                 dim: int | None = None,
+                 representation: MatrixRepresentation | None = None) -> None:
+        rep = representation
+        lazy = (rep is not None and isinstance(constants, RepresentationConstants)
+                and constants.representation is rep)
+        if lazy:
+            assert rep is not None
+            if dim is not None and dim != rep.dim:
+                raise LieAlgebraError(f"dimension {dim} given for {rep.family}({rep.n}) of "
+                                      f"dimension {rep.dim}")
+            n, c = rep.dim, constants
+        else:
+            n, c = normalize_table(constants,
+                                   dim if dim is not None else (len(basis) if basis else None))
         names = tuple(basis) if basis else tuple(f"e{i + 1}" for i in range(n))
         if len(names) != n:
             raise LieAlgebraError(f"{len(names)} basis names given for a {n}-dimensional algebra")
         if len(set(names)) != n:
             raise LieAlgebraError(f"basis names must be distinct, got {names}")
-        for attr, value in (("constants", c), ("basis", names), ("name", name), ("dim", n)):
+        for attr, value in (("constants", c), ("basis", names), ("name", name), ("dim", n),
+                            ("representation", rep)):
             object.__setattr__(self, attr, value)
+        if lazy:
+            return  # a commutator algebra: antisymmetry and Jacobi hold by construction
+        if rep is not None and (n != rep.dim or c != dict(RepresentationConstants(rep))):
+            raise LieAlgebraError(f"the table does not match the representation "
+                                  f"{rep.family}({rep.n}); pass representation=None")
         self._validate()
+
+    @staticmethod
+    def from_representation(rep: MatrixRepresentation, name: str = "") -> LieAlgebra:
+        r"""The commutator algebra of a matrix family, without re-proving the Jacobi identity.
+
+        Basis :math:`E_k` and names from ``rep``; ``constants`` is a read-only mapping
+        materialised (as sympy ``Integer``/``Rational``) from
+        :meth:`MatrixRepresentation.structure_constants` on first access, and refused with a
+        ``ValueError`` above the exact budget ``MAX_ALGEBRA_DIM``. ``dim``, ``basis``, ``name``
+        and ``representation`` are available at once. Default name: ``family(N)``.
+        """
+        return LieAlgebra(RepresentationConstants(rep), basis=rep.basis_names,
+                          name=name or f"{rep.family}({rep.n})", dim=rep.dim,
+                          representation=rep)
 
     # -- validation ---------------------------------------------------------------
     def _validate(self) -> None:
@@ -300,7 +313,7 @@ class LieAlgebra:
         off = a.dim
         for (i, j, k), v in b.constants.items():
             table[(i + off, j + off, k + off)] = v
-        basis = _disjoint_names(a.basis, b.basis)
+        basis = disjoint_names(a.basis, b.basis)
         return LieAlgebra(table, basis=basis, name=name or f"{a.name}+{b.name}",
                           dim=off + b.dim)
 
@@ -343,6 +356,8 @@ class LieAlgebra:
 
     def _repr_latex_(self) -> str:
         r"""The nonzero brackets :math:`[e_i, e_j] = C^{ij}_k e_k`, :math:`i < j`."""
+        if isinstance(self.constants, RepresentationConstants) and not _materialisable(self):
+            return "$$" + display.text(f"{self.name}, dimension {self.dim} (matrix algebra)") + "$$"
         names = [display.latex(sympy.Symbol(b)) for b in self.basis]
         terms: dict[tuple[int, int], list[str]] = {}
         for (i, j, k), c in sorted(self.constants.items()):
@@ -356,8 +371,9 @@ class LieAlgebra:
         return r"$$\begin{aligned}" + body + r"\end{aligned}$$"
 
 
-def _disjoint_names(a: Iterable[str], b: Iterable[str]) -> tuple[str, ...]:
-    a, b = tuple(a), tuple(b)
-    if set(a) & set(b):
-        return tuple(f"{x}_1" for x in a) + tuple(f"{x}_2" for x in b)
-    return a + b
+def _materialisable(alg: LieAlgebra) -> bool:
+    try:
+        len(alg.constants)
+    except ValueError:
+        return False
+    return True
