@@ -1,10 +1,20 @@
 r"""Sparse exact rational tensors on integer arrays: the engine of the fast paths.
 
-A tensor is stored as integer numerators on COO coordinates over one common
-positive denominator, so contractions are sparse integer matrix products
-(:mod:`scipy.sparse`) and stay exact. Every product is guarded: if an integer
-result could exceed :math:`2^{62}` an :class:`OverflowError` is raised (callers fall
-back to the symbolic path) — never a silently wrapped value.
+A tensor :math:`T` of shape :math:`(n_0, \dots, n_{r-1})` is stored as int64 numerators
+:math:`N_p` at flat (row-major) keys :math:`p = \sum_m x_m s_m` over one common positive
+denominator :math:`D`: :math:`T[x] = N_{p(x)} / D`. The rational scale factor
+:math:`1/D` is pulled out of every operation, so
+
+* a sum is a concatenation of keys and numerators over :math:`\operatorname{lcm}` of the
+  denominators (duplicates are summed lazily, once, when a result is needed),
+* a contraction is an integer sparse matrix product (:mod:`scipy.sparse` on int64) whose
+  denominator is the product of the two,
+* a permutation of axes is integer arithmetic on the keys (no sort).
+
+Every product and sum is guarded *before* it is formed: an upper bound of the result's
+magnitude is checked against :math:`2^{62}`, and :class:`OverflowError` is raised if it
+could be exceeded (callers fall back to the exact symbolic path) — never a silently
+wrapped value. sympy objects are built only by :meth:`SparseRational.to_dict`.
 """
 
 from __future__ import annotations
@@ -13,135 +23,238 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any, TypeVar, final
+from functools import cached_property
+from typing import Any, NamedTuple, TypeVar, final
 
 import numpy as np
-import scipy.sparse as sp
 import sympy
 
-__all__ = ["SparseRational"]
+from rpgeom.core.integer_coo import (
+    checked,
+    coalesce,
+    combine,
+    contract,
+    digits,
+    flat_size,
+    rationals,
+    strides,
+)
 
-_LIMIT = 2**62
+__all__ = ["SparseRational", "ExactArrays"]
 
 #: Any tuple-of-int index type (``Mapping`` is invariant in its key type).
 _Index = TypeVar("_Index", bound=tuple[int, ...])
 
 
-def _encode(coords: np.ndarray, shape: Sequence[int]) -> np.ndarray:
-    if coords.shape[1] == 0:
-        return np.zeros(coords.shape[0], dtype=np.int64)
-    return np.ravel_multi_index(tuple(coords.T), tuple(shape)).astype(np.int64)
+def _ratio(v: Any) -> tuple[int, int]:
+    """``(numerator, denominator)`` of an int, Fraction or sympy Rational (raises otherwise)."""
+    if isinstance(v, int):
+        return v, 1
+    if isinstance(v, Fraction):
+        return v.numerator, v.denominator
+    if not isinstance(v, sympy.Rational):
+        v = sympy.Rational(v)  # raises for non-rational entries
+    return int(v.p), int(v.q)
 
 
-def _decode(flat: np.ndarray, shape: Sequence[int]) -> np.ndarray:
-    if len(shape) == 0:
-        return np.zeros((flat.shape[0], 0), dtype=np.int64)
-    return np.stack(np.unravel_index(flat, tuple(shape)), axis=1).astype(np.int64)
+class ExactArrays(NamedTuple):
+    """The nonzero entries of an exact tensor as arrays: ``indices[p]`` holds
+    ``numerators[p] / denominator`` (the common denominator is positive)."""
+
+    indices: np.ndarray  # (nnz, rank) int64
+    numerators: np.ndarray  # (nnz,) int64
+    denominator: int
+
+    def floats(self) -> np.ndarray:
+        """The values as float64 (``numerators / denominator``)."""
+        return self.numerators / self.denominator
 
 
 @final
 @dataclass(frozen=True, eq=False)
 class SparseRational:
-    """Exact sparse tensor ``values / denominator`` at ``coords`` (rows of indices)."""
+    """Exact sparse tensor ``numerators / denominator`` at flat keys.
+
+    Parameters
+    ----------
+    shape : tuple of int
+    raw_keys : ndarray of int64, shape (m,)
+        Flat row-major indices; may repeat (repeats are summed) unless ``unique``.
+    raw_values : ndarray of int64, shape (m,)
+        Integer numerators.
+    denominator : int
+        Common positive denominator :math:`D`.
+    bound : int
+        Upper bound of :math:`|N|` after repeats are summed (the overflow guard's input).
+    unique : bool
+        Whether the keys are distinct and the values nonzero.
+    """
 
     shape: tuple[int, ...]
-    coords: np.ndarray
-    values: np.ndarray
+    raw_keys: np.ndarray
+    raw_values: np.ndarray
     denominator: int = 1
+    bound: int = 0
+    unique: bool = False
 
     # -- construction ----------------------------------------------------------------
     @staticmethod
+    def from_coords(shape: Sequence[int], coords: np.ndarray, values: np.ndarray,
+                    denominator: int = 1) -> SparseRational:
+        """From index rows ``coords`` (shape (m, rank)) and int64 numerators (repeats summed)."""
+        shape = tuple(shape)
+        flat_size(shape)
+        coords = np.asarray(coords, dtype=np.int64).reshape(-1, len(shape))
+        vals = np.asarray(values, dtype=np.int64)
+        keys = combine(list(coords.T), shape, coords.shape[0])
+        bound = checked(int(np.abs(vals).sum()) if vals.size else 0, "the entries")
+        return SparseRational(shape, keys, vals, int(denominator), bound)
+
+    @staticmethod
+    def empty(shape: Sequence[int]) -> SparseRational:
+        """The zero tensor of ``shape``."""
+        z = np.zeros(0, dtype=np.int64)
+        return SparseRational(tuple(shape), z, z, 1, 0, True)
+
+    @staticmethod
     def from_dict(data: Mapping[_Index, Any], shape: Sequence[int]) -> SparseRational:
         """From ``{index: rational}`` (ints, Fractions or sympy Rationals)."""
-        fr = {k: Fraction(int(sympy.Rational(v).p), int(sympy.Rational(v).q))
-              if not isinstance(v, (int, Fraction)) else Fraction(v) for k, v in data.items()}
-        fr = {k: v for k, v in fr.items() if v != 0}
-        den = math.lcm(*[v.denominator for v in fr.values()]) if fr else 1
-        nums = [v.numerator * (den // v.denominator) for v in fr.values()]
-        if any(abs(x) >= _LIMIT for x in nums):
-            raise OverflowError("rational entries too large for the integer fast path")
-        coords = np.array(list(fr.keys()), dtype=np.int64).reshape(len(fr), len(shape))
-        return SparseRational(tuple(shape), coords, np.array(nums, dtype=np.int64), den)._reduced()
+        pq = [(k, _ratio(v)) for k, v in data.items()]
+        fr = [(k, p, q) for k, (p, q) in pq if p != 0]
+        den = math.lcm(*[q for _, _, q in fr]) if fr else 1
+        nums = [p * (den // q) for _, p, q in fr]
+        checked(max(map(abs, nums), default=0), "the rational entries")
+        coords = np.array([k for k, _, _ in fr], dtype=np.int64).reshape(len(fr), len(shape))
+        return SparseRational.from_coords(shape, coords, np.array(nums, dtype=np.int64),
+                                          den).reduced
 
-    def _reduced(self) -> SparseRational:
-        """Sum duplicates, drop zeros, divide out the common gcd."""
-        if self.values.size == 0:
-            return SparseRational(self.shape, self.coords.reshape(0, len(self.shape)),
-                                  self.values, 1)
-        flat = _encode(self.coords, self.shape)
-        uniq, inv = np.unique(flat, return_inverse=True)
-        summed = np.zeros(uniq.shape[0], dtype=np.int64)
-        np.add.at(summed, inv, self.values)
-        keep = summed != 0
-        uniq, summed = uniq[keep], summed[keep]
+    @cached_property
+    def reduced(self) -> SparseRational:
+        """Repeats summed, zeros dropped, keys sorted, the common gcd divided out."""
+        if self.unique and self.sorted:
+            keys, vals = self.raw_keys, self.raw_values
+        else:
+            keys, vals = coalesce(self.raw_keys, self.raw_values)
         den = self.denominator
-        if summed.size:
-            g = math.gcd(int(np.gcd.reduce(np.abs(summed))), den)
+        if vals.size:
+            g = math.gcd(int(np.gcd.reduce(vals)), den)
             if g > 1:
-                summed //= g
-                den //= g
+                vals, den = vals // g, den // g
         else:
             den = 1
-        return SparseRational(self.shape, _decode(uniq, self.shape), summed, den)
+        bound = int(np.abs(vals).max()) if vals.size else 0
+        out = SparseRational(self.shape, keys, vals, den, bound, True)
+        out.__dict__["sorted"] = True  # the cached property, known without a pass
+        return out
+
+    @cached_property
+    def sorted(self) -> bool:
+        k = self.raw_keys
+        return bool(k.size < 2 or (k[1:] > k[:-1]).all())
 
     # -- views -----------------------------------------------------------------------
     @property
+    def keys(self) -> np.ndarray:
+        """Sorted flat row-major keys of the nonzero entries."""
+        return self.reduced.raw_keys
+
+    @property
+    def values(self) -> np.ndarray:
+        """int64 numerators of the nonzero entries, in the order of :attr:`keys`."""
+        return self.reduced.raw_values
+
+    @property
+    def coords(self) -> np.ndarray:
+        """Index rows ``(nnz, rank)`` of the nonzero entries, in the order of :attr:`keys`."""
+        r = self.reduced
+        if not self.shape:
+            return np.zeros((r.raw_keys.size, 0), dtype=np.int64)
+        return np.stack(digits(r.raw_keys, self.shape), axis=1)
+
+    @property
     def nnz(self) -> int:
-        return int(self.values.size)
+        return int((self if self.unique else self.reduced).raw_values.size)
+
+    def coo(self) -> ExactArrays:
+        """``(indices, numerators, denominator)``: entry ``indices[p]`` is ``numerators[p] / den``.
+
+        Exact and sympy-free; ``indices`` is ``(nnz, rank)`` int64 in sorted row-major order.
+        """
+        r = self.reduced
+        return ExactArrays(self.coords, r.raw_values, r.denominator)
 
     def to_dict(self) -> dict[tuple[int, ...], sympy.Rational]:
-        """``{index: sympy.Rational}`` of the nonzero entries.
+        """``{index: sympy.Rational}`` of the nonzero entries, in sorted index order.
 
-        One Rational per distinct value, the index tuples built column-wise (building the
-        dict, not the arithmetic, is the cost of a large tensor's components).
+        The only place sympy objects are built: one Rational per distinct value, the
+        index tuples built column-wise. Creating the Python tuples and the dict, not the
+        arithmetic, is the cost of a large tensor's components (use :meth:`coo` when
+        sympy objects are not needed).
         """
-        n, rank = self.coords.shape
-        keys: Any = zip(*(c.tolist() for c in self.coords.T), strict=True) if rank else [()] * n
-        distinct, which = np.unique(self.values, return_inverse=True)
-        rationals = [sympy.Rational(v, self.denominator) for v in distinct.tolist()]
-        return dict(zip(keys, map(rationals.__getitem__, which.reshape(-1).tolist()),
-                        strict=True))
+        coords, nums, den = self.coo()
+        n, rank = coords.shape
+        keys: Any = zip(*(c.tolist() for c in coords.T), strict=True) if rank else [()] * n
+        return dict(zip(keys, rationals(nums, den), strict=True))
 
     def max_abs(self) -> int:
-        return int(np.abs(self.values).max()) if self.values.size else 0
+        return self.reduced.bound
 
     # -- algebra ---------------------------------------------------------------------
     def reindex(self, order: Sequence[int]) -> SparseRational:
-        """``result[x_0, x_1, ...] = self[x_{order[0]}, x_{order[1]}, ...]``."""
-        coords = np.empty_like(self.coords)
-        coords[:, list(order)] = self.coords
+        """``result[x_0, x_1, ...] = self[x_{order[0]}, x_{order[1]}, ...]``.
+
+        Axis ``m`` of ``self`` becomes axis ``order[m]`` of the result: key arithmetic only.
+        """
+        order = list(order)
         shape = [0] * len(self.shape)
         for m, o in enumerate(order):
             shape[o] = self.shape[m]
-        return SparseRational(tuple(shape), coords, self.values, self.denominator)
+        if order == list(range(len(order))):
+            return self
+        st = strides(shape)
+        keys = np.zeros(self.raw_keys.size, dtype=np.int64)
+        for m, d in enumerate(digits(self.raw_keys, self.shape)):
+            keys += d * st[order[m]]
+        return SparseRational(tuple(shape), keys, self.raw_values, self.denominator,
+                              self.bound, self.unique)
 
     def scaled(self, factor: Fraction | int) -> SparseRational:
+        """``factor * self``: the numerators times ``factor``'s, the denominators multiplied."""
         f = Fraction(factor)
-        vals = self.values.astype(object) * f.numerator
-        if vals.size and max(abs(int(x)) for x in vals) >= _LIMIT:
-            raise OverflowError("scaling overflows the integer fast path")
-        return SparseRational(self.shape, self.coords, vals.astype(np.int64),
-                              self.denominator * f.denominator)._reduced()
+        if f == 0:
+            return SparseRational.empty(self.shape)
+        num = abs(f.numerator)
+        checked(self.bound * num, "scaling")
+        vals = self.raw_values * f.numerator if f.numerator != 1 else self.raw_values
+        return SparseRational(self.shape, self.raw_keys, vals,
+                              self.denominator * f.denominator, self.bound * num,
+                              self.unique).reduced
 
-    def _with_denominator(self, den: int) -> np.ndarray:
+    def _over(self, den: int) -> tuple[np.ndarray, int]:
+        """Numerators and bound over the multiple ``den`` of the denominator."""
         mult = den // self.denominator
-        if self.values.size and self.max_abs() * mult >= _LIMIT:
-            raise OverflowError("common denominator overflows the integer fast path")
-        return self.values * mult
+        if mult == 1:
+            return self.raw_values, self.bound
+        bound = checked(self.bound * mult, "the common denominator")
+        return self.raw_values * mult, bound
 
     def __add__(self, other: SparseRational) -> SparseRational:
+        """Lazy exact sum: keys and numerators concatenated over the lcm of the denominators."""
         if self.shape != other.shape:
             raise ValueError(f"shape mismatch {self.shape} vs {other.shape}")
+        if other.raw_values.size == 0:
+            return self
+        if self.raw_values.size == 0:
+            return other
         den = math.lcm(self.denominator, other.denominator)
-        a, b = self._with_denominator(den), other._with_denominator(den)
-        if a.size and b.size and max(self.max_abs(), other.max_abs()) * (den // min(
-                self.denominator, other.denominator)) * 2 >= _LIMIT:
-            raise OverflowError("sum overflows the integer fast path")
-        return SparseRational(self.shape, np.concatenate([self.coords, other.coords]),
-                              np.concatenate([a, b]), den)._reduced()
+        (a, ba), (b, bb) = self._over(den), other._over(den)
+        checked(ba + bb, "the sum")
+        return SparseRational(self.shape, np.concatenate([self.raw_keys, other.raw_keys]),
+                              np.concatenate([a, b]), den, ba + bb)
 
     def __neg__(self) -> SparseRational:
-        return SparseRational(self.shape, self.coords, -self.values, self.denominator)
+        return SparseRational(self.shape, self.raw_keys, -self.raw_values, self.denominator,
+                              self.bound, self.unique)
 
     def __sub__(self, other: SparseRational) -> SparseRational:
         return self + (-other)
@@ -151,35 +264,11 @@ class SparseRational:
         """Contract ``axes_self`` of ``self`` with ``axes_other`` of ``other``.
 
         The result's axes are the free axes of ``self`` then those of ``other``
-        (as :func:`numpy.tensordot`).
+        (as :func:`numpy.tensordot`); its denominator is the product of the two.
         """
-        fa = [m for m in range(len(self.shape)) if m not in axes_self]
-        fb = [m for m in range(len(other.shape)) if m not in axes_other]
-        ca = [self.shape[m] for m in axes_self]
-        if ca != [other.shape[m] for m in axes_other]:
-            raise ValueError("contracted dimensions differ")
-        sa = [self.shape[m] for m in fa]
-        sb = [other.shape[m] for m in fb]
-        if self.nnz == 0 or other.nnz == 0:
-            return SparseRational(tuple(sa + sb), np.zeros((0, len(sa) + len(sb)), np.int64),
-                                  np.zeros(0, np.int64), 1)
-        # only the rows, inner indices and columns that occur (a dense index range of
-        # prod(free dims) would cost O(dim^k) per product, whatever the sparsity)
-        rows, row_of = np.unique(_encode(self.coords[:, fa], sa), return_inverse=True)
-        cols, col_of = np.unique(_encode(other.coords[:, fb], sb), return_inverse=True)
-        inner, inner_of = np.unique(np.concatenate([
-            _encode(self.coords[:, list(axes_self)], ca),
-            _encode(other.coords[:, list(axes_other)], ca)]), return_inverse=True)
-        inner_of = inner_of.reshape(-1)
-        a = sp.csr_matrix((self.values, (row_of.reshape(-1), inner_of[:self.nnz])),
-                          shape=(rows.size, inner.size))
-        b = sp.csr_matrix((other.values, (inner_of[self.nnz:], col_of.reshape(-1))),
-                          shape=(inner.size, cols.size))
-        # bound on any entry of a @ b: (max terms in a row of a) * max|a| * max|b|
-        row_nnz = int(np.diff(a.indptr).max())
-        if row_nnz * self.max_abs() * other.max_abs() >= _LIMIT:
-            raise OverflowError("contraction overflows the integer fast path")
-        c = (a @ b).tocoo()
-        coords = np.concatenate([_decode(rows[c.row], sa), _decode(cols[c.col], sb)], axis=1)
-        return SparseRational(tuple(sa + sb), coords, c.data.astype(np.int64),
-                              self.denominator * other.denominator)._reduced()
+        a = self if self.unique else self.reduced
+        b = other if other.unique else other.reduced
+        shape, keys, vals, bound = contract((a.shape, a.raw_keys, a.raw_values, a.bound),
+                                            (b.shape, b.raw_keys, b.raw_values, b.bound),
+                                            list(axes_self), list(axes_other))
+        return SparseRational(shape, keys, vals, a.denominator * b.denominator, bound, True)

@@ -33,7 +33,7 @@ import numpy as np
 import sympy
 
 from rpgeom.core.exact import is_rational
-from rpgeom.core.sparse_rational import SparseRational
+from rpgeom.core.sparse_rational import ExactArrays, SparseRational
 from rpgeom.core.tensor_ops import einsum, nonzero_dict, scalars_for
 from rpgeom.geometry.metric import Metric
 from rpgeom.geometry.poisson import LiePoisson, PoissonStructure
@@ -97,6 +97,23 @@ class TensorBackend(ABC):
     def components(self, t: Any) -> dict[tuple[int, ...], Any]:
         """``{index: sympy expression}`` of the nonzero entries."""
 
+    def arrays(self, t: Any) -> ExactArrays:
+        """The nonzero entries as exact integer arrays (no sympy objects on the sparse backend).
+
+        Raises
+        ------
+        ValueError
+            If an entry is not a rational number (a symbolic backend's field entries).
+        OverflowError
+            If the numerators over the common denominator do not fit the int64 arrays.
+        """
+        comps = self.components(t)
+        rank = np.ndim(t)
+        if not all(is_rational(v) for v in comps.values()):
+            raise ValueError("the entries are not rational numbers")
+        s = SparseRational.from_dict(comps, (self.dim,) * rank)
+        return s.coo()
+
     def to_array(self, t: Any, shape: tuple[int, ...]) -> np.ndarray:
         """Dense object array of sympy expressions (zeros as ``Integer(0)``)."""
         out = np.full(shape, sympy.Integer(0), dtype=object)
@@ -121,6 +138,8 @@ class SparseBackend(TensorBackend):
 
     def __init__(self, poisson: LiePoisson, metric: Metric | None) -> None:
         n = self.dim = poisson.dim
+        self._recent: list[tuple[Any, SparseRational]] = []
+        self._operands: list[SparseRational] = []
         c = SparseRational.from_dict(poisson.coefficients(), (n, n, n))  # c[i, j, a]
         self._dj = c.reindex((1, 2, 0))  # dJ[a, i, j] = c^{ij}_a
         self._metric = self._inverse = None
@@ -136,13 +155,30 @@ class SparseBackend(TensorBackend):
             return ops[0].reindex(tuple(out.index(c) for c in inputs[0]))
         (sa, sb), (a, b) = inputs, ops
         summed = [c for c in sa if c in sb and c not in out]
-        t = a.tensordot(b, [sa.index(c) for c in summed], [sb.index(c) for c in summed])
+        t = self._tensordot(a, b, tuple(sa.index(c) for c in summed),
+                            tuple(sb.index(c) for c in summed))
         free = [c for c in sa if c not in summed] + [c for c in sb if c not in summed]
         return t.reindex(tuple(out.index(c) for c in free))
 
+    def _tensordot(self, a: SparseRational, b: SparseRational, ax_a: tuple[int, ...],
+                   ax_b: tuple[int, ...]) -> SparseRational:
+        r"""``a.tensordot(b, ...)``, reused when a formula contracts the same pair twice.
+
+        :math:`\Gamma^{jk}_a\Gamma^{ia}_l` and :math:`\Gamma^{ik}_a\Gamma^{ja}_l` in the
+        curvature are one product with relabelled free indices; the product is kept
+        (with its operands, so that their ids stay valid) for the next few contractions.
+        """
+        key = (id(a), id(b), ax_a, ax_b)
+        for k, t in self._recent:
+            if k == key:
+                return t
+        t = a.tensordot(b, ax_a, ax_b)
+        self._recent = [(key, t), *self._recent[:1]]
+        self._operands = [a, b, *self._operands[:2]]
+        return t
+
     def anchor_derivative(self, t: SparseRational) -> SparseRational:
-        shape = (self.dim,) + t.shape
-        return SparseRational(shape, np.zeros((0, len(shape)), np.int64), np.zeros(0, np.int64))
+        return SparseRational.empty((self.dim,) + t.shape)
 
     def poisson_derivative(self) -> SparseRational:
         return self._dj
@@ -161,6 +197,9 @@ class SparseBackend(TensorBackend):
 
     def components(self, t: SparseRational) -> dict[tuple[int, ...], Any]:
         return t.to_dict()
+
+    def arrays(self, t: SparseRational) -> ExactArrays:
+        return t.coo()
 
 
 @final

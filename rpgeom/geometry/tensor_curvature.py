@@ -16,6 +16,7 @@ import sympy
 
 from rpgeom.core import display
 from rpgeom.core.checks import CheckResult
+from rpgeom.core.sparse_rational import ExactArrays
 from rpgeom.geometry import tensor_formulas as tf
 from rpgeom.geometry.curvature import Curvature, Index4, canonical_index
 
@@ -49,14 +50,45 @@ class TensorCurvature(Curvature):
         return [(*idx, v) for idx, v in self.endomorphism_components().items()]
 
     def action(self, alpha: Any, beta: Any, gamma: Any) -> np.ndarray:
-        r""":math:`(R(\alpha,\beta)\gamma)_l = R^{ijk}_l\alpha_i\beta_j\gamma_k`."""
+        r""":math:`(R(\alpha,\beta)\gamma)_l = R^{ijk}_l\alpha_i\beta_j\gamma_k`.
+
+        Float covectors on the sparse backend contract the exact integer arrays directly
+        (no sympy objects); exact covectors give expanded sympy expressions.
+        """
         vecs = [np.asarray(x) for x in (alpha, beta, gamma)]
         numeric = all(v.dtype.kind in "fc" for v in vecs)
+        if numeric and self.connection.backend.sparse:
+            idx, nums, den = self.endomorphism_arrays()
+            i, j, k, l = idx.T
+            w = nums * vecs[0][i] * vecs[1][j] * vecs[2][k] / den
+            out = np.zeros(self.dim, dtype=w.dtype)
+            np.add.at(out, l, w)
+            return out
         a, b, c = vecs if numeric else [np.asarray(x, dtype=object) for x in vecs]
         out = np.zeros(self.dim, dtype=float if numeric else object)
         for i, j, k, l, v in self._endo_items:
             out[l] += (float(v) if numeric else v) * a[i] * b[j] * c[k]
         return out if numeric else np.array([sympy.expand(e) for e in out], dtype=object)
+
+    def component_arrays(self) -> ExactArrays:
+        r"""Nonzero :math:`R^{ijkl}` (4-bracket convention) as exact integer arrays.
+
+        ``indices[p] = (i, j, k, l)`` holds :math:`R^{ijkl}` = ``numerators[p] /
+        denominator``; sorted row-major. No sympy objects are built on the sparse backend
+        (the cheap view for numerical callers; :meth:`components` gives sympy Rationals).
+
+        Raises
+        ------
+        ValueError
+            On the symbolic backend, if a component is not a rational number.
+        """
+        t, b = self._exact("lowered")
+        return b.arrays(t)
+
+    def endomorphism_arrays(self) -> ExactArrays:
+        """Nonzero :math:`R^{ijk}_l` as exact integer arrays (as :meth:`component_arrays`)."""
+        t, b = self._exact("endomorphism")
+        return b.arrays(t)
 
     # -- components --------------------------------------------------------------------
     def endomorphism_components(self) -> dict[Index4, Any]:
@@ -124,7 +156,15 @@ class TensorCurvature(Curvature):
 
     def independent_components(self) -> int:
         """Number of symmetry orbits among the nonzero components."""
-        return len(self.orbits())
+        if not self.connection.backend.sparse:
+            return len(self.orbits())
+        # the representatives of canonical_index, computed on the index arrays
+        i, j, k, l = self.component_arrays().indices.T
+        lo1, hi1, lo2, hi2 = np.minimum(i, j), np.maximum(i, j), np.minimum(k, l), np.maximum(k, l)
+        n = self.dim
+        first, second = lo1 * n + hi1, lo2 * n + hi2
+        return int(np.unique(np.minimum(first, second) * n * n
+                             + np.maximum(first, second)).size)
 
     def _repr_latex_(self) -> str:
         r"""The nonzero :math:`R^{ijkl}` (1-based), one per symmetry orbit with its size."""
@@ -143,20 +183,32 @@ class TensorCurvature(Curvature):
     def check_antisymmetry(self) -> CheckResult:
         """Residuals :math:`R^{ijkl} + R^{jikl}` and :math:`R^{ijkl} + R^{ijlk}`.
 
-        Their keys are tagged 0 and 1 respectively.
+        Their keys are tagged 0 and 1 respectively, at the indices of nonzero components.
         """
-        comp = self.components()
         res: dict[tuple[int, ...], Any] = {}
+        formula = "R^{ijkl} + R^{jikl} (tag 0), R^{ijkl} + R^{ijlk} (tag 1)"
+        t, b = self._exact("lowered")
+        if b.sparse:  # exact integer residual tensors; sympy only for a failing check
+            for tag, spec in ((0, "jikl->ijkl"), (1, "ijlk->ijkl")):
+                r = b.components(t + b.einsum(spec, t))
+                if r:
+                    comp = self.components()
+                    res.update({(tag, *idx): v for idx, v in r.items() if idx in comp})
+            return CheckResult("antisymmetry", res, formula)
+        comp = self.components()
         for (i, j, k, l), v in comp.items():
             for tag, other in ((0, (j, i, k, l)), (1, (i, j, l, k))):
                 r = _canon(v + comp.get(other, 0))
                 if r != 0:
                     res[(tag, i, j, k, l)] = r
-        return CheckResult("antisymmetry", res,
-                           "R^{ijkl} + R^{jikl} (tag 0), R^{ijkl} + R^{ijlk} (tag 1)")
+        return CheckResult("antisymmetry", res, formula)
 
     def check_pair_symmetry(self) -> CheckResult:
         """Residual :math:`R^{ijkl} - R^{klij}`."""
+        t, b = self._exact("lowered")
+        if b.sparse:  # the residual tensor, exact on integers
+            return CheckResult("pair symmetry", b.components(t - b.einsum("klij->ijkl", t)),
+                               "R^{ijkl} - R^{klij}")
         comp = self.components()
         res = {}
         for (i, j, k, l), v in comp.items():

@@ -1,0 +1,212 @@
+r"""Integer COO kernels: flat keys, sums of repeats and guarded int64 contractions.
+
+A sparse tensor of shape :math:`(n_0, \dots, n_{r-1})` is a pair of int64 arrays: flat
+row-major keys :math:`p = \sum_m x_m s_m` (strides :math:`s_m = \prod_{m' > m} n_{m'}`)
+and integer values. These functions know nothing about denominators; exact rational
+tensors (:class:`~rpgeom.core.sparse_rational.SparseRational`) are built on them.
+
+Overflow is never silent: every integer an operation could form is bounded *before* it
+is formed, and :class:`OverflowError` is raised if the bound reaches :data:`LIMIT`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.sparse as sp
+import sympy
+
+__all__ = ["LIMIT", "checked", "flat_size", "strides", "digits", "combine", "sort_order",
+           "coalesce", "rationals", "contract"]
+
+#: Bound on every integer the fast path forms (headroom below int64's 2**63).
+LIMIT = 2**62
+
+
+def checked(bound: int, what: str) -> int:
+    """``bound`` if it is below :data:`LIMIT`; else :class:`OverflowError` naming ``what``."""
+    if bound >= LIMIT:
+        raise OverflowError(f"{what} overflows the integer fast path")
+    return bound
+
+
+def flat_size(shape: Sequence[int]) -> int:
+    r""":math:`\prod_m n_m`, which the flat keys must not reach :data:`LIMIT`."""
+    return checked(math.prod(shape), "the flat index range")
+
+
+def strides(shape: Sequence[int]) -> list[int]:
+    out, s = [], 1
+    for n in reversed(shape):
+        out.append(s)
+        s *= n
+    return out[::-1]
+
+
+def digits(keys: np.ndarray, shape: Sequence[int]) -> list[np.ndarray]:
+    r"""The index arrays :math:`x_m = \lfloor p / s_m \rfloor \bmod n_m` of every axis.
+
+    One :func:`numpy.divmod` per axis, from the last (integer division has no SIMD form,
+    so the number of passes is what counts).
+    """
+    if not shape:
+        return []
+    out, rest = [], keys
+    for n in reversed(shape[1:]):
+        rest, d = np.divmod(rest, n)
+        out.append(d)
+    out.append(rest)
+    return out[::-1]
+
+
+def combine(index: Sequence[np.ndarray], shape: Sequence[int], n: int) -> np.ndarray:
+    """Flat row-major keys of the index arrays ``index`` in a box ``shape`` (``n`` entries)."""
+    out = np.zeros(n, dtype=np.int64)
+    for d, s in zip(index, strides(shape), strict=True):
+        out += d * s
+    return out
+
+
+def sort_order(keys: np.ndarray) -> np.ndarray:
+    """A permutation sorting the non-negative ``keys``.
+
+    Sorting the keys with their positions packed into the low bits is several times
+    faster than :func:`numpy.argsort` (numpy's vectorised sort applies to values only).
+    """
+    n = keys.size
+    bits = max(int(n).bit_length(), 1)
+    if n and int(keys.max()) < (1 << (62 - bits)):
+        packed = np.sort((keys << bits) | np.arange(n, dtype=np.int64))
+        return packed & ((1 << bits) - 1)
+    return np.argsort(keys, kind="stable")
+
+
+def coalesce(keys: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted distinct keys with the sums of their values; zero sums dropped.
+
+    The caller guarantees the sums fit (a bound on them is carried with the tensor).
+    """
+    if keys.size == 0:
+        return keys, values
+    o = sort_order(keys)
+    ks, vs = keys[o], values[o]
+    first = np.empty(ks.size, dtype=bool)
+    first[0] = True
+    np.not_equal(ks[1:], ks[:-1], out=first[1:])
+    if first.all():
+        keep = vs != 0
+        return ks[keep], vs[keep]
+    starts = np.flatnonzero(first)
+    summed = np.add.reduceat(vs, starts)
+    keep = summed != 0
+    return ks[starts][keep], summed[keep]
+
+
+def rationals(nums: np.ndarray, den: int) -> list[sympy.Rational]:
+    """``[Rational(v, den) for v in nums]``, one sympy object per distinct value."""
+    if nums.size == 0:
+        return []
+    lo, hi = int(nums.min()), int(nums.max())
+    if hi - lo < 4 * nums.size + 64:  # a table over the value range: no sort
+        present = np.zeros(hi - lo + 1, dtype=bool)
+        present[nums - lo] = True
+        table = [sympy.Rational(v + lo, den) if f else None
+                 for v, f in enumerate(present.tolist())]
+        return list(map(table.__getitem__, (nums - lo).tolist()))
+    distinct, which = np.unique(nums, return_inverse=True)
+    values = [sympy.Rational(v, den) for v in distinct.tolist()]
+    return list(map(values.__getitem__, which.reshape(-1).tolist()))
+
+
+# -- contraction ---------------------------------------------------------------------
+#: A tensor as the kernels see it: (shape, distinct keys, int64 values, bound of |values|).
+Coo = tuple[tuple[int, ...], np.ndarray, np.ndarray, int]
+
+
+def _number(keys: np.ndarray, size: int) -> tuple[np.ndarray | None, np.ndarray, int]:
+    """``(occurring keys or None, position of each key, range)``.
+
+    A dense range of ``size`` is kept when it is small against the entries; otherwise the
+    occurring keys are numbered (a dense range of prod(free dims) would cost O(dim^k)
+    per product whatever the sparsity).
+    """
+    if size <= max(4 * keys.size, 1 << 16):
+        return None, keys, size
+    uniq, pos = np.unique(keys, return_inverse=True)
+    return uniq, pos.reshape(-1), int(uniq.size)
+
+
+def _diagonal(t: Coo) -> np.ndarray | None:
+    """The diagonal values of a square rank-2 ``t`` if it is diagonal, else None."""
+    shape, keys, vals, _ = t
+    if len(shape) != 2 or shape[0] != shape[1] or (keys % (shape[0] + 1)).any():
+        return None
+    diag = np.zeros(shape[0], dtype=np.int64)
+    diag[keys // (shape[0] + 1)] = vals
+    return diag
+
+
+def _by_diagonal(t: Coo, axis: int, diag: np.ndarray, first: bool) -> Coo:
+    r""":math:`\sum_a t[\dots a \dots]\, d_a \delta_{ab} = t[\dots b \dots]\, d_b`.
+
+    No product: the contracted index moves to the first (``first``) or last axis and the
+    values are multiplied by :math:`d_b` (bounded first).
+    """
+    shape, keys, vals, bound = t
+    bound = checked(bound * int(np.abs(diag).max()), "the contraction")
+    idx = digits(keys, shape)
+    free = [m for m in range(len(shape)) if m != axis]
+    order = [axis, *free] if first else [*free, axis]
+    out_shape = tuple(shape[m] for m in order)
+    out_keys = combine([idx[m] for m in order], out_shape, keys.size)
+    if not (diag == 1).all():
+        vals = vals * diag[idx[axis]]
+        keep = vals != 0
+        out_keys, vals = out_keys[keep], vals[keep]
+    return out_shape, out_keys, vals, bound
+
+
+def contract(a: Coo, b: Coo, ax_a: Sequence[int], ax_b: Sequence[int]) -> Coo:
+    r"""Exact integer contraction :math:`\sum_{x} a[\dots x \dots]\, b[\dots x \dots]`.
+
+    The result's axes are the free axes of ``a`` then those of ``b`` (as
+    :func:`numpy.tensordot`); both inputs have distinct keys and so has the result.
+    A diagonal rank-2 operand is applied by scaling; otherwise the product is one int64
+    :mod:`scipy.sparse` matrix product over the occurring (or a small dense range of)
+    rows, inner indices and columns, guarded by
+    :math:`|(AB)_{rc}| \le \max_r \operatorname{nnz}(A_r)\,\max|A|\,\max|B|`.
+    """
+    (sha, ka, va, bnd_a), (shb, kb, vb, bnd_b) = a, b
+    fa = [m for m in range(len(sha)) if m not in ax_a]
+    fb = [m for m in range(len(shb)) if m not in ax_b]
+    inner = [sha[m] for m in ax_a]
+    if inner != [shb[m] for m in ax_b]:
+        raise ValueError("contracted dimensions differ")
+    sa, sb = [sha[m] for m in fa], [shb[m] for m in fb]
+    out_shape = tuple(sa + sb)
+    flat_size(out_shape)
+    if va.size == 0 or vb.size == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return out_shape, z, z, 0
+    if len(ax_a) == 1 and (d := _diagonal(b)) is not None:
+        return _by_diagonal(a, ax_a[0], d, first=False)
+    if len(ax_b) == 1 and (d := _diagonal(a)) is not None:
+        return _by_diagonal(b, ax_b[0], d, first=True)
+    da, db = digits(ka, sha), digits(kb, shb)
+    rows, row_of, nrows = _number(combine([da[m] for m in fa], sa, ka.size), math.prod(sa))
+    cols, col_of, ncols = _number(combine([db[m] for m in fb], sb, kb.size), math.prod(sb))
+    _, inner_of, ninner = _number(np.concatenate([
+        combine([da[m] for m in ax_a], inner, ka.size),
+        combine([db[m] for m in ax_b], inner, kb.size)]), math.prod(inner))
+    ma = sp.csr_matrix((va, (row_of, inner_of[:ka.size])), shape=(nrows, ninner))
+    mb = sp.csr_matrix((vb, (inner_of[ka.size:], col_of)), shape=(ninner, ncols))
+    checked(int(np.diff(ma.indptr).max()) * bnd_a * bnd_b, "the contraction")
+    c = (ma @ mb).tocoo()
+    keep = c.data != 0  # cancellations leave explicit zeros
+    r, q = c.row[keep].astype(np.int64), c.col[keep].astype(np.int64)
+    r = rows[r] if rows is not None else r
+    q = cols[q] if cols is not None else q
+    v = c.data[keep].astype(np.int64)
+    return out_shape, r * math.prod(sb) + q, v, int(np.abs(v).max()) if v.size else 0
