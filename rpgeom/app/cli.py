@@ -27,6 +27,7 @@ from rpgeom.app.cli_support import (
     add_system_arguments,
     sample_count,
 )
+from rpgeom.app.euler2d_command import add_euler2d_command
 from rpgeom.compile.target import TARGETS
 from rpgeom.dynamics.methods import SIMULATE_METHODS
 
@@ -190,6 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_codegen(sub)
     _add_map(sub)
     _add_reproduce(sub)
+    add_euler2d_command(sub)
     return ap
 
 

@@ -1,0 +1,232 @@
+"""``rpgeom euler2d``: metriplectic relaxation of 2-D Euler on the sphere (Zeitlin's su(N)).
+
+Parse and check every option before any work, build the model (its dissipation from
+rpgeom's operator curvature), run :func:`rpgeom.euler2d.relaxation.relax`, write the figures,
+the series, the final state and the summary together through
+:func:`rpgeom.core.files.atomic_write_all`, and print the summary (text, or JSON with
+``--json``). Exit status: 0 success; 1 the relaxation did not reach the steadiness criterion
+or a step failed (entropy decrease, solver, non-finite state); 2 a refused input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import os
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from rpgeom.app.cli_support import UsageError, add_json_argument, emit, output_dir, strict_json
+
+__all__ = ["add_euler2d_command", "cmd_euler2d", "MAX_N_CLI"]
+
+#: Largest N the command accepts (dense N x N states, O(N^3) per field evaluation).
+MAX_N_CLI = 256
+
+
+def add_euler2d_command(sub: argparse._SubParsersAction) -> None:
+    """Register ``euler2d`` on the subcommand parser ``sub``."""
+    p = sub.add_parser("euler2d", help="metriplectic relaxation of 2-D Euler on the sphere "
+                       "(Zeitlin's su(N) truncation)")
+    p.add_argument("--n", type=int, default=32, metavar="N",
+                   help=f"truncation: N x N vorticity matrices, 2..{MAX_N_CLI} "
+                        "(default: %(default)s)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="seed of the random initial vorticity (default: 0)")
+    p.add_argument("--modes", type=int, default=None, metavar="L",
+                   help="highest Laplacian mode l of the random initial vorticity, 1..N-1 "
+                        "(default: min(4, N-1))")
+    p.add_argument("--initial", metavar="FILE.npy",
+                   help="initial vorticity from a .npy file (N x N, skew-Hermitian, "
+                        "traceless) instead of a random one (default: random)")
+    p.add_argument("--t-final", type=float, default=200.0, metavar="T",
+                   help="stop at this time at the latest (default: %(default)s)")
+    p.add_argument("--dt", type=float, default=0.1, help="time step (default: %(default)s)")
+    p.add_argument("--scale", type=float, default=1.0, metavar="S",
+                   help="dissipation scale s >= 0; 0 is pure Euler (default: %(default)s)")
+    p.add_argument("--method", choices=["midpoint", "isospectral"], default="midpoint",
+                   help="midpoint: energy-conserving implicit midpoint (any s); "
+                        "isospectral: Casimir-preserving isospectral midpoint (s = 0 only) "
+                        "(default: %(default)s)")
+    p.add_argument("--steady-tol", type=float, default=1e-6, metavar="TOL",
+                   help="stop once |[P,W]|/(|P||W|) < TOL; required to succeed when s > 0 "
+                        "(default: %(default)g)")
+    p.add_argument("--out", metavar="DIR", help="write initial.png, relaxed.png, series.png, "
+                   "scatter.png, series.csv, final_state.npy, summary.json here (created if "
+                   "missing) (default: write nothing)")
+    p.add_argument("--grid", type=int, default=90, metavar="N_LAT",
+                   help="latitude cells of the pictures, 8..720 (default: %(default)s)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    add_json_argument(p)
+    p.set_defaults(func=cmd_euler2d)
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    n = args.n
+    if not 2 <= n <= MAX_N_CLI:
+        raise UsageError(f"--n must be between 2 and {MAX_N_CLI}, got {n}")
+    if args.initial is not None and (args.seed is not None or args.modes is not None):
+        raise UsageError("--initial gives the initial vorticity; do not combine it with "
+                         "--seed or --modes")
+    if args.modes is not None and not 1 <= args.modes <= n - 1:
+        raise UsageError(f"--modes must be between 1 and N - 1 = {n - 1}, got {args.modes}")
+    for flag, value in (("--t-final", args.t_final), ("--dt", args.dt)):
+        if not (np.isfinite(value) and value > 0):
+            raise UsageError(f"{flag} must be a finite number > 0, got {value}")
+    from rpgeom.euler2d.relaxation import MAX_STEPS
+
+    if args.t_final / args.dt > MAX_STEPS:
+        raise UsageError(f"--t-final / --dt = {args.t_final / args.dt:.3g} steps exceeds the "
+                         f"budget of {MAX_STEPS}")
+    if not (np.isfinite(args.scale) and args.scale >= 0):
+        raise UsageError(f"--scale must be a finite number >= 0, got {args.scale}")
+    if args.method == "isospectral" and args.scale != 0:
+        raise UsageError("--method isospectral integrates pure Euler only: give --scale 0 "
+                         "(the double-bracket dissipation is not isospectral)")
+    if not (np.isfinite(args.steady_tol) and args.steady_tol > 0):
+        raise UsageError(f"--steady-tol must be a finite number > 0, got {args.steady_tol}")
+    if not 8 <= args.grid <= 720:
+        raise UsageError(f"--grid must be between 8 and 720, got {args.grid}")
+    if args.out is not None:
+        output_dir(args.out, "--out")
+
+
+def _initial(args: argparse.Namespace) -> np.ndarray:
+    from rpgeom.euler2d.initial import load_vorticity, random_vorticity
+
+    if args.initial is not None:
+        if not os.path.isfile(args.initial):
+            raise UsageError(f"--initial {args.initial}: no such file")
+        try:
+            w = load_vorticity(args.initial)
+        except ValueError as err:
+            raise UsageError(f"--initial {err}") from None
+        if w.shape[0] != args.n:
+            raise UsageError(f"--initial {args.initial}: is {w.shape[0]} x {w.shape[0]}, "
+                             f"but --n is {args.n}")
+        return w
+    seed = 0 if args.seed is None else args.seed
+    modes = min(4, args.n - 1) if args.modes is None else args.modes
+    return random_vorticity(args.n, seed, modes)
+
+
+class _ProgressBar:
+    """A one-line progress bar on stderr, redrawn at most ten times a second."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.last = 0.0
+
+    def __call__(self, step: int, total: int, t: float, steadiness: float) -> None:
+        now = time.monotonic()
+        if not self.enabled or (now - self.last < 0.1 and step < total):
+            return
+        self.last = now
+        done = int(30 * step / total)
+        sys.stderr.write(f"\r[{'#' * done}{'.' * (30 - done)}] t = {t:9.4g}  "
+                         f"|[P,W]|/(|P||W|) = {steadiness:.3e}")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+
+
+def _series_csv(run: Any) -> str:
+    k = run.casimirs.shape[1]
+    header = ["t", "H", "S", *[f"c{j + 2}" for j in range(k)], "steadiness"]
+    data = np.column_stack([run.t, run.energy, run.entropy, run.casimirs, run.steadiness])
+    buf = io.StringIO()
+    buf.write(",".join(header) + "\n")
+    np.savetxt(buf, data, delimiter=",", fmt="%.17g")
+    return buf.getvalue()
+
+
+def _npy(w: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, w, allow_pickle=False)
+    return buf.getvalue()
+
+
+def _write_outputs(out: str, run: Any, model: Any, summary: dict[str, Any],
+                   n_lat: int) -> list[str]:
+    from rpgeom.core.files import atomic_write_all
+    from rpgeom.euler2d import render
+
+    theta, phi = render.sphere_grid(n_lat)
+    w0, w1 = render.symbol(run.initial, theta, phi), render.symbol(run.final, theta, phi)
+    psi = render.symbol(model.stream(run.final), theta, phi)
+    n = model.n
+    figures = {
+        "initial.png": render.vorticity_figure(w0, theta, phi, f"initial vorticity, N = {n}"),
+        "relaxed.png": render.vorticity_figure(w1, theta, phi,
+                                               f"vorticity at t = {run.t[-1]:.4g}, N = {n}"),
+        "series.png": render.series_figure(run.t, run.energy, run.entropy, run.casimirs,
+                                           f"N = {n}, s = {model.scale:g}, {run.method}"),
+        "scatter.png": render.scatter_figure(w1, psi)}
+    os.makedirs(out, exist_ok=True)
+    files: dict[str, Any] = {os.path.join(out, k): render.png_content(f)
+                             for k, f in figures.items()}
+    files[os.path.join(out, "series.csv")] = _series_csv(run)
+    files[os.path.join(out, "final_state.npy")] = _npy(run.final)
+    summary["files"] = sorted([*figures, "series.csv", "final_state.npy", "summary.json"])
+    clean, _ = strict_json(summary)
+    files[os.path.join(out, "summary.json")] = json.dumps(clean, indent=2, sort_keys=True,
+                                                          allow_nan=False) + "\n"
+    return [str(p) for p in atomic_write_all(files)]
+
+
+def _text(summary: dict[str, Any]) -> str:
+    run = summary["run"]
+    lines = [f"euler2d N = {summary['N']}, s = {summary['scale']:g}, {run['method']}: "
+             f"{summary['status']} after {run['steps']} steps, t = {run['t_final']:.6g}",
+             f"  dissipation: {summary['dissipation']}",
+             f"  steadiness |[P,W]|/(|P||W|): {run['steadiness']['initial']:.3e} -> "
+             f"{run['steadiness']['final']:.3e}",
+             f"  H: max relative drift {run['energy']['max_relative_drift']:.3e}",
+             f"  S: {run['entropy']['initial']:.10g} -> {run['entropy']['final']:.10g} "
+             f"(smallest step change {run['entropy']['min_step_change']:.3e})"]
+    lines += [f"  {k}: relative change {v:+.3e}" for k, v in run["relative_change"].items()
+              if k.startswith("c")]
+    return "\n".join(lines)
+
+
+def cmd_euler2d(args: argparse.Namespace) -> None:
+    """Run ``rpgeom euler2d`` (module docstring)."""
+    from rpgeom.euler2d.dissipation import curvature_field
+    from rpgeom.euler2d.integrators import RelaxationError
+    from rpgeom.euler2d.relaxation import relax
+    from rpgeom.euler2d.zeitlin import ZeitlinModel
+
+    _check_args(args)
+    w0 = _initial(args)
+    field, source = curvature_field(args.n)
+    model = ZeitlinModel(args.n, field, scale=args.scale, source=source)
+    bar = _ProgressBar(sys.stderr.isatty() and not args.quiet)
+    started = time.perf_counter()
+    dissipative = args.scale > 0
+    try:
+        run = relax(model, w0, args.t_final, args.dt, method=args.method,
+                    steady_tol=args.steady_tol if dissipative else None, progress=bar)
+    except RelaxationError as err:
+        bar.close()
+        print(f"rpgeom: relaxation failed: {err}", file=sys.stderr)
+        sys.exit(1)
+    bar.close()
+    ok = run.converged or not dissipative
+    summary = {"N": args.n, "scale": args.scale, "dt": args.dt, "t_final_requested":
+               args.t_final, "initial": args.initial or {"seed": args.seed or 0,
+                                                         "modes": args.modes or min(4, args.n - 1)},
+               "dissipation": source, "run": run.summary(),
+               "wall_time_s": time.perf_counter() - started,
+               "status": ("relaxed" if run.converged else "completed (pure Euler)" if ok
+                          else "not relaxed: steadiness criterion not reached")}
+    if args.out is not None:
+        summary["written"] = _write_outputs(args.out, run, model, summary, args.grid)
+    emit(args, summary, _text(summary))
+    if not ok:
+        sys.exit(1)

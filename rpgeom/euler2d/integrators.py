@@ -1,0 +1,198 @@
+r"""Time steps for the Zeitlin model: the implicit midpoint rule and the isospectral midpoint.
+
+Implicit midpoint (``"midpoint"``, any scale :math:`s \ge 0`)
+    :math:`W_{n+1} = W_n + hF(\bar W)`, :math:`\bar W = \tfrac12(W_n + W_{n+1})`, solved by
+    fixed-point iteration on :math:`\bar W` to a relative change of ``tol`` (default
+    :math:`10^{-14}`). :math:`H` and :math:`S` are quadratic, so for them the midpoint rule
+    is a discrete gradient: :math:`Q(W_{n+1}) - Q(W_n) = \langle D_Q(\bar W), W_{n+1}-W_n
+    \rangle` exactly for a quadratic :math:`Q`. Hence
+
+    * :math:`\Delta H = h\langle -\bar P, [\bar P, \bar W] + s M\rangle = 0`: the energy is
+      conserved to the solver tolerance and rounding (both terms vanish by the
+      antisymmetry of the pairing of a commutator with its own argument);
+    * :math:`\Delta S = h\,s\,(S, S)(\bar W) = \tfrac{hs}4\|[\bar P, \bar W]\|^2 \ge 0`:
+      the entropy never decreases. A step with :math:`\Delta S` below :math:`-`
+      ``entropy_tol`` is raised as :class:`EntropyDecreaseError`, never returned.
+
+    The Casimirs :math:`c_k`, :math:`k \ge 3`, are cubic and higher: the midpoint rule keeps
+    them only to :math:`O(h^2)` per unit time for :math:`s = 0` (and they change
+    physically for :math:`s > 0`).
+
+Isospectral midpoint (``"isospectral"``, :math:`s = 0` only; Viviani, Modin–Viviani 2020)
+    :math:`W_n = (I - \tfrac h2\tilde P)\tilde W(I + \tfrac h2\tilde P)`,
+    :math:`W_{n+1} = (I + \tfrac h2\tilde P)\tilde W(I - \tfrac h2\tilde P)`,
+    :math:`\tilde P = \Delta_N^{-1}\tilde W`. Eliminating :math:`\tilde W`,
+    :math:`W_{n+1} = CW_nC^{-1}` with the Cayley transform
+    :math:`C = (I + \tfrac h2\tilde P)(I - \tfrac h2\tilde P)^{-1}`, unitary because
+    :math:`\tilde P` is skew-Hermitian: the spectrum of :math:`W`, hence every Casimir
+    :math:`\mathrm{tr}\,f(W)`, is kept to rounding, whatever the solver tolerance. The
+    energy is kept to :math:`O(h^2)` (bounded oscillation, the scheme is symplectic), not
+    exactly. This is the scheme of quflow's purely Hamiltonian dynamics; the double-bracket
+    dissipation is not a conjugation, so :math:`s > 0` is refused.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import final
+
+import numpy as np
+import scipy.linalg
+
+from rpgeom.euler2d.zeitlin import ZeitlinModel
+
+__all__ = ["RelaxationError", "EntropyDecreaseError", "SolverError", "NonFiniteStateError",
+           "StepInfo", "midpoint_step", "isospectral_step", "METHODS", "SOLVER_TOL",
+           "MAX_ITERATIONS"]
+
+#: Relative tolerance of the nonlinear solves (change of the iterate, Frobenius norm).
+SOLVER_TOL = 1e-14
+#: Most fixed-point iterations per step.
+MAX_ITERATIONS = 200
+
+
+class RelaxationError(RuntimeError):
+    """A run that cannot continue (the message names the step and the problem)."""
+
+
+class EntropyDecreaseError(RelaxationError):
+    """A midpoint step lowered the entropy by more than the tolerance: an error, not a result."""
+
+
+class SolverError(RelaxationError):
+    """The nonlinear solve of a step did not converge (a smaller step usually helps)."""
+
+
+class NonFiniteStateError(RelaxationError):
+    """A state with NaN or infinite entries (the run diverged)."""
+
+
+@final
+@dataclass(frozen=True)
+class StepInfo:
+    """What one step did: solver iterations, the last relative change, the entropy change."""
+
+    iterations: int
+    residual: float
+    entropy_change: float
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    # rounding makes the iterate drift off su(N); the projection is linear and changes
+    # H and S only at rounding level
+    return 0.5 * (w - w.conj().T)
+
+
+def _fixed_point(update: Callable[[np.ndarray], np.ndarray], start: np.ndarray,
+                 tol: float, what: str, memory: int = 5) -> tuple[np.ndarray, int, float]:
+    """Solve ``x = update(x)`` by Anderson-accelerated fixed-point iteration.
+
+    Anderson mixing (depth ``memory``) extrapolates from the last few residuals
+    ``update(x) - x`` by least squares: the plain iteration contracts slowly when ``h`` times
+    the stiffness of the dissipation approaches 1, and mixing restores fast convergence
+    without Jacobians. The iteration stops when the relative change is <= ``tol``; the
+    rounding floor of the change is about ``1e-16 N``, so a change within ``1e2 * tol``
+    that no longer contracts (ratio to the previous change above 1/2) is accepted: it is
+    rounding, not divergence.
+    """
+    x = start
+    scale = max(float(np.linalg.norm(start)), np.finfo(float).tiny)
+    previous, change = np.inf, np.inf
+    values: list[np.ndarray] = []
+    residuals: list[np.ndarray] = []
+    for it in range(1, MAX_ITERATIONS + 1):
+        g = update(x)
+        r = g - x
+        change = float(np.linalg.norm(r)) / scale
+        if not np.isfinite(change):
+            raise NonFiniteStateError(f"{what}: the solver produced non-finite values")
+        if change <= tol or (change <= 1e2 * tol and change > 0.5 * previous):
+            return g, it, change
+        previous = change
+        values.append(g)
+        residuals.append(r)
+        if len(values) > memory + 1:
+            values.pop(0)
+            residuals.pop(0)
+        x = _anderson(values, residuals)
+    raise SolverError(f"{what}: the fixed-point solve did not converge in {MAX_ITERATIONS} "
+                      f"iterations (last relative change {change:.3g}); use a smaller --dt")
+
+
+def _anderson(values: list[np.ndarray], residuals: list[np.ndarray]) -> np.ndarray:
+    """The Anderson (type II) update from the stored images and residuals.
+
+    The least-squares problem is solved through its small Gram matrix, in the real inner
+    product of su(N) as a real vector space (the problem is tiny: ``memory`` unknowns).
+    """
+    g, r = values[-1], residuals[-1]
+    if len(values) < 2:
+        return g
+    d_r = np.stack([(b - a).ravel() for a, b in zip(residuals[:-1], residuals[1:], strict=True)])
+    gram = (d_r.conj() @ d_r.T).real
+    rhs = (d_r.conj() @ r.ravel()).real
+    # a tiny ridge keeps the Gram solve defined when residual differences are parallel
+    gram[np.diag_indices_from(gram)] += 1e-14 * max(float(np.trace(gram)), 1e-300)
+    try:
+        gamma = np.linalg.solve(gram, rhs)
+    except np.linalg.LinAlgError:
+        return g
+    out = g.copy()
+    for c, a, b in zip(gamma, values[:-1], values[1:], strict=True):
+        out -= c * (b - a)
+    return out
+
+
+def midpoint_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = SOLVER_TOL,
+                  entropy_tol: float | None = None) -> tuple[np.ndarray, StepInfo]:
+    r"""One implicit-midpoint step :math:`W_n \mapsto W_{n+1}` (module docstring).
+
+    ``entropy_tol``: the largest entropy decrease accepted as rounding; default
+    :math:`10^{-12}\,(|S| + 1)\cdot` max(1, iterations-free floor), i.e.
+    ``1e-12 * (|S(W_n)| + |H(W_n)|)``.
+
+    Raises :class:`EntropyDecreaseError`, :class:`SolverError` or
+    :class:`NonFiniteStateError`.
+    """
+
+    def update(bar: np.ndarray) -> np.ndarray:
+        return w + 0.5 * h * model.field(bar)
+
+    bar, iterations, change = _fixed_point(update, w, tol, "implicit midpoint")
+    new = _skew(2 * bar - w)
+    s0, s1 = model.entropy(w), model.entropy(new)
+    floor = 1e-12 * (abs(s0) + abs(model.energy(w))) if entropy_tol is None else entropy_tol
+    if s1 - s0 < -floor:
+        raise EntropyDecreaseError(f"implicit midpoint: the entropy decreased by "
+                                   f"{s0 - s1:.3g} (> tolerance {floor:.3g})")
+    return new, StepInfo(iterations, change, s1 - s0)
+
+
+def isospectral_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = SOLVER_TOL,
+                     entropy_tol: float | None = None) -> tuple[np.ndarray, StepInfo]:
+    r"""One isospectral-midpoint step (module docstring); the model's scale must be 0.
+
+    ``entropy_tol`` is accepted for a uniform signature; the entropy (a Casimir) is kept to
+    rounding by construction and its change is reported.
+    """
+    if model.scale != 0:
+        raise ValueError("the isospectral midpoint integrates the Hamiltonian flow only "
+                         f"(scale s = 0); got s = {model.scale}; use the midpoint method")
+    eye = np.eye(model.n)
+
+    def update(tilde: np.ndarray) -> np.ndarray:
+        # W~ = A^{-1} W_n A^{-H}, A = I - h/2 P~, and A^{-H} = (A^{-1})^H; W_n^H = -W_n
+        a = scipy.linalg.lu_factor(eye - 0.5 * h * model.stream(tilde))
+        b = scipy.linalg.lu_solve(a, w)
+        return -scipy.linalg.lu_solve(a, b.conj().T)
+
+    tilde, iterations, change = _fixed_point(update, w, tol, "isospectral midpoint")
+    a = eye - 0.5 * h * model.stream(tilde)
+    new = _skew(a.conj().T @ tilde @ a)
+    return new, StepInfo(iterations, change, model.entropy(new) - model.entropy(w))
+
+
+#: Method name -> step function ``(model, W, h) -> (W_next, StepInfo)``.
+METHODS: dict[str, Callable[..., tuple[np.ndarray, StepInfo]]] = {
+    "midpoint": midpoint_step, "isospectral": isospectral_step}

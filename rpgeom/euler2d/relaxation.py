@@ -1,0 +1,180 @@
+r"""Run the Zeitlin model to a final time or to a steady state, recording the invariants.
+
+:func:`relax` steps a :class:`~rpgeom.euler2d.zeitlin.ZeitlinModel` with a method of
+:mod:`rpgeom.euler2d.integrators` and records, at every step, the time, the energy
+:math:`H`, the entropy :math:`S`, the Casimirs :math:`c_2..c_K` and the steadiness
+:math:`\|[P, W]\|/(\|P\|\|W\|)`. It stops at ``t_final`` or, with ``steady_tol``, as soon as
+the steadiness is below it (a steady Euler flow: :math:`[P, W] = 0`, the relaxed state of
+selective decay). A non-finite state is an error (:class:`NonFiniteStateError`), never a
+result.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, final
+
+import numpy as np
+
+from rpgeom.euler2d.initial import check_vorticity
+from rpgeom.euler2d.integrators import METHODS, NonFiniteStateError
+from rpgeom.euler2d.zeitlin import ZeitlinModel
+
+__all__ = ["Relaxation", "relax", "MAX_STEPS", "Progress"]
+
+#: Most steps of one run (checked before anything is allocated).
+MAX_STEPS = 1_000_000
+
+#: ``progress(step, n_steps, t, steadiness)`` called after every step.
+Progress = Callable[[int, int, float, float], None]
+
+
+@final
+@dataclass(frozen=True, eq=False)
+class Relaxation:
+    """A recorded run.
+
+    Attributes
+    ----------
+    t, energy, entropy, steadiness : ndarray, shape (n,)
+        At the initial state and after every step.
+    casimirs : ndarray, shape (n, K - 1)
+        :math:`c_k = \\mathrm{tr}((-iW)^k)`, columns ``k = 2..K``.
+    initial, final : ndarray, shape (N, N)
+        The first and last states.
+    converged : bool
+        The steadiness fell below ``steady_tol`` (False if no ``steady_tol`` was given).
+    method : str
+    iterations : int
+        Total solver iterations.
+    min_entropy_change : float
+        The smallest per-step change of S (>= minus the tolerance, by construction).
+    """
+
+    t: np.ndarray
+    energy: np.ndarray
+    entropy: np.ndarray
+    casimirs: np.ndarray
+    steadiness: np.ndarray
+    initial: np.ndarray
+    final: np.ndarray
+    converged: bool
+    steady_tol: float | None
+    method: str
+    iterations: int
+    min_entropy_change: float
+
+    @property
+    def steps(self) -> int:
+        return int(self.t.size - 1)
+
+    def relative_changes(self) -> dict[str, float]:
+        """Final minus initial over ``|initial|`` of H, S and each :math:`c_k`."""
+        out = {"H": _rel(self.energy), "S": _rel(self.entropy)}
+        for j in range(self.casimirs.shape[1]):
+            out[f"c{j + 2}"] = _rel(self.casimirs[:, j])
+        return out
+
+    def energy_drift(self) -> float:
+        """:math:`\\max_n |H_n - H_0| / |H_0|`."""
+        return float(np.max(np.abs(self.energy - self.energy[0])) / abs(self.energy[0]))
+
+    def summary(self) -> dict[str, Any]:
+        """The run in plain numbers (JSON-ready)."""
+        return {"method": self.method, "steps": self.steps, "t_final": float(self.t[-1]),
+                "converged": self.converged, "steady_tol": self.steady_tol,
+                "steadiness": {"initial": float(self.steadiness[0]),
+                               "final": float(self.steadiness[-1])},
+                "energy": {"initial": float(self.energy[0]), "final": float(self.energy[-1]),
+                           "max_relative_drift": self.energy_drift()},
+                "entropy": {"initial": float(self.entropy[0]),
+                            "final": float(self.entropy[-1]),
+                            "min_step_change": self.min_entropy_change,
+                            "monotone": bool(np.all(np.diff(self.entropy) >= 0)
+                                             or self.min_entropy_change >= 0)},
+                "casimirs": {f"c{j + 2}": {"initial": float(self.casimirs[0, j]),
+                                           "final": float(self.casimirs[-1, j])}
+                             for j in range(self.casimirs.shape[1])},
+                "relative_change": self.relative_changes(),
+                "solver_iterations": self.iterations}
+
+
+def _rel(x: np.ndarray) -> float:
+    return float((x[-1] - x[0]) / abs(x[0])) if x[0] != 0 else float(x[-1] - x[0])
+
+
+def _check_times(t_final: float, dt: float) -> int:
+    if not (math.isfinite(t_final) and t_final > 0):
+        raise ValueError(f"t_final must be a finite number > 0, got {t_final}")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a finite number > 0, got {dt}")
+    steps = math.ceil(t_final / dt - 1e-9)
+    if steps > MAX_STEPS:
+        raise ValueError(f"t_final / dt = {steps} steps exceeds the budget of {MAX_STEPS}")
+    return max(steps, 1)
+
+
+def relax(model: ZeitlinModel, w0: np.ndarray, t_final: float, dt: float,
+          method: str = "midpoint", steady_tol: float | None = None,
+          progress: Progress | None = None) -> Relaxation:
+    """Step from ``w0`` to ``t_final`` (the last step shortened to land on it) or to steadiness.
+
+    Parameters
+    ----------
+    model : ZeitlinModel
+    w0 : ndarray, shape (N, N)
+        Initial vorticity (checked: skew-Hermitian, traceless, finite).
+    t_final, dt : float
+        Final time and step, both > 0.
+    method : {"midpoint", "isospectral"}
+    steady_tol : float, optional
+        Stop once :math:`\\|[P, W]\\|/(\\|P\\|\\|W\\|)` < ``steady_tol``.
+    progress : callable, optional
+        ``progress(step, n_steps, t, steadiness)`` after every step.
+
+    Raises
+    ------
+    NonFiniteStateError, EntropyDecreaseError, SolverError
+        From the steps (see :mod:`rpgeom.euler2d.integrators`).
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; choose from {sorted(METHODS)}")
+    if steady_tol is not None and not (math.isfinite(steady_tol) and steady_tol > 0):
+        raise ValueError(f"steady_tol must be a finite number > 0, got {steady_tol}")
+    n_steps = _check_times(t_final, dt)
+    step = METHODS[method]
+    w = check_vorticity(w0, "initial vorticity")
+    if w.shape[0] != model.n:
+        raise ValueError(f"initial vorticity is {w.shape[0]} x {w.shape[0]}, the model has "
+                         f"N = {model.n}")
+    rows = [_record(model, w, 0.0)]
+    iterations, min_ds, t, converged = 0, math.inf, 0.0, False
+    for k in range(1, n_steps + 1):
+        h = min(dt, t_final - t) if k == n_steps else dt
+        w, info = step(model, w, h)
+        if not np.all(np.isfinite(w)):
+            raise NonFiniteStateError(f"step {k} (t = {t + h:.6g}): the state has non-finite "
+                                      "entries")
+        t = t_final if k == n_steps else k * dt
+        iterations += info.iterations
+        min_ds = min(min_ds, info.entropy_change)
+        rows.append(_record(model, w, t))
+        if progress is not None:
+            progress(k, n_steps, t, rows[-1][-1])
+        if steady_tol is not None and rows[-1][-1] < steady_tol:
+            converged = True
+            break
+    data = np.array(rows)
+    return Relaxation(t=data[:, 0], energy=data[:, 1], entropy=data[:, 2],
+                      casimirs=data[:, 3:-1], steadiness=data[:, -1], initial=np.array(w0),
+                      final=w, converged=converged, steady_tol=steady_tol, method=method,
+                      iterations=iterations, min_entropy_change=float(min_ds))
+
+
+def _record(model: ZeitlinModel, w: np.ndarray, t: float) -> list[float]:
+    row = [t, model.energy(w), model.entropy(w), *model.casimirs(w), model.steadiness(w)]
+    if not all(math.isfinite(x) for x in row):
+        raise NonFiniteStateError(f"t = {t:.6g}: non-finite invariants")
+    return row

@@ -1,0 +1,145 @@
+r"""Zeitlin's truncation of 2-D Euler on the sphere, with metriplectic relaxation.
+
+The state is the vorticity matrix :math:`W \in \mathfrak{su}(N)` (skew-Hermitian,
+traceless); the stream matrix is :math:`P = \Delta_N^{-1}W` (Hoppe–Yau Laplacian,
+:mod:`rpgeom.euler2d.hoppe_yau`). Identify :math:`\mathfrak{su}(N)^*` with
+:math:`\mathfrak{su}(N)` by :math:`\langle X, Y\rangle = -\mathrm{tr}(XY)`.
+
+* Energy :math:`H(W) = \tfrac12\langle W, -\Delta_N^{-1}W\rangle = \tfrac12\mathrm{tr}(WP)
+  \ge 0`, gradient :math:`D_H = -P`.
+* Entropy :math:`S(W) = -\tfrac12\langle W, W\rangle = \tfrac12\mathrm{tr}(W^2)`, minus the
+  enstrophy (a Casimir), gradient :math:`D_S = -W`.
+* Casimirs :math:`c_k = \mathrm{tr}\big((-iW)^k\big)`, :math:`k = 2..K`: real numbers
+  (:math:`-iW` is Hermitian; :math:`\mathrm{tr}W^k = i^k c_k`); :math:`c_2 = -2S`.
+  Gradient :math:`D_{c_k} = ik(-iW)^{k-1}`.
+* Hamiltonian field: rpgeom's Lie–Poisson flow with sign -1 is Euler's equation
+  :math:`\dot W = [P, W]`.
+* Dissipative field: :math:`s\,M(D_H, D_S)` with :math:`M` rpgeom's metriplectic field
+  :math:`-\sharp R(D_H, D_S)D_H` (:mod:`rpgeom.euler2d.dissipation`), which for the
+  bi-invariant trace form is :math:`\tfrac s4[[D_H, D_S], D_H] = \tfrac s4[P, [P, W]]`.
+
+Then :math:`\dot H = 0` and :math:`\dot S = \tfrac s4\|[P, W]\|^2 \ge 0` (selective decay:
+energy fixed, enstrophy decays), relaxed states have :math:`[P, W] = 0` (steady Euler
+flows), and the other Casimirs are *not* conserved:
+:math:`\dot c_k = s\,(c_k, S) = \tfrac s4\langle[D_{c_k}, D_H], [D_S, D_H]\rangle`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import final
+
+import numpy as np
+
+from rpgeom.euler2d.dissipation import MatrixField, commutator
+from rpgeom.euler2d.hoppe_yau import HoppeYauLaplacian
+
+__all__ = ["ZeitlinModel", "pairing"]
+
+
+def pairing(x: np.ndarray, y: np.ndarray) -> float:
+    r""":math:`\langle X, Y\rangle = \mathrm{Re\,tr}(X^\dagger Y)` (skew-Hermitian: ``-tr(XY)``)."""
+    return float(np.vdot(x, y).real)
+
+
+@final
+@dataclass(frozen=True, eq=False)
+class ZeitlinModel:
+    r"""The metriplectic Zeitlin model on :math:`\mathfrak{su}(N)` (module docstring).
+
+    Parameters
+    ----------
+    n : int
+        The truncation :math:`N`.
+    metriplectic : MatrixField
+        ``(D_H, D_S) -> -♯R(D_H, D_S)D_H`` as a matrix (see
+        :func:`rpgeom.euler2d.dissipation.curvature_field`).
+    scale : float
+        The dissipation scale :math:`s \ge 0` (0: pure Euler).
+    casimir_orders : int
+        Casimirs :math:`c_2..c_K` are reported, ``K = casimir_orders`` (2 to 12).
+    source : str
+        Name of the metriplectic field's origin (recorded in summaries).
+    """
+
+    n: int
+    metriplectic: MatrixField
+    scale: float = 1.0
+    casimir_orders: int = 5
+    source: str = ""
+    laplacian: HoppeYauLaplacian = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.scale) and self.scale >= 0):
+            raise ValueError(f"the dissipation scale s must be a finite number >= 0, got "
+                             f"{self.scale}")
+        if not 2 <= self.casimir_orders <= 12:
+            raise ValueError(f"casimir_orders must be between 2 and 12, got "
+                             f"{self.casimir_orders}")
+        object.__setattr__(self, "laplacian", HoppeYauLaplacian(self.n))
+
+    def stream(self, w: np.ndarray) -> np.ndarray:
+        r"""The stream matrix :math:`P = \Delta_N^{-1}W` (traceless)."""
+        return self.laplacian.solve(w)
+
+    def energy(self, w: np.ndarray) -> float:
+        r""":math:`H = \tfrac12\langle W, -P\rangle \ge 0`."""
+        return 0.5 * pairing(w, -self.stream(w))
+
+    def entropy(self, w: np.ndarray) -> float:
+        r""":math:`S = -\tfrac12\langle W, W\rangle` (minus the enstrophy)."""
+        return -0.5 * pairing(w, w)
+
+    def casimirs(self, w: np.ndarray) -> np.ndarray:
+        r""":math:`c_k = \mathrm{tr}((-iW)^k)` for :math:`k = 2..K` (real; shape ``(K-1,)``)."""
+        x = -1j * w
+        power, out = x, []
+        for _ in range(2, self.casimir_orders + 1):
+            power = power @ x
+            out.append(np.trace(power).real)
+        return np.array(out)
+
+    def hamiltonian_field(self, w: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
+        """Euler's field :math:`[P, W]` (``p`` the stream matrix, if already known)."""
+        return commutator(self.stream(w) if p is None else p, w)
+
+    def dissipative_field(self, w: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
+        r""":math:`s\,M(D_H, D_S)` with :math:`D_H = -P`, :math:`D_S = -W`."""
+        if self.scale == 0:
+            return np.zeros_like(w)
+        p = self.stream(w) if p is None else p
+        return self.scale * self.metriplectic(-p, -w)
+
+    def field(self, w: np.ndarray) -> np.ndarray:
+        """The total field, Hamiltonian plus dissipative (one Poisson solve)."""
+        p = self.stream(w)
+        out = self.hamiltonian_field(w, p)
+        if self.scale:
+            out = out + self.dissipative_field(w, p)
+        return out
+
+    def entropy_rate(self, w: np.ndarray) -> float:
+        r"""The predicted :math:`\dot S = s\,(S, S) = \tfrac s4\|[P, W]\|^2 \ge 0`."""
+        return 0.25 * self.scale * float(np.linalg.norm(self.hamiltonian_field(w)) ** 2)
+
+    def casimir_gradient(self, w: np.ndarray, k: int) -> np.ndarray:
+        r""":math:`D_{c_k} = ik(-iW)^{k-1}` (so that :math:`dc_k = \langle D_{c_k}, dW\rangle`)."""
+        return 1j * k * np.linalg.matrix_power(-1j * w, k - 1)
+
+    def casimir_rate(self, w: np.ndarray, k: int) -> float:
+        r"""The predicted :math:`\dot c_k = \tfrac s4\langle[D_{c_k}, D_H], [D_S, D_H]\rangle`.
+
+        Zero for :math:`k = 2` up to sign (:math:`c_2 = -2S`); generally nonzero for
+        :math:`k \ge 3`: the double bracket does not preserve the spectrum.
+        """
+        p = self.stream(w)
+        dc = self.casimir_gradient(w, k)
+        return 0.25 * self.scale * pairing(commutator(dc, -p), commutator(-w, -p))
+
+    def steadiness(self, w: np.ndarray) -> float:
+        r""":math:`\|[P, W]\| / (\|P\|\,\|W\|)`: 0 exactly at a steady Euler flow."""
+        p = self.stream(w)
+        denom = float(np.linalg.norm(p) * np.linalg.norm(w))
+        if denom == 0:
+            raise ValueError("the zero vorticity has no steadiness measure")
+        return float(np.linalg.norm(commutator(p, w))) / denom
