@@ -35,3 +35,109 @@ def test_dr_is_not_trivially_zero():
     curv = ContravariantLeviCivita(p, _metric(6)).curvature()
     assert len(curv.covariant_derivative_components()) > 0
     assert curv.check_bianchi_second().holds
+
+
+# -- exact integer arrays (no sympy) and the overflow guard ------------------------------
+import numpy as np  # noqa: E402
+
+from rpgeom import MetricField  # noqa: E402
+from rpgeom.core.integer_coo import LIMIT, contract  # noqa: E402
+from rpgeom.core.sparse_rational import SparseRational  # noqa: E402
+
+
+def _as_dict(arrays):
+    idx, nums, den = arrays
+    return {tuple(int(x) for x in row): sympy.Rational(int(v), den)
+            for row, v in zip(idx, nums, strict=True)}
+
+
+@pytest.mark.parametrize("name", ["so3", "sl2", "heavy_top", "bianchi_IV"])
+@pytest.mark.parametrize("diagonal", [True, False])
+def test_component_arrays_are_the_components(name, diagonal):
+    p = LiePoisson(algebras.get(name))
+    metric = EuclideanMetric(p.dim) if diagonal else _metric(p.dim)
+    curv = ContravariantLeviCivita(p, metric).curvature()
+    four, endo = curv.component_arrays(), curv.endomorphism_arrays()
+    assert _as_dict(four) == curv.components()
+    assert _as_dict(endo) == curv.endomorphism_components()
+    assert four.indices.dtype == np.int64 and four.numerators.dtype == np.int64
+    flat = np.ravel_multi_index(tuple(four.indices.T), (p.dim,) * 4)
+    assert (np.diff(flat) > 0).all()  # sorted row-major, distinct
+    slow = ContravariantLeviCivita(p, metric, fast=False).curvature()
+    assert _as_dict(slow.component_arrays()) == curv.components()
+
+
+def test_component_arrays_refuse_non_rational_entries():
+    lp = LiePoisson(algebras.get("so3"))
+    z = lp.coords
+    curv = ContravariantLeviCivita(lp, MetricField(sympy.diag(1 + z[0] ** 2, 1, 1), z)).curvature()
+    with pytest.raises(ValueError, match="not rational"):
+        curv.component_arrays()
+
+
+@pytest.mark.parametrize("name", ["se3", "heavy_top"])
+def test_numeric_action_and_orbit_count_from_arrays(name):
+    p = LiePoisson(algebras.get(name))
+    curv = ContravariantLeviCivita(p, _metric(p.dim)).curvature()
+    rng = np.random.default_rng(1)
+    a, b, c = rng.normal(size=(3, p.dim))
+    expected = np.zeros(p.dim)
+    for (i, j, k, l), v in curv.endomorphism_components().items():
+        expected[l] += float(v) * a[i] * b[j] * c[k]
+    assert np.allclose(curv.action(a, b, c), expected, rtol=1e-13, atol=1e-14)
+    assert curv.independent_components() == len(curv.orbits())
+    assert curv.check_antisymmetry().holds and curv.check_pair_symmetry().holds
+
+
+def test_symmetry_checks_on_integers_report_the_same_residuals():
+    # a tensor that is not pair-symmetric: the integer residual equals the dict formula
+    p = LiePoisson(algebras.get("so3"))
+    curv = ContravariantLeviCivita(p, EuclideanMetric(3)).curvature()
+    b = curv.connection.backend
+    t = SparseRational.from_dict({(0, 1, 0, 2): 1, (2, 0, 1, 0): sympy.Rational(1, 3)},
+                                 (3, 3, 3, 3))
+    res = b.components(t - b.einsum("klij->ijkl", t))
+    assert res == {(0, 1, 0, 2): 1, (0, 2, 0, 1): -1, (2, 0, 1, 0): sympy.Rational(1, 3),
+                   (1, 0, 2, 0): -sympy.Rational(1, 3)}
+
+
+def _coo(keys, vals, shape):
+    k, v = np.array(keys, dtype=np.int64), np.array(vals, dtype=np.int64)
+    return tuple(shape), k, v, int(np.abs(v).max())
+
+
+def test_guard_raises_before_a_product_could_wrap():
+    # two terms of 2**31 * 2**31 would be 2**63: int64 would wrap, the guard refuses first
+    a = _coo([0, 1], [2**31, 2**31], (1, 2))
+    b = _coo([0, 1], [2**31, 2**31], (2, 1))
+    with pytest.raises(OverflowError):
+        contract(a, b, [1], [0])
+    # just inside the bound the product is exact
+    a = _coo([0, 1], [2**30, 2**30], (1, 2))
+    b = _coo([0, 1], [2**30, -(2**30 - 1)], (2, 1))
+    _, keys, vals, _ = contract(a, b, [1], [0])
+    assert keys.tolist() == [0] and vals.tolist() == [2**30 * 2**30 - 2**30 * (2**30 - 1)]
+    assert 2 * 2**30 * 2**30 < LIMIT
+
+
+def test_guard_on_sums_scaling_and_denominators():
+    big = SparseRational.from_dict({(0,): 2**61, (1,): 1}, (2,))
+    with pytest.raises(OverflowError):
+        big + big  # 2**62
+    with pytest.raises(OverflowError):
+        big.scaled(2)
+    with pytest.raises(OverflowError):
+        big + SparseRational.from_dict({(0,): sympy.Rational(1, 3)}, (2,))  # 3 * 2**61
+    with pytest.raises(OverflowError):
+        SparseRational.from_dict({(0,): 2**62}, (1,))
+
+
+def test_overflowing_metric_falls_back_to_the_exact_symbolic_path():
+    # g = diag(2**40, 1, 1) on so3: R's numerators over its common denominator exceed the
+    # int64 guard, so the connection recomputes symbolically; the result stays exact
+    p = LiePoisson(algebras.get("so3"))
+    metric = ConstantMetric(sympy.diag(2**40, 1, 1))
+    curv = ContravariantLeviCivita(p, metric).curvature()
+    slow = ContravariantLeviCivita(p, metric, fast=False).curvature()
+    assert curv.components() == slow.components()
+    assert not curv.connection.backend.sparse
