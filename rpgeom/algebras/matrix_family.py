@@ -63,12 +63,17 @@ class StructureConstants(NamedTuple):
     denominator: np.ndarray
 
 
-def _expand_join(left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """All index pairs ``(l, r)`` with ``left[l] == right[r]`` (a vectorised equi-join)."""
+def _expand_join(left: np.ndarray, right: np.ndarray,
+                 size: int) -> tuple[np.ndarray, np.ndarray]:
+    """All index pairs ``(l, r)`` with ``left[l] == right[r]``, keys in ``0..size-1``.
+
+    A vectorised equi-join; the right side is bucketed by counting (keys are small
+    matrix indices or positions), so each left key costs a gather, not a search.
+    """
+    count_r = np.bincount(right, minlength=size)
+    start_r = np.cumsum(count_r) - count_r
     order = np.argsort(right, kind="stable")
-    rs = right[order]
-    start = np.searchsorted(rs, left, "left")
-    count = np.searchsorted(rs, left, "right") - start
+    start, count = start_r[left], count_r[left]
     li = np.repeat(np.arange(left.size), count)
     first = np.repeat(start - (np.cumsum(count) - count), count)
     return li, order[first + np.arange(li.size)]
@@ -82,6 +87,31 @@ def _group_sum(keys: np.ndarray, *values: np.ndarray) -> tuple[np.ndarray, ...]:
         return (k, *(v[:0] for v in values))
     starts = np.flatnonzero(np.concatenate([[True], k[1:] != k[:-1]]))
     return (k[starts], *(np.add.reduceat(v[order], starts) for v in values))
+
+
+def _with_mirror(i: np.ndarray, j: np.ndarray, k: np.ndarray, num: np.ndarray, den: np.ndarray,
+                 d: int) -> tuple[np.ndarray, ...]:
+    """The table for ``i < j`` (sorted by ``(i, j, k)``) plus ``(j, i, k, -num)``, sorted.
+
+    For a first index ``q`` the sorted rows are the mirrored ones (second index ``< q``)
+    and then the given ones (``> q``), so a stable bucket sort of the mirrored rows by
+    ``q`` (a radix sort on small integers) and two scatters replace a global sort.
+    """
+    narrow = j.astype(np.uint16) if d < 2**16 else j
+    mirror = np.argsort(narrow, kind="stable")  # keeps the (i, k) order inside a bucket
+    count_f, count_b = np.bincount(i, minlength=d), np.bincount(j, minlength=d)
+    start = np.cumsum(count_f + count_b) - (count_f + count_b)
+    rank = np.arange(i.size)
+    pos_f = start[i] + count_b[i] + rank - (np.cumsum(count_f) - count_f)[i]
+    q = j[mirror]
+    pos_b = start[q] + rank - (np.cumsum(count_b) - count_b)[q]
+    out_i = np.repeat(np.arange(d, dtype=np.int64), count_f + count_b)
+    outs = []
+    for fwd, bwd in ((j, i[mirror]), (k, k[mirror]), (num, -num[mirror]), (den, den[mirror])):
+        o = np.empty(2 * i.size, dtype=np.int64)
+        o[pos_f], o[pos_b] = fwd, bwd
+        outs.append(o)
+    return (out_i, *outs)
 
 
 @final
@@ -101,10 +131,10 @@ class MatrixRepresentation:
     n: int
     dim: int
     dtype: Any
-    basis_names: tuple[str, ...]
+    basis_names: tuple[str, ...] = field(repr=False)
     gram: np.ndarray = field(repr=False)
     _basis: SparseBasis = field(repr=False)
-    _cache: dict[str, Any] = field(default_factory=dict, repr=False)
+    _cache: dict[str, Any] = field(default_factory=dict, init=False, repr=False)
 
     # -- coordinates ------------------------------------------------------------------
     def _scatter(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -232,14 +262,10 @@ class MatrixRepresentation:
             parts = [self._constants_chunk(i0, i1) for i0, i1 in self._chunks()]
             i, j, k, num = (np.concatenate([p[c] for p in parts]) if parts
                             else np.zeros(0, dtype=np.int64) for c in range(4))
+            del parts
             den = self.gram[k]
             g = np.gcd(num, den)
-            num, den = num // g, den // g
-            ii, jj = np.concatenate([i, j]), np.concatenate([j, i])
-            kk, dd = np.concatenate([k, k]), np.concatenate([den, den])
-            nn = np.concatenate([num, -num])
-            order = np.lexsort((kk, jj, ii))
-            out = StructureConstants(*(x[order] for x in (ii, jj, kk, nn, dd)))
+            out = StructureConstants(*_with_mirror(i, j, k, num // g, den // g, self.dim))
             for x in out:
                 x.setflags(write=False)
             self._cache["constants"] = out
@@ -267,7 +293,7 @@ class MatrixRepresentation:
         # E_i E_j: an entry (r, c) of E_i meets an entry (c, s) of E_j; then -E_j E_i.
         for first, second, sign in ((mine, later, 1), (later, mine, -1)):
             f, s = np.flatnonzero(first), np.flatnonzero(second)
-            lf, rs = _expand_join(b.col[f], b.row[s])
+            lf, rs = _expand_join(b.col[f], b.row[s], n)
             lf, rs = f[lf], s[rs]
             i, j = (b.elem[lf], b.elem[rs]) if sign > 0 else (b.elem[rs], b.elem[lf])
             keep = j > i
@@ -279,7 +305,7 @@ class MatrixRepresentation:
         nz = (re != 0) | (im != 0)
         key, re, im = key[nz], re[nz], im[nz]
         # Project: <E_k, X>_F = sum over shared positions of Re(conj(E_k) X).
-        lx, rb = _expand_join(key % nn, b.row * n + b.col)
+        lx, rb = _expand_join(key % nn, b.row * n + b.col, nn)
         val = b.re[rb] * re[lx] + b.im[rb] * im[lx]
         key2, num = _group_sum((key[lx] // nn) * d + b.elem[rb], val)
         nz = num != 0
