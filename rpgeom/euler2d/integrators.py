@@ -123,19 +123,25 @@ def _fixed_point(update: Callable[[np.ndarray], np.ndarray], start: np.ndarray,
 def _anderson(values: list[np.ndarray], residuals: list[np.ndarray]) -> np.ndarray:
     """The Anderson (type II) update from the stored images and residuals.
 
-    The least-squares problem is solved through its small Gram matrix, in the real inner
-    product of su(N) as a real vector space (the problem is tiny: ``memory`` unknowns).
+    The least-squares problem is solved through its small Gram matrix (columns scaled to
+    unit length), in the real inner product of su(N) as a real vector space (the problem is
+    tiny: ``memory`` unknowns).
     """
     g, r = values[-1], residuals[-1]
     if len(values) < 2:
         return g
     d_r = np.stack([(b - a).ravel() for a, b in zip(residuals[:-1], residuals[1:], strict=True)])
+    # the differences shrink by orders of magnitude over the iterations: scale each to unit
+    # length, else the Gram matrix is too ill-conditioned to see the newest directions
+    norms = np.linalg.norm(d_r, axis=1)
+    if not np.all(norms > 0):
+        return g
+    d_r /= norms[:, None]
     gram = (d_r.conj() @ d_r.T).real
     rhs = (d_r.conj() @ r.ravel()).real
-    # a tiny ridge keeps the Gram solve defined when residual differences are parallel
-    gram[np.diag_indices_from(gram)] += 1e-14 * max(float(np.trace(gram)), 1e-300)
+    gram[np.diag_indices_from(gram)] += 1e-12  # keeps nearly parallel directions solvable
     try:
-        gamma = np.linalg.solve(gram, rhs)
+        gamma = np.linalg.solve(gram, rhs) / norms
     except np.linalg.LinAlgError:
         return g
     out = g.copy()
@@ -144,13 +150,23 @@ def _anderson(values: list[np.ndarray], residuals: list[np.ndarray]) -> np.ndarr
     return out
 
 
+def _guess(w: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+    """Start of the solve: the midpoint extrapolated from the last step,
+    :math:`W_n + \tfrac12(W_n - W_{n-1})` (error :math:`O(h^2)` instead of :math:`O(h)`,
+    a few iterations fewer); :math:`W_n` without a previous state. The converged result
+    does not depend on it."""
+    return w if previous is None else 1.5 * w - 0.5 * previous
+
+
 def midpoint_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = SOLVER_TOL,
-                  entropy_tol: float | None = None) -> tuple[np.ndarray, StepInfo]:
+                  entropy_tol: float | None = None, previous: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, StepInfo]:
     r"""One implicit-midpoint step :math:`W_n \mapsto W_{n+1}` (module docstring).
 
     ``entropy_tol``: the largest entropy decrease accepted as rounding; default
     :math:`10^{-12}\,(|S| + 1)\cdot` max(1, iterations-free floor), i.e.
-    ``1e-12 * (|S(W_n)| + |H(W_n)|)``.
+    ``1e-12 * (|S(W_n)| + |H(W_n)|)``. ``previous``: :math:`W_{n-1}`, if known, for the
+    solver's starting guess.
 
     Raises :class:`EntropyDecreaseError`, :class:`SolverError` or
     :class:`NonFiniteStateError`.
@@ -159,7 +175,8 @@ def midpoint_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = SOL
     def update(bar: np.ndarray) -> np.ndarray:
         return w + 0.5 * h * model.field(bar)
 
-    bar, iterations, change = _fixed_point(update, w, tol, "implicit midpoint")
+    bar, iterations, change = _fixed_point(update, _guess(w, previous), tol,
+                                           "implicit midpoint")
     new = _skew(2 * bar - w)
     s0, s1 = model.entropy(w), model.entropy(new)
     floor = 1e-12 * (abs(s0) + abs(model.energy(w))) if entropy_tol is None else entropy_tol
@@ -170,11 +187,13 @@ def midpoint_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = SOL
 
 
 def isospectral_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = SOLVER_TOL,
-                     entropy_tol: float | None = None) -> tuple[np.ndarray, StepInfo]:
+                     entropy_tol: float | None = None, previous: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, StepInfo]:
     r"""One isospectral-midpoint step (module docstring); the model's scale must be 0.
 
     ``entropy_tol`` is accepted for a uniform signature; the entropy (a Casimir) is kept to
-    rounding by construction and its change is reported.
+    rounding by construction and its change is reported. ``previous``: :math:`W_{n-1}`, for
+    the solver's starting guess.
     """
     if model.scale != 0:
         raise ValueError("the isospectral midpoint integrates the Hamiltonian flow only "
@@ -187,7 +206,8 @@ def isospectral_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = 
         b = scipy.linalg.lu_solve(a, w)
         return -scipy.linalg.lu_solve(a, b.conj().T)
 
-    tilde, iterations, change = _fixed_point(update, w, tol, "isospectral midpoint")
+    tilde, iterations, change = _fixed_point(update, _guess(w, previous), tol,
+                                             "isospectral midpoint")
     a = eye - 0.5 * h * model.stream(tilde)
     new = _skew(a.conj().T @ tilde @ a)
     return new, StepInfo(iterations, change, model.entropy(new) - model.entropy(w))

@@ -151,9 +151,12 @@ def relax(model: ZeitlinModel, w0: np.ndarray, t_final: float, dt: float,
                          f"N = {model.n}")
     rows = [_record(model, w, 0.0)]
     iterations, min_ds, t, converged = 0, math.inf, 0.0, False
+    previous: np.ndarray | None = None
     for k in range(1, n_steps + 1):
         h = min(dt, t_final - t) if k == n_steps else dt
-        w, info = step(model, w, h)
+        # the extrapolated starting guess assumes equal steps (the last one may be shorter)
+        new, info = step(model, w, h, previous=previous if h == dt else None)
+        previous, w = w, new
         if not np.all(np.isfinite(w)):
             raise NonFiniteStateError(f"step {k} (t = {t + h:.6g}): the state has non-finite "
                                       "entries")
