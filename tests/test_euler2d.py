@@ -139,6 +139,31 @@ def test_curvature_field_is_the_double_bracket(n):
         double_bracket(a, b))
 
 
+@pytest.mark.parametrize("n", [2, 3])
+def test_curvature_field_matches_the_exact_tensors(n):
+    """The matrix field against rpgeom's exact rational tensors (Γ, R of the Lie–Poisson
+    structure of su(N) in the representation's Frobenius-orthogonal basis, cometric
+    g^{ij} = <E_i, E_j>), in dual coordinates z_i = <M, E_i>."""
+    import sympy
+
+    from rpgeom import algebras
+    from rpgeom.geometry.connection import ContravariantLeviCivita
+    from rpgeom.geometry.metric import ConstantMetric
+    from rpgeom.geometry.poisson import LiePoisson
+
+    algebra = algebras.get("su", n=n)
+    rep = algebra.representation
+    cometric = ConstantMetric(sympy.diag(*[int(x) for x in rep.gram]))
+    exact = ContravariantLeviCivita(LiePoisson(algebra), cometric).curvature()
+    field, _ = curvature_field(n)
+    dh, ds = _su(n, 4), _su(n, 5)
+    want = np.array(exact.metriplectic_field(rep.from_matrix(dh), rep.from_matrix(ds)),
+                    dtype=float)
+    got = rep.dual_from_matrix(field(dh, ds))
+    assert np.linalg.norm(got - want) <= 1e-12 * np.linalg.norm(want)
+    assert np.linalg.norm(want) > 0
+
+
 def test_model_rates():
     n = 10
     m = _model(n, scale=2.0)
