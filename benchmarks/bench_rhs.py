@@ -7,8 +7,9 @@ run; times are the best of several repetitions.
 Part 1, ns per call of the metriplectic heavy-top vector field
     (a) plain numpy (``np.cross``, as one would write it), (b) the CasADi SX
     Function from Python, both ``f(z, p)`` and the preallocated
-    ``f.buffer()`` call, (c) the C exported by :func:`rpgeom.compile.codegen.export_c`
-    called in a C loop, (d) a hand-written C RHS in the same driver.  The
+    ``f.buffer()`` call, (c0) the C exported by :func:`rpgeom.compile.codegen.export_c`
+    of a hand-built CasADi RHS, (c) that of the system's ``rhs``, (d) a hand-written C
+    RHS, (e) the system's ``jac`` and (f) a hand-written Jacobian, in one C driver.  The
     driver is compiled with ``gcc -O2``, the RHS in its own translation unit
     so that neither variant can be inlined and hoisted out of the loop, and
     cycles through 64 states.
@@ -20,8 +21,9 @@ Part 2, the figure-1 trajectory
     atol 1e-15.  Integrator construction is excluded from the timings (the
     compiled path's construction time is printed separately).
 
-The heavy top is built directly in CasADi here, so the benchmark depends only
-on rpgeom.compile.codegen and rpgeom.compile.compiled.
+Rows (c) and (e) are the ``rhs`` and ``jac`` of the registered heavy top (what
+``rpgeom codegen`` writes, the one expression ``simulate`` and batches use); the rest
+builds the heavy top directly in CasADi, so part 2 depends only on rpgeom.compile.
 """
 
 from __future__ import annotations
@@ -102,7 +104,7 @@ def best_s(fn, repeat):
 
 
 HAND_C = r"""
-/* Hand-written metriplectic heavy-top RHS: z = (L, G), p = (I1, I3, xi, lam). */
+/* Hand-written metriplectic heavy-top RHS and Jacobian: z = (L, G), p = (I1, I3, xi, lam). */
 void hand_rhs(const double *z, const double *p, double *out)
 {
     const double w1 = z[0] / p[0], w2 = z[1] / p[0], w3 = z[2] / p[1];
@@ -115,16 +117,49 @@ void hand_rhs(const double *z, const double *p, double *out)
     out[4] = z[5] * w1 - z[3] * w3;
     out[5] = z[3] * w2 - z[4] * w1;
 }
+
+/* d out / d z, dense 6 x 6, column-major (CasADi's layout): J(r, c) = J[r + 6 c].
+   Written out entry by entry, common factors by hand, the symmetric top's zeros dropped. */
+#define J_(r, c) jac[(r) + 6 * (c)]
+void hand_jac(const double *z, const double *p, double *jac)
+{
+    const double d1 = 1.0 / p[0], d3 = 1.0 / p[1], xi = p[2], lam = p[3];
+    const double L0 = z[0], L1 = z[1], L2 = z[2], G0 = z[3], G1 = z[4], G2 = z[5];
+    const double w0 = L0 * d1, w1 = L1 * d1, w2 = L2 * d3;
+    const double ww = w0 * w0 + w1 * w1 + w2 * w2, wg = w0 * G0 + w1 * G1 + w2 * G2;
+    const double ld1 = lam * d1, ld3 = lam * d3, a0 = 2.0 * w0, a1 = 2.0 * w1, a2 = 2.0 * w2;
+    const double lw0 = lam * w0, lw1 = lam * w1, lw2 = lam * w2;
+    J_(0, 0) = ld1 * (a0 * G0 - G0 * w0 - wg);
+    J_(1, 0) = ld1 * (a0 * G1 - G0 * w1) + L2 * d1 - w2;
+    J_(2, 0) = ld1 * (a0 * G2 - G0 * w2);
+    J_(3, 0) = 0.0; J_(4, 0) = G2 * d1; J_(5, 0) = -G1 * d1;
+    J_(0, 1) = ld1 * (a1 * G0 - G1 * w0) + w2 - L2 * d1;
+    J_(1, 1) = ld1 * (a1 * G1 - G1 * w1 - wg);
+    J_(2, 1) = ld1 * (a1 * G2 - G1 * w2);
+    J_(3, 1) = -G2 * d1; J_(4, 1) = 0.0; J_(5, 1) = G0 * d1;
+    J_(0, 2) = ld3 * (a2 * G0 - G2 * w0) + L1 * d3 - w1;
+    J_(1, 2) = ld3 * (a2 * G1 - G2 * w1) + w0 - L0 * d3;
+    J_(2, 2) = ld3 * (a2 * G2 - G2 * w2 - wg);
+    J_(3, 2) = G1 * d3; J_(4, 2) = -G0 * d3; J_(5, 2) = 0.0;
+    J_(0, 3) = lam * ww - lw0 * w0; J_(1, 3) = -lw0 * w1 - xi; J_(2, 3) = -lw0 * w2;
+    J_(3, 3) = 0.0; J_(4, 3) = -w2; J_(5, 3) = w1;
+    J_(0, 4) = xi - lw1 * w0; J_(1, 4) = lam * ww - lw1 * w1; J_(2, 4) = -lw1 * w2;
+    J_(3, 4) = w2; J_(4, 4) = 0.0; J_(5, 4) = -w0;
+    J_(0, 5) = -lw2 * w0; J_(1, 5) = -lw2 * w1; J_(2, 5) = lam * ww - lw2 * w2;
+    J_(3, 5) = -w1; J_(4, 5) = w0; J_(5, 5) = 0.0;
+}
 """
 
 DRIVER_C = r"""
 #define _POSIX_C_SOURCE 199309L
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
 #include "heavy_top.h"
 
 void hand_rhs(const double *z, const double *p, double *out);
+void hand_jac(const double *z, const double *p, double *out);
 
 static double now(void)
 {
@@ -135,17 +170,52 @@ static double now(void)
 
 static double zs[64][6];
 static const double p[4] = {1.0, 2.0, 1.0, 0.1};
-static double out[6];
+static double out[36], ref[36];
 static const casadi_real *arg[HEAVY_TOP_MAX_SZ_ARG];
 static casadi_real *res[HEAVY_TOP_MAX_SZ_RES];
-static casadi_int iw[HEAVY_TOP_MAX_SZ_IW];
-static casadi_real w[HEAVY_TOP_MAX_SZ_W];
+static casadi_int iw[HEAVY_TOP_MAX_SZ_IW + 1];
+static casadi_real w[HEAVY_TOP_MAX_SZ_W + 1];
+
+typedef int (*gen_fn)(const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int);
+typedef void (*hand_fn)(const double *, const double *, double *);
+
+/* best-of-7 ns per call of the generated and the hand-written function, alternated */
+static void measure(const char *label, gen_fn gen, hand_fn hand, int n_out, long n)
+{
+    long i;
+    int r, k;
+    double best_gen = 1e30, best_hand = 1e30, sum = 0.0, t0, t1, diff = 0.0;
+    arg[0] = zs[5];
+    gen(arg, res, iw, w, 0);
+    for (k = 0; k < n_out; ++k) ref[k] = out[k];
+    hand(zs[5], p, out);
+    for (k = 0; k < n_out; ++k) diff = fmax(diff, fabs(out[k] - ref[k]));
+    for (r = 0; r < 7; ++r) {
+        t0 = now();
+        for (i = 0; i < n; ++i) {
+            arg[0] = zs[i & 63];
+            gen(arg, res, iw, w, 0);
+            sum += out[0];
+        }
+        t1 = now();
+        if (t1 - t0 < best_gen) best_gen = t1 - t0;
+        t0 = now();
+        for (i = 0; i < n; ++i) {
+            hand(zs[i & 63], p, out);
+            sum += out[0];
+        }
+        t1 = now();
+        if (t1 - t0 < best_hand) best_hand = t1 - t0;
+    }
+    printf("%s_generated %.4f\n%s_hand %.4f\n%s_maxdiff %.3g\nchecksum_%s %.6g\n", label,
+           1e9 * best_gen / (double)n, label, 1e9 * best_hand / (double)n, label, diff,
+           label, sum);
+}
 
 int main(int argc, char **argv)
 {
-    long n = argc > 1 ? atol(argv[1]) : 10000000L, i;
-    int r, k, j;
-    double best_gen = 1e30, best_hand = 1e30, sum = 0.0, t0, t1;
+    long n = argc > 1 ? atol(argv[1]) : 10000000L;
+    int k, j;
     unsigned long s = 12345u;
     for (k = 0; k < 64; ++k)
         for (j = 0; j < 6; ++j) {
@@ -154,47 +224,61 @@ int main(int argc, char **argv)
         }
     arg[1] = p;
     res[0] = out;
-    for (r = 0; r < 7; ++r) {  /* alternate the variants so drift affects both */
-        t0 = now();
-        for (i = 0; i < n; ++i) {
-            arg[0] = zs[i & 63];
-            heavy_top_rhs(arg, res, iw, w, 0);
-            sum += out[0];
-        }
-        t1 = now();
-        if (t1 - t0 < best_gen) best_gen = t1 - t0;
-        t0 = now();
-        for (i = 0; i < n; ++i) {
-            hand_rhs(zs[i & 63], p, out);
-            sum += out[0];
-        }
-        t1 = now();
-        if (t1 - t0 < best_hand) best_hand = t1 - t0;
-    }
-    printf("generated %.4f\nhand %.4f\nchecksum %.6g\n", 1e9 * best_gen / (double)n,
-           1e9 * best_hand / (double)n, sum);
+    measure("rhs", heavy_top_rhs, hand_rhs, 6, n);
+#ifdef WITH_JAC
+    measure("jac", heavy_top_jac, hand_jac, 36, n / 2);
+#endif
     return 0;
 }
 """
 
 
-def c_loop_ns(rhs: ca.Function, calls: int) -> tuple[float, float]:
+def c_loop(functions: dict[str, ca.Function], calls: int) -> dict[str, float]:
+    """ns per call in one C driver: ``{"rhs_generated", "rhs_hand", "rhs_maxdiff"}`` and, if
+    ``functions`` has ``"jac"``, the same for the Jacobian (generated by
+    :func:`rpgeom.compile.codegen.export_c`, hand-written in its own translation unit, gcc -O2)."""
     gcc = shutil.which("gcc")
     if gcc is None:
         raise RuntimeError("gcc not on PATH")
     with tempfile.TemporaryDirectory(prefix="rpgeom-bench-") as tmp:
         d = Path(tmp)
-        export_c("heavy_top", {"rhs": rhs}, d, metadata={
+        export_c("heavy_top", functions, d, metadata={
             "state": ["L1", "L2", "L3", "G1", "G2", "G3"], "parameters": ["I1", "I3", "xi", "lam"]})
         (d / "hand.c").write_text(HAND_C)
         (d / "driver.c").write_text(DRIVER_C)
         exe = d / "driver"
-        subprocess.run([gcc, "-std=c99", "-O2", f"-I{d}", str(d / "driver.c"), str(d / "hand.c"),
-                        str(d / "heavy_top.c"), "-lm", "-o", str(exe)], check=True)
+        jac = ["-DWITH_JAC"] if "jac" in functions else []
+        subprocess.run([gcc, "-std=c99", "-O2", *jac, f"-I{d}", str(d / "driver.c"),
+                        str(d / "hand.c"), str(d / "heavy_top.c"), "-lm", "-o", str(exe)],
+                       check=True)
         out = subprocess.run([str(exe), str(calls)], check=True, capture_output=True,
                              text=True).stdout
-    values = dict(line.split() for line in out.strip().splitlines())
-    return float(values["generated"]), float(values["hand"])
+    values = {k: float(v) for k, v in (line.split() for line in out.strip().splitlines())}
+    for key in ("rhs_maxdiff", "jac_maxdiff"):
+        if values.get(key, 0.0) > 1e-12:
+            raise AssertionError(f"generated and hand-written C disagree: {key} {values[key]}")
+    return values
+
+
+def c_loop_ns(rhs: ca.Function, calls: int) -> tuple[float, float]:
+    """(generated, hand-written) ns per call of the RHS in the C loop."""
+    v = c_loop({"rhs": rhs}, calls)
+    return v["rhs_generated"], v["rhs_hand"]
+
+
+def divisions(f: ca.Function) -> int:
+    """Division instructions of an SX function (one per evaluation)."""
+    return sum(f.instruction_id(k) == ca.OP_DIV for k in range(f.n_instructions()))
+
+
+def heavy_top_system():
+    """The registered heavy top (C = lam x) at p = P, or None without the plug-in."""
+    try:
+        sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "systems"))
+        from rpgeom import systems
+        return systems.get("heavy_top", entropy="linear", I1=1, I3=2, xi=1, lam=0.1)
+    except (ImportError, KeyError):
+        return None
 
 
 def part1(rhs: ca.Function) -> None:
@@ -218,13 +302,31 @@ def part1(rhs: ca.Function) -> None:
         ("(b) CasADi SX Function, f(z, p)", best_ns(lambda: rhs(z, p), 5000)),
         ("(b) CasADi SX Function, f.buffer()", best_ns(evaluate, 200000)),
     ]
-    gen, hand = c_loop_ns(rhs, calls=5_000_000)
-    rows += [("(c) generated C RHS, C loop", gen), ("(d) hand-written C RHS, C loop", hand)]
-    print("Heavy-top RHS, ns per call")
-    print(f"  {'variant':<40}{'ns/call':>12}")
+    top = heavy_top_system()
+    calls = 5_000_000
+    v = c_loop({"rhs": rhs}, calls)
+    rows.append((f"(c0) C of a hand-built CasADi RHS ({divisions(rhs)} div)", v["rhs_generated"]))
+    hand = v["rhs_hand"]
+    gen = jac = jac_hand = None
+    if top is not None:
+        w = c_loop({"rhs": top.rhs, "jac": top.jac}, calls)
+        gen, jac, jac_hand = w["rhs_generated"], w["jac_generated"], w["jac_hand"]
+        hand = min(hand, w["rhs_hand"])
+        rows.append((f"(c) `rpgeom codegen` rhs ({divisions(top.rhs)} div)", gen))
+    rows.append(("(d) hand-written C RHS (3 div)", hand))
+    if top is not None:
+        rows += [(f"(e) `rpgeom codegen` jac ({divisions(top.jac)} div)", jac),
+                 ("(f) hand-written C Jacobian (2 div)", jac_hand)]
+    print("Heavy-top RHS, ns per call (C rows: one gcc -O2 driver, best of 7, alternated)")
+    print(f"  {'variant':<44}{'ns/call':>10}")
     for label, ns in rows:
-        print(f"  {label:<40}{ns:>12.1f}")
-    print(f"  ratio (c)/(d) = {gen / hand:.2f}   (target <= 1.5)")
+        print(f"  {label:<44}{ns:>10.2f}")
+    print(f"  ratio (c0)/(d) = {v['rhs_generated'] / v['rhs_hand']:.2f}")
+    if top is not None:
+        print(f"  ratio (c)/(d)  = {gen / w['rhs_hand']:.2f}   (target <= 1.2)")
+        print(f"  ratio (e)/(f)  = {jac / jac_hand:.2f}   (target <= 1.5)")
+    else:
+        print("  (c), (e) skipped: the rpgeom_systems plug-in (heavy_top) is not importable")
 
 
 def part2(rhs: ca.Function) -> None:

@@ -22,7 +22,8 @@ _FUNCS: dict[type, Any] = {
 }
 
 
-def to_casadi(expr: Any, symbols: Mapping[sympy.Symbol, ca.SX]) -> ca.SX:
+def to_casadi(expr: Any, symbols: Mapping[sympy.Symbol, ca.SX],
+              memo: dict[sympy.Basic, ca.SX] | None = None) -> ca.SX:
     """Translate a sympy expression into CasADi SX.
 
     Parameters
@@ -30,8 +31,11 @@ def to_casadi(expr: Any, symbols: Mapping[sympy.Symbol, ca.SX]) -> ca.SX:
     expr : sympy expression
     symbols : mapping sympy Symbol -> scalar ca.SX
         Every free symbol of ``expr`` must be mapped (an unmapped one raises ValueError).
+    memo : dict, optional
+        Subexpressions already translated (filled in by the call): pass the same dict to
+        several calls so that a subexpression they share (e.g. ``1/I1``) is one SX node.
     """
-    memo: dict[sympy.Basic, ca.SX] = {}
+    memo = {} if memo is None else memo
 
     def conv(e: sympy.Basic) -> ca.SX:
         hit = memo.get(e)

@@ -15,7 +15,8 @@ statement per instruction) in double precision and carries, for every intermedia
 * :math:`\sqrt a`: :math:`e_a / (\sqrt{a - e_a} + \sqrt a) + u\sqrt a`;
 * integer powers :math:`a^m` (libm ``powf``): :math:`|m| (|a| + e_a)^{m-1} e_a (1 + 2|m|u)
   + 2u|a^m|`;
-* negation, doubling, assignment and :math:`|a|` are exact.
+* negation, doubling, assignment and :math:`|a|` are exact;
+* a bound that comes out NaN (an infinite bound times a zero) is infinite: undetermined.
 
 For a chain of depth :math:`D` this is the classical :math:`\gamma_D` bound, but evaluated
 point by point, so cancellation is accounted for rather than hidden behind a global
@@ -125,4 +126,6 @@ def running_error_bound(fun: ca.Function, args: Sequence[Sequence[float] | np.nd
                                            unit_roundoff)
         else:
             val[o[0]], err[o[0]] = _unary(op, val[i[0]], err[i[0]], unit_roundoff)
+        if op != ca.OP_OUTPUT and np.isnan(err[o[0]]):
+            err[o[0]] = np.inf  # e.g. inf * 0 from an undetermined quotient: no bound
     return outs, bnds

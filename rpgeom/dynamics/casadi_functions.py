@@ -15,11 +15,12 @@ import sympy
 
 from rpgeom.compile.casadi_bridge import to_casadi
 from rpgeom.compile.reciprocals import parametric_reciprocals
+from rpgeom.dynamics.structured import structured_fields
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["symbols", "from_expressions", "jacobian", "invariants", "conserved",
+__all__ = ["symbols", "from_expressions", "field", "jacobian", "invariants", "conserved",
            "with_reciprocals"]
 
 
@@ -40,18 +41,34 @@ def from_expressions(system: MetriplecticSystem, name: str, exprs: Sequence[Any]
     return with_reciprocals(ca.Function(name, [z, p], [out], ["z", "p"], [out_name]))
 
 
-def with_reciprocals(fun: ca.Function) -> ca.Function:
+def field(system: MetriplecticSystem, name: str, parts: str, out_name: str) -> ca.Function:
+    """``name(z, p) -> out_name``: the vector field built with the bracket's structure kept
+    (:func:`rpgeom.dynamics.structured.structured_fields`), ``parts`` one of ``"H"`` (the
+    Hamiltonian part), ``"D"`` (the dissipative part) or ``"HD"`` (their sum, ``rhs``)."""
+    z, p, _ = system.sx_symbols
+    ham, dis = structured_fields(system)
+    out = {"H": ham, "D": dis, "HD": ham + dis}[parts]
+    return with_reciprocals(ca.Function(name, [z, p], [out], ["z", "p"], [out_name]),
+                            cse=True)
+
+
+def with_reciprocals(fun: ca.Function, cse: bool = False) -> ca.Function:
     """``fun(z, p)`` with every division ``a / b(p)`` by a parametric ``b`` computed as
     ``a * r``, ``r = 1 / b(p)`` evaluated once per call and shared (CSE), see
     :func:`rpgeom.compile.reciprocals.parametric_reciprocals`.
 
     ``r`` is written ``2 / (2 b)``: the same number as ``1 / b`` in IEEE arithmetic (a
     factor 2 is exact short of overflow), in a form CasADi does not fold back into
-    ``a / b``. Each rewritten division may change the result by an ulp.
+    ``a / b``. Each rewritten division may change the result by an ulp. With ``cse`` the
+    common subexpressions are merged also when there is no division to rewrite.
     """
     expr, r, r_values = parametric_reciprocals(fun)
     if r.numel() == 0:
-        return fun
+        if not cse:
+            return fun
+        z, p = fun.sx_in()
+        return ca.Function(fun.name(), [z, p], [expr], fun.name_in(), fun.name_out(),
+                           {"cse": True})
     z, p = fun.sx_in()
     denominators = 1 / r_values  # r_values are 1 / b: CasADi simplifies this back to b
     kept = ca.substitute(expr, r, 2 / (2 * denominators))

@@ -307,8 +307,8 @@ class MetriplecticSystem:
 
     @cached_property
     def rhs(self) -> ca.Function:
-        """``rhs(z, p) -> zdot``: :attr:`equations`."""
-        return sxf.from_expressions(self, "rhs", self.equations, "zdot")
+        """``rhs(z, p) -> zdot``: :attr:`equations`, structured (:mod:`.structured`)."""
+        return sxf.field(self, "rhs", "HD", "zdot")
 
     @cached_property
     def jac(self) -> ca.Function:
@@ -318,12 +318,12 @@ class MetriplecticSystem:
     @cached_property
     def hamiltonian_field_function(self) -> ca.Function:
         """``(z, p) -> zdot_H``: :attr:`hamiltonian_field` as a CasADi function."""
-        return sxf.from_expressions(self, "hamiltonian_field", self.hamiltonian_field, "zdot_H")
+        return sxf.field(self, "hamiltonian_field", "H", "zdot_H")
 
     @cached_property
     def dissipative_field_function(self) -> ca.Function:
         """``(z, p) -> zdot_D``: :attr:`dissipative_field` as a CasADi function."""
-        return sxf.from_expressions(self, "dissipative_field", self.dissipative_field, "zdot_D")
+        return sxf.field(self, "dissipative_field", "D", "zdot_D")
 
     @cached_property
     def invariant_names(self) -> list[str]:
