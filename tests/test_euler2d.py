@@ -124,6 +124,9 @@ def test_load_vorticity(tmp_path):
         load_vorticity(tmp_path / "junk.npy")
     with pytest.raises(ValueError, match="not skew-Hermitian"):
         check_vorticity(np.ones((2, 2)))
+    np.save(tmp_path / "big.npy", np.zeros((5, 5)))
+    with pytest.raises(ValueError, match="exceeds the limit"):
+        load_vorticity(tmp_path / "big.npy", max_n=4)
 
 
 # -- the model --------------------------------------------------------------------------------

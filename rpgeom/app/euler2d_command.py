@@ -102,7 +102,7 @@ def _initial(args: argparse.Namespace) -> np.ndarray:
         if not os.path.isfile(args.initial):
             raise UsageError(f"--initial {args.initial}: no such file")
         try:
-            w = load_vorticity(args.initial)
+            w = load_vorticity(args.initial, max_n=MAX_N_CLI)
         except ValueError as err:
             raise UsageError(f"--initial {err}") from None
         if w.shape[0] != args.n:

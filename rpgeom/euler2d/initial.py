@@ -22,7 +22,7 @@ import os
 
 import numpy as np
 
-from rpgeom.euler2d.hoppe_yau import HoppeYauLaplacian
+from rpgeom.euler2d.hoppe_yau import MAX_N, HoppeYauLaplacian
 
 __all__ = ["random_vorticity", "project_modes", "load_vorticity", "check_vorticity",
            "SKEW_TOL", "default_enstrophy"]
@@ -133,14 +133,22 @@ def check_vorticity(w: np.ndarray, what: str = "vorticity", tol: float = SKEW_TO
     return a - np.trace(a) / n * np.eye(n)
 
 
-def load_vorticity(path: str | os.PathLike[str], tol: float = SKEW_TOL) -> np.ndarray:
+def load_vorticity(path: str | os.PathLike[str], tol: float = SKEW_TOL,
+                   max_n: int = MAX_N) -> np.ndarray:
     """A vorticity matrix from a ``.npy`` file (no pickles), checked by
-    :func:`check_vorticity`; errors name the file."""
+    :func:`check_vorticity`; errors name the file.
+
+    The header is read first (memory-mapped), so a file whose matrix is larger than
+    ``max_n x max_n`` is refused before its data is read.
+    """
     name = os.fspath(path)
     try:
-        data = np.load(name, allow_pickle=False)
+        data = np.load(name, allow_pickle=False, mmap_mode="r")
     except (OSError, ValueError, EOFError) as err:
         raise ValueError(f"{name}: cannot be read as a .npy array ({err})") from None
     if not isinstance(data, np.ndarray):
         raise ValueError(f"{name}: holds an archive, not one array")
-    return check_vorticity(data, what=name, tol=tol)
+    if data.ndim == 2 and max(data.shape) > max_n:
+        raise ValueError(f"{name}: a {data.shape[0]} x {data.shape[1]} matrix exceeds the "
+                         f"limit N <= {max_n}")
+    return check_vorticity(np.array(data), what=name, tol=tol)
