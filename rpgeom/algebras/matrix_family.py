@@ -46,7 +46,7 @@ MAX_MATRIX_SIZE = int(os.environ.get("RPGEOM_MAX_MATRIX_SIZE", "256"))
 #: The known families and the smallest registry parameter ``n`` of each.
 FAMILIES = dict(FAMILY_MINIMUM)
 #: Target number of entry pairs formed at once by :meth:`structure_constants` (bounds memory).
-_PAIR_BUDGET = 2_000_000
+_PAIR_BUDGET = 1_000_000
 
 
 class StructureConstants(NamedTuple):
@@ -101,10 +101,11 @@ def _with_mirror(i: np.ndarray, j: np.ndarray, k: np.ndarray, num: np.ndarray, d
     mirror = np.argsort(narrow, kind="stable")  # keeps the (i, k) order inside a bucket
     count_f, count_b = np.bincount(i, minlength=d), np.bincount(j, minlength=d)
     start = np.cumsum(count_f + count_b) - (count_f + count_b)
-    rank = np.arange(i.size)
-    pos_f = start[i] + count_b[i] + rank - (np.cumsum(count_f) - count_f)[i]
+    pos_f = np.arange(i.size)
+    pos_f += (start + count_b - (np.cumsum(count_f) - count_f))[i]
     q = j[mirror]
-    pos_b = start[q] + rank - (np.cumsum(count_b) - count_b)[q]
+    pos_b = np.arange(i.size)
+    pos_b += (start - (np.cumsum(count_b) - count_b))[q]
     out_i = np.repeat(np.arange(d, dtype=np.int64), count_f + count_b)
     outs = []
     for fwd, bwd in ((j, i[mirror]), (k, k[mirror]), (num, -num[mirror]), (den, den[mirror])):
@@ -265,7 +266,10 @@ class MatrixRepresentation:
             del parts
             den = self.gram[k]
             g = np.gcd(num, den)
-            out = StructureConstants(*_with_mirror(i, j, k, num // g, den // g, self.dim))
+            np.floor_divide(num, g, out=num)  # in place: the table is the memory peak
+            np.floor_divide(den, g, out=den)
+            del g
+            out = StructureConstants(*_with_mirror(i, j, k, num, den, self.dim))
             for x in out:
                 x.setflags(write=False)
             self._cache["constants"] = out
@@ -312,7 +316,8 @@ class MatrixRepresentation:
         key2, num = key2[nz], num[nz]
         pair, k = np.divmod(key2, d)
         i, j = np.divmod(pair, d)
-        return i + i0, j, k, num
+        small = np.int32 if d < 2**31 else np.int64  # indices are the bulk of the peak
+        return (i + i0).astype(small), j.astype(small), k.astype(small), num
 
 
 def _check_n(family: str, n: Any) -> int:
