@@ -43,16 +43,16 @@ def add_euler2d_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--initial", metavar="FILE.npy",
                    help="initial vorticity from a .npy file (N x N, skew-Hermitian, "
                         "traceless) instead of a random one (default: random)")
-    p.add_argument("--t-final", type=float, default=200.0, metavar="T",
+    p.add_argument("--t-final", type=float, default=1000.0, metavar="T",
                    help="stop at this time at the latest (default: %(default)s)")
     p.add_argument("--dt", type=float, default=0.1, help="time step (default: %(default)s)")
-    p.add_argument("--scale", type=float, default=1.0, metavar="S",
+    p.add_argument("--scale", type=float, default=20.0, metavar="S",
                    help="dissipation scale s >= 0; 0 is pure Euler (default: %(default)s)")
     p.add_argument("--method", choices=["midpoint", "isospectral"], default="midpoint",
                    help="midpoint: energy-conserving implicit midpoint (any s); "
                         "isospectral: Casimir-preserving isospectral midpoint (s = 0 only) "
                         "(default: %(default)s)")
-    p.add_argument("--steady-tol", type=float, default=1e-6, metavar="TOL",
+    p.add_argument("--steady-tol", type=float, default=1e-4, metavar="TOL",
                    help="stop once |[P,W]|/(|P||W|) < TOL; required to succeed when s > 0 "
                         "(default: %(default)g)")
     p.add_argument("--out", metavar="DIR", help="write initial.png, relaxed.png, series.png, "
