@@ -154,7 +154,7 @@ def test_killing_form_is_trace_of_adjoints(k):
     assert (alg.killing_form() - expected).applyfunc(sympy.expand).is_zero_matrix
 
 
-SEMISIMPLE = {"so3", "su2", "sl2", "bianchi_VIII", "bianchi_IX", "so"}
+SEMISIMPLE = {"so3", "su2", "sl2", "bianchi_VIII", "bianchi_IX", "so", "su", "sl", "sp"}
 
 
 @pytest.mark.parametrize("k", algebra_params())
