@@ -32,6 +32,13 @@ from rpgeom.geometry.metric import (
     Metric,
     MetricField,
 )
+from rpgeom.geometry.metric_operator import (
+    BasisWeight,
+    CoordinateMetric,
+    MetricOperator,
+    OperatorMetric,
+    TraceForm,
+)
 from rpgeom.geometry.operator_curvature import OperatorCurvature
 from rpgeom.geometry.poisson import LiePoisson, PoissonStructure, PoissonTensor
 from rpgeom.geometry.tensor_curvature import TensorCurvature
@@ -42,7 +49,8 @@ __all__ = [
     "algebras", "systems", "LieAlgebra", "LieAlgebraError", "PoissonStructure", "LiePoisson",
     "PoissonTensor", "Metric", "EuclideanMetric", "ConstantMetric", "KillingMetric",
     "MetricField", "ContravariantConnection", "ContravariantLeviCivita", "Curvature",
-    "TensorCurvature", "OperatorCurvature", "FourBracket", "CurvatureFourBracket",
+    "TensorCurvature", "OperatorCurvature", "MetricOperator", "TraceForm", "BasisWeight",
+    "CoordinateMetric", "OperatorMetric", "FourBracket", "CurvatureFourBracket",
     "KulkarniNomizuBracket", "MetriplecticBracket",
     "CheckResult", "MetriplecticSystem", "Constraint",
     "parameter_symbols", "Family", "simulate_batch", "BatchSettings",

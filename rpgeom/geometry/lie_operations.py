@@ -245,10 +245,14 @@ class MatrixOperations(LieOperations):
         return int(self.representation.dim)
 
     def bracket(self, a: Any, b: Any) -> np.ndarray:
-        return np.asarray(self.representation.bracket(a, b))
+        a, b = np.asarray(a), np.asarray(b)
+        return a @ b - b @ a  # the representation's bracket is the commutator
 
     def coad(self, b: Any, mu: Any) -> np.ndarray:
-        return np.asarray(self.representation.bracket(self.representation.dagger(b), mu))
+        b, mu = np.asarray(b), np.asarray(mu)
+        # a real family's dagger is the transpose: a view, no conjugated copy
+        bd = np.swapaxes(b, -1, -2) if b.dtype.kind == "f" else self.representation.dagger(b)
+        return bd @ mu - mu @ bd
 
     def sharp(self, a: Any) -> np.ndarray:
         return np.asarray(self.metric.apply(a))

@@ -145,23 +145,43 @@ class OperatorCurvature(Curvature):
                                     sign))
 
     # -- the formulas, written once --------------------------------------------------------
-    def _gamma(self, a: Any, b: Any, sa: Any = None, sb: Any = None) -> Any:
+    def _gamma(self, a: Any, b: Any, sa: Any = None, sb: Any = None, ab: Any = None) -> Any:
+        """Γ(a, b); ``sa``, ``sb`` are ♯a, ♯b when already known, ``ab`` the bracket term
+        (``[a, b]`` unless a caller folds a bracket of its own into it)."""
         ops = self.operations
         sa = ops.sharp(a) if sa is None else sa
+        if b is a:  # Γ(a, a) = -sign ♭coad(a, ♯a): [a, a] = 0 and the two adjoint terms agree
+            return -ops.sign * ops.flat(ops.coad(a, sa))
         sb = ops.sharp(b) if sb is None else sb
+        ab = ops.bracket(a, b) if ab is None else ab
         # flat is linear: one solve for both adjoint terms
-        return (0.5 * ops.sign) * (ops.bracket(a, b)
-                                   - ops.flat(ops.coad(b, sa) + ops.coad(a, sb)))
+        return (0.5 * ops.sign) * (ab - ops.flat(ops.coad(b, sa) + ops.coad(a, sb)))
 
     def _action(self, a: Any, b: Any, c: Any) -> Any:
         ops, gam = self.operations, self._gamma
-        sa, sb = ops.sharp(a), ops.sharp(b)
-        sc = sa if c is a else ops.sharp(c)  # the field's R(dH, dS)dH: one metric solve less
+        sa, sb, sc = ops.sharp(a), ops.sharp(b), ops.sharp(c)
         return (gam(a, gam(b, c, sb, sc), sa) - gam(b, gam(a, c, sa, sc), sb)
                 - gam(ops.sign * ops.bracket(a, b), c, None, sc))
 
-    def _field(self, dh: Any, ds: Any) -> Any:
-        return -self.operations.sharp(self._action(dh, ds, dh))
+    def _field(self, h: Any, s: Any) -> Any:
+        r"""The dual element :math:`-\sharp R(h, s)h`.
+
+        :math:`R(h,s)h = \Gamma(h, x) - \Gamma(s, \Gamma(h, h)) - \Gamma(w, h)` with
+        :math:`x = \Gamma(s, h)`, :math:`w = \mathrm{sign}[h, s]`; torsion-freeness,
+        :math:`\Gamma(h, w) - \Gamma(w, h) = \mathrm{sign}[h, w]`, merges the first and the
+        last term: :math:`\Gamma(h, x) - \Gamma(w, h) = \Gamma(h, x - w) + \mathrm{sign}[h, w]`
+        (four Γ instead of five, and [h, s] is formed once). The bracket term of
+        :math:`\Gamma(h, x - w)` absorbs :math:`\mathrm{sign}[h, w]`:
+        :math:`\tfrac12[h, x - w] + [h, w] = \tfrac12[h, x + w]` (one commutator less).
+        """
+        ops, gam, sign = self.operations, self._gamma, self.operations.sign
+        sh, ss = ops.sharp(h), ops.sharp(s)
+        hs = ops.bracket(h, s)
+        w = sign * hs
+        x = gam(s, h, ss, sh, -hs)
+        y = gam(h, h, sh)
+        r = gam(h, x - w, sh, None, ops.bracket(h, x + w)) - gam(s, y, ss)
+        return -ops.sharp(r)
 
     def _hamiltonian(self, z: Any, dh: Any) -> Any:
         # J^{ij} h_j = sign C^{ij}_k z^k h_j = -sign coad(h, z)_i
