@@ -11,6 +11,12 @@ Run as ``python benchmarks/bench_curvature.py`` (with rpgeom importable). Prints
    ratio, and whether their components agree exactly.
 3. heavy_top with a non-constant metric g = diag(1 + L1², 1, ..., 1): total time of
    torsion + metric compatibility + Bianchi I + Bianchi II (Γ and R computed inside).
+4. so(12), so(20), so(25), Euclidean and a constant diagonal rational metric: the exact
+   curvature as a user calls it (``components()``, sympy Rationals; and
+   ``component_arrays()``, exact int64 numerators over one denominator), beside a
+   scipy.sparse float64 version of the same formula (Γ from the Koszul formula, R from Γ,
+   lowered with g) in the same run: interleaved, minimum of 7 runs, its nonzeros
+   checked to be the same and its values to agree with the exact ones; the ratios printed.
 
 Times are wall-clock (``time.perf_counter``; CPU time of the same run beside it, which
 is less sensitive to other load on the machine), best of 3 for small n and a single run
@@ -29,11 +35,18 @@ import time
 import tracemalloc
 
 import numpy as np
+import scipy.sparse as sp
 import sympy
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from rpgeom import ContravariantLeviCivita, EuclideanMetric, LiePoisson, MetricField  # noqa: E402
+from rpgeom import (  # noqa: E402
+    ConstantMetric,
+    ContravariantLeviCivita,
+    EuclideanMetric,
+    LiePoisson,
+    MetricField,
+)
 from rpgeom.algebras import get  # noqa: E402
 
 SMALL_N = 12  # best of 3 up to here, one run above
@@ -43,7 +56,10 @@ TARGETS = {
     "so20": 2.0,  # s
     "so20_mem": 2 * 1024**3,  # bytes
     "checks": 5.0,  # s
+    "peer_ratio": 3.0,  # exact so(25) as called / scipy.sparse float64
 }
+PEER_N = (12, 20, 25)
+PEER_RUNS = 7
 
 
 def _best(fn, repeats):
@@ -158,6 +174,145 @@ def bench_checks():
     return total, holds
 
 
+# -- 4. the scipy.sparse float64 peer -----------------------------------------------------
+# The same formula as rpgeom.geometry.tensor_formulas, written directly on float64
+# scipy.sparse matrices and flat int64 keys, as a numerical user would: Γ by the Koszul
+# formula for a constant metric, R^{ijk}_l = Γ^{jk}_aΓ^{ia}_l − Γ^{ik}_aΓ^{ja}_l
+# − c^{ij}_aΓ^{ak}_l (one product for both ΓΓ terms, as rpgeom also shares it), and
+# R^{ijkl} = R^{ijl}_a g^{ak} (a diagonal g by scaling, as rpgeom also does). Input: the
+# structure constants as arrays (their conversion from rpgeom's dict is not timed).
+
+def _coo_keys(m):
+    c = m.tocoo()
+    return c.row.astype(np.int64), c.col.astype(np.int64), c.data
+
+
+def _drop(keys, vals, tol=1e-12):
+    keep = np.abs(vals) > tol
+    return keys[keep], vals[keep]
+
+
+def _diag(g):
+    d = g.tocoo()
+    return np.all(d.row == d.col)
+
+
+def _sum(keys, vals, ncols, nrows):
+    m = sp.csr_matrix((vals, (keys // ncols, keys % ncols)), shape=(nrows, ncols))
+    m.sum_duplicates()
+    r, c, v = _coo_keys(m)
+    return _drop(r * ncols + c, v)
+
+
+def float_curvature(ci, cj, ca, cv, g, ginv, n):
+    """Keys (flat ijkl) and float values of R^{ijkl} = R^{ijl}_a g^{ak}."""
+    n2 = n * n
+    cmat = sp.csr_matrix((cv, (ca, ci * n + cj)), shape=(n, n2))  # C[a, (ij)] = c^{ij}_a
+    row, col, v = _coo_keys(g.T.tocsr() @ cmat)  # P[m, (ij)] = g^{am} c^{ij}_a
+    m_, i_ = np.divmod(col, n)
+    keys = np.concatenate([col * n + row, row * n2 + col, i_ * n2 + row * n + m_])
+    x = sp.csr_matrix((np.concatenate([v, -v, v]), (keys // n, keys % n)), shape=(n2, n))
+    gam = (x @ ginv) * 0.5  # Gam[(ij), l] (Koszul)
+    gr, gl, gd = _coo_keys(gam)
+    gd_keep = np.abs(gd) > 1e-12
+    gr, gl, gd = gr[gd_keep], gl[gd_keep], gd[gd_keep]
+    gam = sp.csr_matrix((gd, (gr, gl)), shape=(n2, n))
+    gi, ga = np.divmod(gr, n)
+    b = sp.csr_matrix((gd, (ga, gi * n + gl)), shape=(n, n2))  # B[a, (il)] = Gam^{ia}_l
+    qr, qc, qv = _coo_keys(gam @ b)  # Q[(jk), (il)] = Gam^{jk}_a Gam^{ia}_l
+    p, k = np.divmod(qr, n)
+    q, l = np.divmod(qc, n)
+    t1 = ((q * n + p) * n + k) * n + l  # + Gam^{jk}_a Gam^{ia}_l at (i, j) = (q, p)
+    t2 = ((p * n + q) * n + k) * n + l  # - Gam^{ik}_a Gam^{ja}_l at (i, j) = (p, q)
+    g2 = sp.csr_matrix((gd, (gi, ga * n + gl)), shape=(n, n2))  # [a, (kl)] = Gam^{ak}_l
+    cm = cmat.T.tocsr()  # [(ij), a]
+    r3, c3, v3 = _coo_keys(cm @ g2)
+    t3 = r3 * n2 + c3
+    ek, ev = _sum(np.concatenate([t1, t2, t3]), np.concatenate([qv, -qv, -v3]), n2, n2)
+    # lowering R^{ijkl} = R^{ijl}_a g^{ak}
+    if _diag(g):
+        d = g.diagonal()
+        ijl, a = np.divmod(ek, n)
+        vals = ev * d[a]
+        ij, l = np.divmod(ijl, n)
+        lk = ij * n2 + a * n + l
+        return _drop(lk, vals)
+    ijl, a = np.divmod(ek, n)
+    rows, rpos = np.unique(ijl, return_inverse=True)
+    m = sp.csr_matrix((ev, (rpos.reshape(-1), a)), shape=(rows.size, n)) @ g
+    r, k, v = _coo_keys(m)
+    ij, l = np.divmod(rows[r], n)
+    return _drop(ij * n2 + k * n + l, v)
+
+
+def _peer_inputs(lp, dvals):
+    coef = lp.coefficients()
+    ks = np.array(list(coef.keys()), dtype=np.int64)
+    cv = np.array([float(v) for v in coef.values()])
+    g = sp.diags([float(v) for v in dvals]).tocsr()
+    ginv = sp.diags([1 / float(v) for v in dvals]).tocsr()
+    return ks[:, 0], ks[:, 1], ks[:, 2], cv, g, ginv, lp.dim
+
+
+def _metrics(dim):
+    rational = [sympy.Rational(1 + i % 3, 1 + i % 2) for i in range(dim)]
+    return (("Euclidean", EuclideanMetric(dim), [1] * dim),
+            ("diag rational", ConstantMetric(sympy.diag(*rational)), rational))
+
+
+def _peer_row(lp, label, metric, dvals):
+    inputs = _peer_inputs(lp, dvals)
+    calls = {
+        "peer": lambda: float_curvature(*inputs),
+        "called": lambda: ContravariantLeviCivita(lp, metric).curvature().components(),
+        "arrays": (lambda: ContravariantLeviCivita(lp, metric).curvature().component_arrays())
+        if hasattr(ContravariantLeviCivita(lp, metric).curvature(), "component_arrays")
+        else None,
+    }
+    best = {k: (math.inf, math.inf) for k, f in calls.items() if f is not None}
+    results = {}
+    for _ in range(PEER_RUNS):  # interleaved: load on the machine hits all alike
+        for k in best:
+            t, c, results[k] = _best(calls[k], 1)
+            best[k] = (min(best[k][0], t), min(best[k][1], c))
+    keys, vals = results["peer"]
+    comps = results["called"]
+    dim = lp.dim
+    idx = np.array(list(comps), dtype=np.int64).reshape(-1, 4)
+    exact_keys = np.ravel_multi_index(tuple(idx.T), (dim,) * 4).astype(np.int64)
+    exact_vals = np.array([float(v) for v in comps.values()])
+    o, e = np.argsort(keys), np.argsort(exact_keys)
+    same = bool(np.array_equal(keys[o], exact_keys[e]))
+    err = float(np.abs(vals[o] - exact_vals[e]).max()) if same and keys.size else math.nan
+    return best, len(comps), same, err
+
+
+def bench_peer():
+    print("4. exact curvature as called vs a scipy.sparse float64 version of the same formula "
+          f"(interleaved, min of {PEER_RUNS}; wall [cpu] in s)")
+    header = (f"{'n':>3} {'dim':>4} {'metric':<14} {'scipy f64':>15} {'components()':>15} "
+              f"{'ratio':>6} {'arrays()':>15} {'ratio':>6} {'nonzero':>8} {'same nz':>7} "
+              f"{'max |err|':>9}")
+    print(header)
+    print("-" * len(header))
+    for n in PEER_N:
+        lp = LiePoisson(get("so", n=n))
+        for label, metric, dvals in _metrics(lp.dim):
+            best, nnz, same, err = _peer_row(lp, label, metric, dvals)
+            peer, called = best["peer"], best["called"]
+            arrays = best.get("arrays")
+            arr = (f"{arrays[0]:>7.3f} [{arrays[1]:.3f}] {arrays[0] / peer[0]:>6.2f}"
+                   if arrays else f"{'-':>15} {'-':>6}")
+            mark = ""
+            if n == 25 and label == "Euclidean":
+                ratio = called[0] / peer[0]
+                mark = f"  target <= {TARGETS['peer_ratio']:.0f}x: {_mark(ratio, 3.0)}"
+            print(f"{n:>3} {lp.dim:>4} {label:<14} {peer[0]:>7.3f} [{peer[1]:.3f}] "
+                  f"{called[0]:>7.3f} [{called[1]:.3f}] {called[0] / peer[0]:>6.2f} {arr} "
+                  f"{nnz:>8} {str(same):>7} {err:>9.1e}{mark}")
+    print()
+
+
 def main():
     print(f"rpgeom curvature benchmark - Python {platform.python_version()}, "
           f"sympy {sympy.__version__}, "
@@ -166,7 +321,11 @@ def main():
     bench_so_n()
     bench_heavy_top()
     bench_checks()
+    bench_peer()
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:] == ["--peer"]:  # section 4 only
+        bench_peer()
+    else:
+        main()

@@ -83,15 +83,19 @@ def sort_order(keys: np.ndarray) -> np.ndarray:
     return np.argsort(keys, kind="stable")
 
 
-def coalesce(keys: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def coalesce(keys: np.ndarray, values: np.ndarray,
+             distinct: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Sorted distinct keys with the sums of their values; zero sums dropped.
 
-    The caller guarantees the sums fit (a bound on them is carried with the tensor).
+    ``distinct``: the keys are known distinct and the values nonzero (a sort only). The
+    caller guarantees the sums fit (a bound on them is carried with the tensor).
     """
     if keys.size == 0:
         return keys, values
     o = sort_order(keys)
     ks, vs = keys[o], values[o]
+    if distinct:
+        return ks, vs
     first = np.empty(ks.size, dtype=bool)
     first[0] = True
     np.not_equal(ks[1:], ks[:-1], out=first[1:])
@@ -156,13 +160,16 @@ def _by_diagonal(t: Coo, axis: int, diag: np.ndarray, first: bool) -> Coo:
     """
     shape, keys, vals, bound = t
     bound = checked(bound * int(np.abs(diag).max()), "the contraction")
-    idx = digits(keys, shape)
     free = [m for m in range(len(shape)) if m != axis]
     order = [axis, *free] if first else [*free, axis]
     out_shape = tuple(shape[m] for m in order)
-    out_keys = combine([idx[m] for m in order], out_shape, keys.size)
+    if order == list(range(len(shape))):  # the index stays where it is: keys unchanged
+        out_keys = keys
+    else:
+        idx = digits(keys, shape)
+        out_keys = combine([idx[m] for m in order], out_shape, keys.size)
     if not (diag == 1).all():
-        vals = vals * diag[idx[axis]]
+        vals = vals * diag[(keys // strides(shape)[axis]) % shape[axis]]
         keep = vals != 0
         out_keys, vals = out_keys[keep], vals[keep]
     return out_shape, out_keys, vals, bound

@@ -134,7 +134,7 @@ class SparseRational:
         if self.unique and self.sorted:
             keys, vals = self.raw_keys, self.raw_values
         else:
-            keys, vals = coalesce(self.raw_keys, self.raw_values)
+            keys, vals = coalesce(self.raw_keys, self.raw_values, self.unique)
         den = self.denominator
         if vals.size:
             g = math.gcd(int(np.gcd.reduce(vals)), den)

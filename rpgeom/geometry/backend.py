@@ -25,6 +25,7 @@ place: :meth:`rpgeom.geometry.connection.ContravariantConnection.exact`).
 
 from __future__ import annotations
 
+import weakref
 from abc import ABC, abstractmethod
 from fractions import Fraction
 from typing import Any, final
@@ -140,8 +141,7 @@ class SparseBackend(TensorBackend):
         n = self.dim = poisson.dim
         self._recent: list[tuple[Any, SparseRational]] = []
         self._operands: list[SparseRational] = []
-        c = SparseRational.from_dict(poisson.coefficients(), (n, n, n))  # c[i, j, a]
-        self._dj = c.reindex((1, 2, 0))  # dJ[a, i, j] = c^{ij}_a
+        self._dj = _poisson_derivative(poisson)
         self._metric = self._inverse = None
         if metric is not None:
             self._metric = SparseRational.from_dict(metric.nonzero_entries(), (n, n))
@@ -254,6 +254,21 @@ class SymbolicBackend(TensorBackend):
 
     def components(self, t: np.ndarray) -> dict[tuple[int, ...], Any]:
         return nonzero_dict(self.scalars.to_expr(self.scalars.canonical(t)))
+
+
+#: dJ of each LiePoisson in use (immutable, identity-hashed): connections built again on
+#: the same structure skip converting its sympy structure constants.
+_DJ: weakref.WeakKeyDictionary[LiePoisson, SparseRational] = weakref.WeakKeyDictionary()
+
+
+def _poisson_derivative(poisson: LiePoisson) -> SparseRational:
+    """``dJ[a, i, j]`` :math:`= c^{ij}_a` as a sparse rational tensor (cached per structure)."""
+    dj = _DJ.get(poisson)
+    if dj is None:
+        n = poisson.dim
+        c = SparseRational.from_dict(poisson.coefficients(), (n, n, n))  # c[i, j, a]
+        dj = _DJ[poisson] = c.reindex((1, 2, 0))
+    return dj
 
 
 def _require(m: Any) -> Any:
