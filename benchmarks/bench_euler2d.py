@@ -9,7 +9,9 @@ isospectral midpoint from the same initial state over ``--euler-t`` (the compari
 quflow's dynamics: Casimirs to rounding, energy to O(h²)). Columns: steps, reached time,
 converged, wall time, solver iterations per step, max relative energy drift, S initial and
 final, the smallest per-step S change, the relative change of c_2..c_5, the steadiness
-|[P,W]|/(|P||W|) at the start and the end.
+|[P,W]|/(|P||W|) at the start and the end, and the final enstrophy over 4H (1 exactly for
+the pure l = 1 state, the enstrophy minimum at fixed energy). "steady" is n/a for the
+pure-Euler row (no criterion: Euler flow does not relax).
 
 OpenBLAS threads are set to 1 before numpy is imported (unless the environment says
 otherwise): for N <= 256 the products are small and, on 2 shared cores, threading was
@@ -36,18 +38,22 @@ from rpgeom.euler2d.zeitlin import ZeitlinModel  # noqa: E402
 
 def _row(name: str, run: Relaxation, wall: float) -> list[str]:
     rel = run.relative_changes()
-    return [name, str(run.steps), f"{run.t[-1]:.6g}", "yes" if run.converged else "no",
+    steady = "n/a" if run.steady_tol is None else "yes" if run.converged else "no"
+    # enstrophy over 4H: 1 exactly for a pure l = 1 state (solid-body rotation), the
+    # minimum of the enstrophy at fixed energy; > 1 for every other state
+    ratio = -2 * run.entropy[-1] / (4 * run.energy[-1])
+    return [name, str(run.steps), f"{run.t[-1]:.6g}", steady,
             f"{wall:.1f}", f"{run.iterations / run.steps:.1f}", f"{run.energy_drift():.2e}",
             f"{run.entropy[0]:.6g}", f"{run.entropy[-1]:.6g}",
             f"{run.min_entropy_change:.2e}",
             *[f"{rel[f'c{k}']:+.2e}" for k in range(2, 6)],
-            f"{run.steadiness[0]:.2e}", f"{run.steadiness[-1]:.2e}"]
+            f"{run.steadiness[0]:.2e}", f"{run.steadiness[-1]:.2e}", f"{ratio:.4f}"]
 
 
 def _table(rows: list[list[str]]) -> str:
     head = ["run", "steps", "t", "steady", "wall s", "it/step", "max|dH|/H", "S(0)",
             "S(end)", "min dS/step", "dc2/|c2|", "dc3/|c3|", "dc4/|c4|", "dc5/|c5|",
-            "steady(0)", "steady(end)"]
+            "steady(0)", "steady(end)", "Z/4H(end)"]
     widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
     lines = [" | ".join(h.ljust(w) for h, w in zip(head, widths, strict=True))]
     lines.append("-+-".join("-" * w for w in widths))
