@@ -2,10 +2,11 @@ r"""Time steps for the Zeitlin model: the implicit midpoint rule and the isospec
 
 Implicit midpoint (``"midpoint"``, any scale :math:`s \ge 0`)
     :math:`W_{n+1} = W_n + hF(\bar W)`, :math:`\bar W = \tfrac12(W_n + W_{n+1})`, solved by
-    fixed-point iteration on :math:`\bar W` to a relative change of ``tol`` (default
-    :math:`10^{-14}`). :math:`H` and :math:`S` are quadratic, so for them the midpoint rule
-    is a discrete gradient: :math:`Q(W_{n+1}) - Q(W_n) = \langle D_Q(\bar W), W_{n+1}-W_n
-    \rangle` exactly for a quadratic :math:`Q`. Hence
+    Anderson-accelerated fixed-point iteration on :math:`\bar W` to a relative change of
+    ``tol`` (default :math:`10^{-14}`). :math:`H` and :math:`S` are quadratic, so for them
+    the midpoint rule is a discrete gradient:
+    :math:`Q(W_{n+1}) - Q(W_n) = \langle D_Q(\bar W), W_{n+1}-W_n\rangle` exactly for a
+    quadratic :math:`Q`. Hence
 
     * :math:`\Delta H = h\langle -\bar P, [\bar P, \bar W] + s M\rangle = 0`: the energy is
       conserved to the solver tolerance and rounding (both terms vanish by the
@@ -151,10 +152,10 @@ def _anderson(values: list[np.ndarray], residuals: list[np.ndarray]) -> np.ndarr
 
 
 def _guess(w: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
-    """Start of the solve: the midpoint extrapolated from the last step,
-    :math:`W_n + \tfrac12(W_n - W_{n-1})` (error :math:`O(h^2)` instead of :math:`O(h)`,
-    a few iterations fewer); :math:`W_n` without a previous state. The converged result
-    does not depend on it."""
+    r"""Start of the solve: the midpoint extrapolated from the last step,
+    :math:`W_n + \tfrac12(W_n - W_{n-1})` (error :math:`O(h^2)` instead of :math:`O(h)`;
+    measured at N = 64, it saves about half an iteration a step); :math:`W_n` without a
+    previous state. The converged result does not depend on it."""
     return w if previous is None else 1.5 * w - 0.5 * previous
 
 
@@ -164,8 +165,8 @@ def midpoint_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = SOL
     r"""One implicit-midpoint step :math:`W_n \mapsto W_{n+1}` (module docstring).
 
     ``entropy_tol``: the largest entropy decrease accepted as rounding; default
-    :math:`10^{-12}\,(|S| + 1)\cdot` max(1, iterations-free floor), i.e.
-    ``1e-12 * (|S(W_n)| + |H(W_n)|)``. ``previous``: :math:`W_{n-1}`, if known, for the
+    ``1e-12 * (|S(W_n)| + H(W_n))`` (rounding of the quadratic forms, with room for the
+    solver tolerance). ``previous``: :math:`W_{n-1}`, if known, for the
     solver's starting guess.
 
     Raises :class:`EntropyDecreaseError`, :class:`SolverError` or
