@@ -141,3 +141,19 @@ def test_overflowing_metric_falls_back_to_the_exact_symbolic_path():
     slow = ContravariantLeviCivita(p, metric, fast=False).curvature()
     assert curv.components() == slow.components()
     assert not curv.connection.backend.sparse
+
+
+@pytest.mark.parametrize("scale", [1, 2**40])  # packed key-value sort, and the fallback
+def test_coalesce_sums_repeats_exactly(scale):
+    from rpgeom.core.integer_coo import coalesce
+
+    rng = np.random.default_rng(0)
+    keys = rng.integers(0, 2**30, 5000).repeat(3)
+    vals = rng.integers(-5, 6, keys.size) * scale
+    ks, vs = coalesce(keys, vals)
+    expected: dict[int, int] = {}
+    for k, v in zip(keys.tolist(), vals.tolist(), strict=True):
+        expected[k] = expected.get(k, 0) + v
+    assert dict(zip(ks.tolist(), vs.tolist(), strict=True)) == {
+        k: v for k, v in expected.items() if v}
+    assert (np.diff(ks) > 0).all()

@@ -83,6 +83,21 @@ def sort_order(keys: np.ndarray) -> np.ndarray:
     return np.argsort(keys, kind="stable")
 
 
+def _sorted_pairs(keys: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``keys`` sorted, with ``values`` carried along.
+
+    When key and (offset) value fit one int64 together they are sorted as one packed
+    array: no random-access gather of a permutation (the cost of a large sort here).
+    """
+    vmax = int(np.abs(values).max())
+    vbits = (2 * vmax).bit_length()
+    if int(keys.max()).bit_length() + vbits <= 62:
+        packed = np.sort((keys << vbits) | (values + vmax))
+        return packed >> vbits, (packed & ((1 << vbits) - 1)) - vmax
+    o = sort_order(keys)
+    return keys[o], values[o]
+
+
 def coalesce(keys: np.ndarray, values: np.ndarray,
              distinct: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Sorted distinct keys with the sums of their values; zero sums dropped.
@@ -92,8 +107,7 @@ def coalesce(keys: np.ndarray, values: np.ndarray,
     """
     if keys.size == 0:
         return keys, values
-    o = sort_order(keys)
-    ks, vs = keys[o], values[o]
+    ks, vs = _sorted_pairs(keys, values)
     if distinct:
         return ks, vs
     first = np.empty(ks.size, dtype=bool)

@@ -279,7 +279,9 @@ def _require(m: Any) -> Any:
 
 def sparse_applies(poisson: PoissonStructure, metric: Metric | None) -> bool:
     """The one predicate: Lie–Poisson with rational constants and a constant rational metric."""
-    if not isinstance(poisson, LiePoisson) or not poisson.algebra.exact_rational():
+    if not isinstance(poisson, LiePoisson):
+        return False
+    if poisson not in _DJ and not poisson.algebra.exact_rational():  # _DJ: known rational
         return False
     return metric is None or all(is_rational(v) for v in metric.nonzero_entries().values())
 
