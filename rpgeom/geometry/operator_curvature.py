@@ -139,8 +139,12 @@ class OperatorCurvature(Curvature):
     @classmethod
     def for_matrices(cls, representation: Any, metric: MetricOperator | None = None,
                      sign: int = -1) -> OperatorCurvature:
-        """Matrix backend: ``representation`` a ``MatrixRepresentation``, ``metric`` a
+        """Matrix backend: ``representation`` a ``MatrixRepresentation`` (or an algebra
+        carrying one as ``.representation``), ``metric`` a
         :class:`~rpgeom.geometry.metric_operator.MetricOperator` (default the trace form)."""
+        if not hasattr(representation, "to_matrix") and hasattr(representation,
+                                                                 "representation"):
+            representation = representation.representation
         return cls(MatrixOperations(representation, TraceForm() if metric is None else metric,
                                     sign))
 
