@@ -176,6 +176,17 @@ def test_matrix_backend_equals_structure_constant_backend(family, n):
         _close(rep.from_matrix(mat.action_matrix(A, B, rep.to_matrix(c))), sc.action(a, b, c))
 
 
+def test_matrix_methods_take_batches():
+    rep = algebras.get("su", n=3).representation
+    op = OperatorCurvature.for_matrices(rep, BasisWeight(rep, np.arange(1.0, rep.dim + 1)))
+    rng = np.random.default_rng(8)
+    hs = rep.to_matrix(rng.normal(size=(2, 4, rep.dim)))  # (2, 4, N, N)
+    batch = op.metriplectic_field_matrix(hs[0], hs[1])
+    assert batch.shape == (4, rep.n, rep.n)
+    for k in range(4):
+        _close(batch[k], op.metriplectic_field_matrix(hs[0, k], hs[1, k]))
+
+
 def test_registered_system_sign_is_respected():
     # sign +1 and -1 give Γ of opposite sign and the same curvature
     alg = algebras.get("su", n=3)

@@ -250,13 +250,16 @@ class OperatorCurvature(Curvature):
         n = int(ops.representation.n)
         out = [np.asarray(x) for x in xs]
         for x in out:
-            if x.shape != (n, n):
-                raise ValueError(f"expected an ({n}, {n}) matrix of the algebra, got shape "
-                                 f"{x.shape}")
+            if x.shape[-2:] != (n, n):
+                raise ValueError(f"expected ({n}, {n}) matrices of the algebra (or a batch "
+                                 f"(..., {n}, {n})), got shape {x.shape}")
         return out
 
     def christoffel_matrix(self, a: Any, b: Any) -> np.ndarray:
-        """:math:`D_A B` for matrices ``A``, ``B`` of the algebra, an ``(N, N)`` matrix."""
+        """:math:`D_A B` for matrices ``A``, ``B`` of the algebra, an ``(N, N)`` matrix.
+
+        The ``*_matrix`` methods also take batches ``(..., N, N)`` (broadcast like ``@``).
+        """
         return np.asarray(self._gamma(*self._matrices(a, b)))
 
     def action_matrix(self, a: Any, b: Any, c: Any) -> np.ndarray:
