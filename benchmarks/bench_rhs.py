@@ -305,23 +305,20 @@ def part1(rhs: ca.Function) -> None:
     top = heavy_top_system()
     calls = 5_000_000
     v = c_loop({"rhs": rhs}, calls)
-    rows.append((f"(c0) C of a hand-built CasADi RHS ({divisions(rhs)} div)", v["rhs_generated"]))
-    hand = v["rhs_hand"]
-    gen = jac = jac_hand = None
+    rows += [(f"(c0) C of a hand-built CasADi RHS ({divisions(rhs)} div)", v["rhs_generated"]),
+             ("(d0) hand-written C RHS, driver of (c0)", v["rhs_hand"])]
     if top is not None:
         w = c_loop({"rhs": top.rhs, "jac": top.jac}, calls)
         gen, jac, jac_hand = w["rhs_generated"], w["jac_generated"], w["jac_hand"]
-        hand = min(hand, w["rhs_hand"])
-        rows.append((f"(c) `rpgeom codegen` rhs ({divisions(top.rhs)} div)", gen))
-    rows.append(("(d) hand-written C RHS (3 div)", hand))
-    if top is not None:
-        rows += [(f"(e) `rpgeom codegen` jac ({divisions(top.jac)} div)", jac),
+        rows += [(f"(c) `rpgeom codegen` rhs ({divisions(top.rhs)} div)", gen),
+                 ("(d) hand-written C RHS (3 div), same driver", w["rhs_hand"]),
+                 (f"(e) `rpgeom codegen` jac ({divisions(top.jac)} div)", jac),
                  ("(f) hand-written C Jacobian (2 div)", jac_hand)]
-    print("Heavy-top RHS, ns per call (C rows: one gcc -O2 driver, best of 7, alternated)")
+    print("Heavy-top RHS, ns per call (C rows: gcc -O2 drivers, best of 7, alternated)")
     print(f"  {'variant':<44}{'ns/call':>10}")
     for label, ns in rows:
         print(f"  {label:<44}{ns:>10.2f}")
-    print(f"  ratio (c0)/(d) = {v['rhs_generated'] / v['rhs_hand']:.2f}")
+    print(f"  ratio (c0)/(d0) = {v['rhs_generated'] / v['rhs_hand']:.2f}")
     if top is not None:
         print(f"  ratio (c)/(d)  = {gen / w['rhs_hand']:.2f}   (target <= 1.2)")
         print(f"  ratio (e)/(f)  = {jac / jac_hand:.2f}   (target <= 1.5)")
