@@ -12,8 +12,9 @@ Run as ``python benchmarks/bench_curvature.py`` (with rpgeom importable). Prints
 3. heavy_top with a non-constant metric g = diag(1 + L1², 1, ..., 1): total time of
    torsion + metric compatibility + Bianchi I + Bianchi II (Γ and R computed inside).
 4. so(12), so(20), so(25), Euclidean and a constant diagonal rational metric: the exact
-   curvature as a user calls it (``components()``, sympy Rationals; and
-   ``component_arrays()``, exact int64 numerators over one denominator), beside a
+   curvature as a user calls it (``components()``, a dict of sympy Rationals;
+   ``component_arrays()``, exact int64 numerators over one denominator; and
+   ``components_view()``, the lazy read-only mapping), beside a
    scipy.sparse float64 version of the same formula (Γ from the Koszul formula, R from Γ,
    lowered with g) in the same run: interleaved, minimum of 7 runs, its nonzeros
    checked to be the same and its values to agree with the exact ones; the ratios printed.
@@ -262,13 +263,15 @@ def _metrics(dim):
 
 def _peer_row(lp, label, metric, dvals):
     inputs = _peer_inputs(lp, dvals)
+    curv = ContravariantLeviCivita(lp, metric).curvature()
     calls = {
         "peer": lambda: float_curvature(*inputs),
         "called": lambda: ContravariantLeviCivita(lp, metric).curvature().components(),
-        "arrays": (lambda: ContravariantLeviCivita(lp, metric).curvature().component_arrays())
-        if hasattr(ContravariantLeviCivita(lp, metric).curvature(), "component_arrays")
-        else None,
     }
+    for name, method in (("arrays", "component_arrays"), ("view", "components_view")):
+        if hasattr(curv, method):  # absent before the exact-array accessors
+            calls[name] = (lambda m=method:
+                           getattr(ContravariantLeviCivita(lp, metric).curvature(), m)())
     best = {k: (math.inf, math.inf) for k, f in calls.items() if f is not None}
     results = {}
     for _ in range(PEER_RUNS):  # interleaved: load on the machine hits all alike
@@ -291,8 +294,8 @@ def bench_peer():
     print("4. exact curvature as called vs a scipy.sparse float64 version of the same formula "
           f"(interleaved, min of {PEER_RUNS}; wall [cpu] in s)")
     header = (f"{'n':>3} {'dim':>4} {'metric':<14} {'scipy f64':>15} {'components()':>15} "
-              f"{'ratio':>6} {'arrays()':>15} {'ratio':>6} {'nonzero':>8} {'same nz':>7} "
-              f"{'max |err|':>9}")
+              f"{'ratio':>6} {'component_arrays()':>22} {'components_view()':>22} "
+              f"{'nonzero':>8} {'same nz':>7} {'max |err|':>9}")
     print(header)
     print("-" * len(header))
     for n in PEER_N:
@@ -300,15 +303,14 @@ def bench_peer():
         for label, metric, dvals in _metrics(lp.dim):
             best, nnz, same, err = _peer_row(lp, label, metric, dvals)
             peer, called = best["peer"], best["called"]
-            arrays = best.get("arrays")
-            arr = (f"{arrays[0]:>7.3f} [{arrays[1]:.3f}] {arrays[0] / peer[0]:>6.2f}"
-                   if arrays else f"{'-':>15} {'-':>6}")
+            extra = " ".join(f"{best[k][0]:>7.3f} [{best[k][1]:.3f}] {best[k][0] / peer[0]:>6.2f}"
+                             if k in best else f"{'-':>15} {'-':>6}" for k in ("arrays", "view"))
             mark = ""
             if n == 25 and label == "Euclidean":
                 ratio = called[0] / peer[0]
                 mark = f"  target <= {TARGETS['peer_ratio']:.0f}x: {_mark(ratio, 3.0)}"
             print(f"{n:>3} {lp.dim:>4} {label:<14} {peer[0]:>7.3f} [{peer[1]:.3f}] "
-                  f"{called[0]:>7.3f} [{called[1]:.3f}] {called[0] / peer[0]:>6.2f} {arr} "
+                  f"{called[0]:>7.3f} [{called[1]:.3f}] {called[0] / peer[0]:>6.2f} {extra} "
                   f"{nnz:>8} {str(same):>7} {err:>9.1e}{mark}")
     print()
 

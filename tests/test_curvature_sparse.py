@@ -157,3 +157,21 @@ def test_coalesce_sums_repeats_exactly(scale):
     assert dict(zip(ks.tolist(), vs.tolist(), strict=True)) == {
         k: v for k, v in expected.items() if v}
     assert (np.diff(ks) > 0).all()
+
+
+@pytest.mark.parametrize("name", ["so3", "heavy_top", "bianchi_IV"])
+def test_components_view_is_the_components_dict(name):
+    p = LiePoisson(algebras.get(name))
+    curv = ContravariantLeviCivita(p, _metric(p.dim)).curvature()
+    comps, view = curv.components(), curv.components_view()
+    assert len(view) == len(comps) and view == comps and comps == view
+    assert dict(view.items()) == comps and list(view) == list(comps)
+    assert list(view.values()) == list(comps.values())
+    for idx, v in list(comps.items())[:20]:
+        assert idx in view and view[idx] == v and view.get(idx) == v
+    for missing in [(0, 0, 0, 0), (p.dim, 0, 0, 0), (0, 1), "x", (0.0, 1, 2, 3)]:
+        assert missing not in view
+        with pytest.raises(KeyError):
+            view[missing]
+    idx, nums, den = view.arrays()
+    assert _as_dict((idx, nums, den)) == comps

@@ -20,7 +20,7 @@ wrapped value. sympy objects are built only by :meth:`SparseRational.to_dict`.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import ItemsView, Mapping, Sequence, ValuesView
 from dataclasses import dataclass
 from fractions import Fraction
 from functools import cached_property
@@ -40,7 +40,7 @@ from rpgeom.core.integer_coo import (
     strides,
 )
 
-__all__ = ["SparseRational", "ExactArrays"]
+__all__ = ["SparseRational", "ExactArrays", "RationalView"]
 
 #: Any tuple-of-int index type (``Mapping`` is invariant in its key type).
 _Index = TypeVar("_Index", bound=tuple[int, ...])
@@ -183,6 +183,10 @@ class SparseRational:
         r = self.reduced
         return ExactArrays(self.coords, r.raw_values, r.denominator)
 
+    def view(self) -> RationalView:
+        """A read-only ``{index: sympy.Rational}`` mapping that builds nothing up front."""
+        return RationalView(self.reduced)
+
     def to_dict(self) -> dict[tuple[int, ...], sympy.Rational]:
         """``{index: sympy.Rational}`` of the nonzero entries, in sorted index order.
 
@@ -272,3 +276,72 @@ class SparseRational:
                                             (b.shape, b.raw_keys, b.raw_values, b.bound),
                                             list(axes_self), list(axes_other))
         return SparseRational(shape, keys, vals, a.denominator * b.denominator, bound, True)
+
+
+@final
+class RationalView(Mapping[tuple[int, ...], sympy.Rational]):
+    """Read-only ``{index: sympy.Rational}`` over a reduced :class:`SparseRational`.
+
+    Nothing is built when it is made: a lookup is a binary search in the sorted keys;
+    iteration creates the index tuples and the (one per distinct value) Rationals as it
+    goes. Equal to the dict of :meth:`SparseRational.to_dict`.
+    """
+
+    def __init__(self, t: SparseRational) -> None:
+        self._t = t
+
+    def __len__(self) -> int:
+        return self._t.nnz
+
+    def __getitem__(self, index: tuple[int, ...]) -> sympy.Rational:
+        t = self._t
+        if not (isinstance(index, tuple) and len(index) == len(t.shape)
+                and all(isinstance(x, (int, np.integer)) and 0 <= x < n
+                        for x, n in zip(index, t.shape, strict=True))):
+            raise KeyError(index)
+        flat = sum(int(x) * s for x, s in zip(index, strides(t.shape), strict=True))
+        p = int(np.searchsorted(t.raw_keys, flat))
+        if p == t.raw_keys.size or int(t.raw_keys[p]) != flat:
+            raise KeyError(index)
+        return sympy.Rational(int(t.raw_values[p]), t.denominator)
+
+    def __iter__(self) -> Any:
+        coords = self._t.coords
+        if coords.shape[1] == 0:
+            return iter([()] * coords.shape[0])
+        return zip(*(c.tolist() for c in coords.T), strict=True)
+
+    def items(self) -> Any:
+        return _Items(self)
+
+    def values(self) -> Any:
+        return _Values(self)
+
+    def arrays(self) -> ExactArrays:
+        """The entries as exact integer arrays (:meth:`SparseRational.coo`)."""
+        return self._t.coo()
+
+    def rationals(self) -> list[sympy.Rational]:
+        """The values in iteration order."""
+        return rationals(self._t.raw_values, self._t.denominator)
+
+    def __repr__(self) -> str:
+        return f"RationalView({self._t.nnz} nonzero entries of shape {self._t.shape})"
+
+
+class _Items(ItemsView[tuple[int, ...], sympy.Rational]):
+    def __init__(self, view: RationalView) -> None:
+        super().__init__(view)
+        self._view = view
+
+    def __iter__(self) -> Any:
+        return zip(iter(self._view), self._view.rationals(), strict=True)
+
+
+class _Values(ValuesView[sympy.Rational]):
+    def __init__(self, view: RationalView) -> None:
+        super().__init__(view)
+        self._view = view
+
+    def __iter__(self) -> Any:
+        return iter(self._view.rationals())

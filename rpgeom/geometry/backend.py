@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import weakref
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from fractions import Fraction
 from typing import Any, final
 
@@ -34,7 +35,7 @@ import numpy as np
 import sympy
 
 from rpgeom.core.exact import is_rational
-from rpgeom.core.sparse_rational import ExactArrays, SparseRational
+from rpgeom.core.sparse_rational import ExactArrays, RationalView, SparseRational
 from rpgeom.core.tensor_ops import einsum, nonzero_dict, scalars_for
 from rpgeom.geometry.metric import Metric
 from rpgeom.geometry.poisson import LiePoisson, PoissonStructure
@@ -114,6 +115,10 @@ class TensorBackend(ABC):
             raise ValueError("the entries are not rational numbers")
         s = SparseRational.from_dict(comps, (self.dim,) * rank)
         return s.coo()
+
+    def view(self, t: Any) -> Mapping[tuple[int, ...], Any]:
+        """``{index: sympy expression}`` of the nonzero entries, built lazily where it can be."""
+        return self.components(t)
 
     def to_array(self, t: Any, shape: tuple[int, ...]) -> np.ndarray:
         """Dense object array of sympy expressions (zeros as ``Integer(0)``)."""
@@ -200,6 +205,9 @@ class SparseBackend(TensorBackend):
 
     def arrays(self, t: SparseRational) -> ExactArrays:
         return t.coo()
+
+    def view(self, t: SparseRational) -> RationalView:
+        return t.view()
 
 
 @final

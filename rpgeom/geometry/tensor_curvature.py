@@ -7,6 +7,7 @@ Lie–Poisson structure with a constant rational metric, rational functions othe
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING, Any, cast, final
@@ -103,6 +104,16 @@ class TensorCurvature(Curvature):
         """
         t, b = self._exact("lowered")
         return cast("dict[Index4, Any]", b.components(t))
+
+    def components_view(self) -> Mapping[Index4, Any]:
+        """Nonzero :math:`R^{ijkl}` as a read-only mapping equal to :meth:`components`.
+
+        On the sparse backend nothing is built up front: a lookup is a binary search in
+        the exact integer arrays, and iteration creates the index tuples and sympy
+        Rationals as it goes (a large tensor's dict costs more than its arithmetic).
+        """
+        t, b = self._exact("lowered")
+        return cast("Mapping[Index4, Any]", b.view(t))
 
     def endomorphism_array(self) -> np.ndarray:
         """Object array ``E[i,j,k,l]`` :math:`= R^{ijk}_l` (standard endomorphism)."""
