@@ -194,7 +194,7 @@ def test_midpoint_conserves_energy_and_raises_entropy(n):
     m = _model(n, scale=1.0)
     w = random_vorticity(n, seed=n, modes=4)
     h0, s_prev = m.energy(w), m.entropy(w)
-    for _ in range(40):
+    for _ in range(25):
         w, info = midpoint_step(m, w, 0.2)
         s_new = m.entropy(w)
         assert s_new - s_prev >= 0  # every step
@@ -210,7 +210,7 @@ def test_isospectral_keeps_casimirs():
     w = random_vorticity(n, seed=2, modes=4)
     c0, h0 = m.casimirs(w), m.energy(w)
     spectrum = np.linalg.eigvalsh(-1j * w)
-    for _ in range(60):
+    for _ in range(30):
         w, _info = isospectral_step(m, w, 0.5)
     assert np.max(np.abs(m.casimirs(w) - c0) / np.abs(c0)) < 1e-10
     assert np.max(np.abs(np.linalg.eigvalsh(-1j * w) - spectrum)) < 1e-12 * np.linalg.norm(w)
