@@ -14,7 +14,8 @@ denominator :math:`D`: :math:`T[x] = N_{p(x)} / D`. The rational scale factor
 Every product and sum is guarded *before* it is formed: an upper bound of the result's
 magnitude is checked against :math:`2^{62}`, and :class:`OverflowError` is raised if it
 could be exceeded (callers fall back to the exact symbolic path) — never a silently
-wrapped value. sympy objects are built only by :meth:`SparseRational.to_dict`.
+wrapped value. sympy objects are built only by :meth:`SparseRational.to_dict` and, lazily,
+by :class:`RationalView`; :meth:`SparseRational.coo` gives the exact integers.
 """
 
 from __future__ import annotations

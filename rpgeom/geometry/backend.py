@@ -18,9 +18,13 @@ Two backends implement it, and :func:`select_backend` chooses between them by on
   rational function field :math:`\mathbb{Q}(z, \text{parameters})` when every input is a
   rational function, or are sympy expressions brought to a canonical form otherwise.
 
-A sparse computation whose integers would exceed :math:`2^{62}` raises
-:class:`OverflowError`; the connection then redoes the work in the symbolic backend (one
-place: :meth:`rpgeom.geometry.connection.ContravariantConnection.exact`).
+Sparse tensors are int64 numerators over one common denominator and their products are
+int64 :mod:`scipy.sparse` products (:mod:`rpgeom.core.integer_coo`); sympy objects are made
+only by :meth:`TensorBackend.components` and :meth:`TensorBackend.view`, never in the
+arithmetic (:meth:`TensorBackend.arrays` gives the exact integers). A sparse computation
+whose integers could exceed :math:`2^{62}` raises :class:`OverflowError` before forming
+them; the connection then redoes the work in the symbolic backend (one place:
+:meth:`rpgeom.geometry.connection.ContravariantConnection.exact`).
 """
 
 from __future__ import annotations

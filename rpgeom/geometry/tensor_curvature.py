@@ -3,6 +3,13 @@ r"""The exact-tensor curvature: components, orbits, identity checks and :math:`D
 The tensors are those of the connection's exact backend (sparse integer arrays for a
 Lie–Poisson structure with a constant rational metric, rational functions otherwise; see
 :mod:`rpgeom.geometry.backend`); conventions as in :mod:`rpgeom.geometry.curvature`.
+
+Three views of the same exact components: :meth:`TensorCurvature.components` (a dict of
+sympy Rationals), :meth:`TensorCurvature.components_view` (the same as a lazy read-only
+mapping) and :meth:`TensorCurvature.component_arrays` (int64 indices and numerators over
+one denominator, no sympy objects). On the sparse backend the library's own numerical
+uses (float :meth:`~TensorCurvature.action`, orbit counts, the symmetry checks) work on
+the integer arrays; a Python dict of a large tensor costs more than its arithmetic.
 """
 
 from __future__ import annotations
