@@ -331,6 +331,8 @@ def test_cli_not_relaxed_is_exit_1(capsys):
     (["--initial", "x.npy", "--seed", "1"], "do not combine"),
     (["--grid", "3"], "--grid"),
     (["--dt", "1e-9"], "budget"),
+    (["--n", "256", "--t-final", "1e5", "--dt", "1"], "work budget"),
+    (["--initial", "."], "not a regular file"),
 ])
 def test_cli_refuses_bad_input(argv, message, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)

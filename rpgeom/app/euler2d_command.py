@@ -26,6 +26,9 @@ __all__ = ["add_euler2d_command", "cmd_euler2d", "MAX_N_CLI"]
 
 #: Largest N the command accepts (dense N x N states, O(N^3) per field evaluation).
 MAX_N_CLI = 256
+#: Largest steps x N^3 the command starts (about 45 min of midpoint steps at N = 64 on one
+#: core; measured: 5,820 steps at N = 64 took 124 s). ``RPGEOM_MAX_EULER2D_WORK`` raises it.
+MAX_WORK = int(os.environ.get("RPGEOM_MAX_EULER2D_WORK", str(2**35)))
 
 
 def add_euler2d_command(sub: argparse._SubParsersAction) -> None:
@@ -82,6 +85,11 @@ def _check_args(args: argparse.Namespace) -> None:
     if args.t_final / args.dt > MAX_STEPS:
         raise UsageError(f"--t-final / --dt = {args.t_final / args.dt:.3g} steps exceeds the "
                          f"budget of {MAX_STEPS}")
+    work = np.ceil(args.t_final / args.dt) * float(n) ** 3
+    if work > MAX_WORK:
+        raise UsageError(f"--t-final / --dt steps x N^3 = {work:.3g} exceeds the work budget "
+                         f"{MAX_WORK:.3g} (env RPGEOM_MAX_EULER2D_WORK); use fewer steps or "
+                         "a smaller N")
     if not (np.isfinite(args.scale) and args.scale >= 0):
         raise UsageError(f"--scale must be a finite number >= 0, got {args.scale}")
     if args.method == "isospectral" and args.scale != 0:
@@ -99,8 +107,10 @@ def _initial(args: argparse.Namespace) -> np.ndarray:
     from rpgeom.euler2d.initial import load_vorticity, random_vorticity
 
     if args.initial is not None:
-        if not os.path.isfile(args.initial):
+        if not os.path.exists(args.initial):
             raise UsageError(f"--initial {args.initial}: no such file")
+        if not os.path.isfile(args.initial):
+            raise UsageError(f"--initial {args.initial}: not a regular file")
         try:
             w = load_vorticity(args.initial, max_n=MAX_N_CLI)
         except ValueError as err:

@@ -12,13 +12,17 @@ a shell or Python), ``budget`` (work without a bound: huge exponents, dimensions
 expression sizes, grids, samples), ``malformed`` (broken TOML, wrong types, bad values),
 ``path`` (outputs and inputs at directories, devices, links, missing places), ``unicode``
 (non-ASCII identifiers and look-alikes), ``number`` (non-finite, huge, negative, zero
-values where a number is expected).
+values where a number is expected), ``field`` (``rpgeom euler2d`` and the matrix families:
+bad options, work budgets, hostile ``.npy`` vorticity files, output paths).
 """
 
 from __future__ import annotations
 
+import io
 import itertools
 from dataclasses import dataclass, field
+
+import numpy as np
 
 __all__ = ["Case", "cases", "CANARY"]
 
@@ -359,10 +363,96 @@ def number_cases() -> list[Case]:
     return out
 
 
+def _npy(array: np.ndarray, allow_pickle: bool = False) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, array, allow_pickle=allow_pickle)
+    return buf.getvalue()
+
+
+def _npy_header_only(shape: tuple[int, ...]) -> bytes:
+    """A .npy header announcing ``shape`` of complex128 with no data after it."""
+    buf = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        buf, {"descr": "<c16", "fortran_order": False, "shape": shape})
+    return buf.getvalue()
+
+
+def _skew(n: int) -> np.ndarray:
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal((n, n)) + 1j * rng.standard_normal((n, n))
+    w = x - x.conj().T
+    return w - np.trace(w) / n * np.eye(n)
+
+
+def field_cases() -> list[Case]:
+    quick = ("--t-final", "0.2", "--dt", "0.1", "--quiet")
+    nan = _skew(4)
+    nan[0, 1] = np.nan
+    out = [Case(f"field-n-{key}", ("euler2d", "--n", v, *quick)) for key, v in {
+        "zero": "0", "one": "1", "negative": "-3", "huge": "9" * 400, "float": "2.5",
+        "above": "257", "text": "abc", "nan": "nan"}.items()]
+    out += [Case(f"field-{flag.strip('-')}-{key}", ("euler2d", "--n", "4", *quick, flag, v))
+            for flag in ("--dt", "--t-final", "--scale", "--steady-tol")
+            for key, v in {"nan": "nan", "inf": "inf", "negative": "-1", "zero": "0",
+                           "huge": "1e999"}.items()]
+    out += [
+        Case("field-modes-zero", ("euler2d", "--n", "4", *quick, "--modes", "0")),
+        Case("field-modes-above", ("euler2d", "--n", "4", *quick, "--modes", "4")),
+        Case("field-grid-huge", ("euler2d", "--n", "4", *quick, "--grid", "100000")),
+        Case("field-isospectral-dissipative", ("euler2d", "--n", "4", *quick, "--method",
+                                               "isospectral", "--scale", "1")),
+        Case("field-budget-steps", ("euler2d", "--n", "4", "--t-final", "1e300", "--dt",
+                                    "1e-300", "--quiet")),
+        Case("field-budget-work", ("euler2d", "--n", "256", "--t-final", "1e5", "--dt", "1",
+                                   "--quiet")),
+        Case("field-ok-json", ("euler2d", "--n", "4", *quick, "--json")),
+        Case("field-ok-out", ("euler2d", "--n", "4", *quick, "--out", "{out}", "--grid", "8")),
+        Case("field-initial-missing", ("euler2d", "--n", "4", *quick, "--initial", "no.npy")),
+        Case("field-initial-dir", ("euler2d", "--n", "4", *quick, "--initial", "{work}")),
+        Case("field-initial-fifo", ("euler2d", "--n", "4", *quick, "--initial", "f.npy"),
+             {"f.npy": "fifo"}),
+        Case("field-initial-devzero", ("euler2d", "--n", "4", *quick, "--initial",
+                                       "/dev/zero")),
+        Case("field-initial-symlink-passwd", ("euler2d", "--n", "4", *quick, "--initial",
+                                              "l.npy"), {"l.npy": "symlink:/etc/passwd"}),
+        Case("field-initial-text", ("euler2d", "--n", "4", *quick, "--initial", "t.npy"),
+             {"t.npy": "not a numpy file"}),
+        Case("field-initial-nan", ("euler2d", "--n", "4", *quick, "--initial", "w.npy"),
+             {"w.npy": _npy(nan)}),
+        Case("field-initial-not-skew", ("euler2d", "--n", "4", *quick, "--initial", "w.npy"),
+             {"w.npy": _npy(np.eye(4) - np.diag([3.0, 0, 0, 0]) + 1j * 0)}),
+        Case("field-initial-wrong-n", ("euler2d", "--n", "5", *quick, "--initial", "w.npy"),
+             {"w.npy": _npy(_skew(4))}),
+        Case("field-initial-3d", ("euler2d", "--n", "4", *quick, "--initial", "w.npy"),
+             {"w.npy": _npy(np.zeros((2, 4, 4)))}),
+        Case("field-initial-zero", ("euler2d", "--n", "4", *quick, "--initial", "w.npy"),
+             {"w.npy": _npy(np.zeros((4, 4), dtype=complex))}),
+        Case("field-initial-pickle", ("euler2d", "--n", "4", *quick, "--initial", "w.npy"),
+             {"w.npy": _npy(np.array([{"a": 1}], dtype=object), allow_pickle=True)}),
+        Case("field-initial-huge-header", ("euler2d", "--n", "4", *quick, "--initial",
+                                           "w.npy"), {"w.npy": _npy_header_only((10**6,
+                                                                                 10**6))}),
+        Case("field-initial-truncated", ("euler2d", "--n", "4", *quick, "--initial", "w.npy"),
+             {"w.npy": _npy(_skew(4))[:-40]}),
+        Case("field-initial-and-seed", ("euler2d", "--n", "4", *quick, "--initial", "w.npy",
+                                        "--seed", "1"), {"w.npy": _npy(_skew(4))}),
+        Case("field-out-file", ("euler2d", "--n", "4", *quick, "--out", "plain"),
+             {"plain": "x"}),
+        Case("field-out-devnull", ("euler2d", "--n", "4", *quick, "--out", "/dev/null")),
+        Case("field-out-symlink", ("euler2d", "--n", "4", *quick, "--out", "{out}",
+                                   "--grid", "8"),
+             {"out/summary.json": "symlink:../victim.txt", "victim.txt": "keep me"}),
+    ]
+    for alg in ("su:n=100000", "su:n=1", "sp:n=0", "sl:n=-2", "u:n=2.5", "su:n=" + "9" * 400,
+                "su:n=60", "so:n=256"):
+        out.append(Case(f"field-curvature-{alg[:20]}", ("curvature", alg)))
+    return out
+
+
 def cases() -> list[Case]:
     """Every case, ids unique."""
     every = list(itertools.chain(inject_cases(), budget_cases(), malformed_cases(),
-                                 path_cases(), unicode_cases(), number_cases()))
+                                 path_cases(), unicode_cases(), number_cases(), field_cases()))
     ids = [c.id for c in every]
     assert len(ids) == len(set(ids)), "duplicate case ids"
     return every
