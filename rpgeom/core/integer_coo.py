@@ -89,11 +89,17 @@ def _sorted_pairs(keys: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.
     When key and (offset) value fit one int64 together they are sorted as one packed
     array: no random-access gather of a permutation (the cost of a large sort here).
     """
-    vmax = int(np.abs(values).max())
+    vmax = max(int(values.max()), -int(values.min()))
     vbits = (2 * vmax).bit_length()
     if int(keys.max()).bit_length() + vbits <= 62:
-        packed = np.sort((keys << vbits) | (values + vmax))
-        return packed >> vbits, (packed & ((1 << vbits) - 1)) - vmax
+        # in place where possible: at this size each fresh array costs its page faults
+        packed = keys << vbits
+        packed |= values + vmax
+        packed.sort()
+        ks = packed >> vbits
+        packed &= (1 << vbits) - 1
+        packed -= vmax
+        return ks, packed
     o = sort_order(keys)
     return keys[o], values[o]
 

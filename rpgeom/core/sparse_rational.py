@@ -20,6 +20,7 @@ by :class:`RationalView`; :meth:`SparseRational.coo` gives the exact integers.
 
 from __future__ import annotations
 
+import gc
 import math
 from collections.abc import ItemsView, Mapping, Sequence, ValuesView
 from dataclasses import dataclass
@@ -199,7 +200,16 @@ class SparseRational:
         coords, nums, den = self.coo()
         n, rank = coords.shape
         keys: Any = zip(*(c.tolist() for c in coords.T), strict=True) if rank else [()] * n
-        return dict(zip(keys, rationals(nums, den), strict=True))
+        values = rationals(nums, den)
+        # the collector would traverse the growing container many times over while the
+        # tuples are made (none of them can be part of a cycle)
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            return dict(zip(keys, values, strict=True))
+        finally:
+            if enabled:
+                gc.enable()
 
     def max_abs(self) -> int:
         return self.reduced.bound
