@@ -197,10 +197,10 @@ class SparseRational:
         arithmetic, is the cost of a large tensor's components (use :meth:`coo` when
         sympy objects are not needed).
         """
-        coords, nums, den = self.coo()
-        n, rank = coords.shape
-        keys: Any = zip(*(c.tolist() for c in coords.T), strict=True) if rank else [()] * n
-        values = rationals(nums, den)
+        r = self.reduced
+        columns = [c.tolist() for c in digits(r.raw_keys, self.shape)]  # no (nnz, rank) array
+        keys: Any = zip(*columns, strict=True) if columns else [()] * r.nnz
+        values = rationals(r.raw_values, r.denominator)
         # the collector would traverse the growing container many times over while the
         # tuples are made (none of them can be part of a cycle)
         enabled = gc.isenabled()
