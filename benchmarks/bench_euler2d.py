@@ -13,6 +13,27 @@ final, the smallest per-step S change, the relative change of c_2..c_5, the stea
 the pure l = 1 state, the enstrophy minimum at fixed energy). "steady" is n/a for the
 pure-Euler row (no criterion: Euler flow does not relax).
 
+Peer section (optional): with ``RPGEOM_QUFLOW_PATH`` pointing at a checkout of Modin and
+Viviani's quflow (github klasmodin/quflow; not on PyPI, not a dependency of rpgeom, it needs
+numba and ducc0), the pure-Euler isospectral midpoint of rpgeom is run beside quflow's
+``isomp`` from the same W0 (``--peer-n``, default 64 and 128; ``--peer-steps`` steps of
+``--euler-dt``, default 200 x 0.1 = the pure-Euler row's t = 20). Conventions (checked
+at run time): quflow's tridiagonal Laplacian is rpgeom's ``HoppeYauLaplacian`` entry for
+entry (same sign, no scaling), quflow integrates ``dW_q/dt = [P_q, W_q]/hbar`` with
+``hbar = 2/sqrt(N^2-1)`` and its ``dt`` is rpgeom's time,
+so quflow is given ``W_q = hbar W0`` and the same ``dt`` and its result is divided by hbar.
+Rows: rpgeom's ``relax(..., method="isospectral")`` (what a user calls: it also records H,
+S, c_2..c_5 and the steadiness at every step), a bare loop of
+``integrators.isospectral_step`` (the step alone), quflow's ``isomp`` with its default
+tolerance (``tol="auto"``: sqrt(eps) dt/hbar |W_q|_inf in the inf-norm, at most 10
+iterations) and with a tight tolerance (1e-14 |W_q|_inf, at most 50). quflow is timed warm:
+a one-step call first compiles its numba kernels and that time is excluded (printed
+separately). Columns: wall time per step, solver iterations per step, the final relative
+changes of c_2..c_5 and of H, and the distance of the final state to rpgeom's
+``isospectral_step`` result, |W - W_rpgeom| / |W_rpgeom| (Frobenius). Numba threads are set
+to 1 (``NUMBA_NUM_THREADS``) like the BLAS threads. Without the variable (or if quflow does
+not import) the section prints "quflow not available: skipped".
+
 OpenBLAS threads are set to 1 before numpy is imported (unless the environment says
 otherwise): for N <= 256 the products are small and, on 2 shared cores, threading was
 measured 5-25x slower per product.
@@ -27,11 +48,13 @@ import time
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
 from rpgeom.euler2d.dissipation import curvature_field  # noqa: E402
 from rpgeom.euler2d.initial import random_vorticity  # noqa: E402
+from rpgeom.euler2d.integrators import isospectral_step  # noqa: E402
 from rpgeom.euler2d.relaxation import Relaxation, relax  # noqa: E402
 from rpgeom.euler2d.zeitlin import ZeitlinModel  # noqa: E402
 
@@ -61,6 +84,98 @@ def _table(rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
+def _import_quflow() -> tuple[object | None, str]:
+    """quflow from ``RPGEOM_QUFLOW_PATH`` (prepended to sys.path), or None and the reason."""
+    path = os.environ.get("RPGEOM_QUFLOW_PATH")
+    if not path:
+        return None, "RPGEOM_QUFLOW_PATH is not set"
+    if path not in sys.path:
+        sys.path.insert(0, path)
+    try:
+        import quflow  # type: ignore[import-not-found]
+    except Exception as exc:  # any import failure means: no peer
+        return None, f"import failed ({type(exc).__name__}: {exc})"
+    return quflow, str(getattr(quflow, "__version__", "?"))
+
+
+def _peer(qf: object, n: int, seed: int, modes: int, dt: float, steps: int) -> list[str]:
+    """rpgeom's isospectral midpoint beside quflow's isomp at one N; the table's lines."""
+    w0 = random_vorticity(n, seed, modes)
+    field, source = curvature_field(n)
+    model = ZeitlinModel(n, field, scale=0.0, source=source)
+    hb = float(qf.geometry.hbar(n))  # type: ignore[attr-defined]
+    lines = [f"N = {n}: hbar = {hb:.6g}, |W0|_F = {np.linalg.norm(w0):.6g}, "
+             f"|hbar W0|_F = {np.linalg.norm(hb * w0):.6g}, dt = {dt:g}, {steps} steps"]
+    # the same Laplacian? quflow's laplace / solve_poisson on W0 against rpgeom's
+    lap = model.laplacian
+    ref = lap.apply(w0)
+    d_lap = np.linalg.norm(qf.laplacian.laplace(w0) - ref) / np.linalg.norm(ref)  # type: ignore[attr-defined]
+    p = lap.solve(w0)
+    d_poi = (np.linalg.norm(np.array(qf.laplacian.solve_poisson(w0)) - p)  # type: ignore[attr-defined]
+             / np.linalg.norm(p))
+    lines.append(f"  Laplacian on W0: |lap_qf - lap_rp|/|lap_rp| = {d_lap:.2e}; "
+                 f"Poisson solve: |P_qf - P_rp|/|P_rp| = {d_poi:.2e} (no scaling, same sign)")
+
+    def invariants(w: np.ndarray) -> np.ndarray:
+        return np.concatenate([model.casimirs(w), [model.energy(w)]])
+
+    inv0 = invariants(w0)
+    results: list[tuple[str, float, float, np.ndarray]] = []
+
+    start = time.perf_counter()
+    run = relax(model, w0, steps * dt, dt, method="isospectral")
+    wall = time.perf_counter() - start
+    results.append(("rpgeom relax(isospectral)", wall / run.steps, run.iterations / run.steps,
+                    run.final))
+
+    w, previous, its = w0.copy(), None, 0
+    start = time.perf_counter()
+    for _ in range(steps):
+        new, info = isospectral_step(model, w, dt, previous=previous)
+        previous, w = w, new
+        its += info.iterations
+    wall = time.perf_counter() - start
+    results.append(("rpgeom isospectral_step loop", wall / steps, its / steps, w))
+    w_ref = w
+
+    start = time.perf_counter()
+    qf.isomp(hb * w0, dt, steps=1)  # type: ignore[attr-defined]  # numba compilation
+    jit = time.perf_counter() - start
+    wq0 = hb * w0
+    inf = float(np.linalg.norm(wq0, np.inf))
+    for name, kwargs in (("quflow isomp (tol auto, maxit 10)", {}),
+                         ("quflow isomp (tol 1e-14|W|inf, maxit 50)",
+                          {"tol": 1e-14 * inf, "maxit": 50})):
+        stats = {"iterations": 0.0}
+        wq = wq0.copy()
+        start = time.perf_counter()
+        wq = qf.isomp(wq, dt, steps=steps, stats=stats, **kwargs)  # type: ignore[attr-defined]
+        wall = time.perf_counter() - start
+        results.append((name, wall / steps, float(stats["iterations"]), np.array(wq) / hb))
+    lines.append(f"  quflow warm-up call (one step; numba compilation at the first N), "
+                 f"excluded: {jit:.2f} s")
+
+    head = ["run", "ms/step", "it/step", "dc2/|c2|", "dc3/|c3|", "dc4/|c4|", "dc5/|c5|",
+            "dH/H", "|W-W_rp|/|W_rp|"]
+    rows = []
+    for name, per_step, it, wf in results:
+        rel = (invariants(wf) - inv0) / np.abs(inv0)
+        dist = np.linalg.norm(wf - w_ref) / np.linalg.norm(w_ref)
+        rows.append([name, f"{1e3 * per_step:.2f}", f"{it:.2f}",
+                     *[f"{r:+.2e}" for r in rel], f"{dist:.2e}"])
+    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
+    lines.append(" | ".join(h.ljust(w) for h, w in zip(head, widths, strict=True)))
+    lines.append("-+-".join("-" * w for w in widths))
+    lines += [" | ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
+    t = {name: per_step for name, per_step, _, _ in results}
+    step = t["rpgeom isospectral_step loop"]
+    lines.append("  time ratios (this run): rpgeom step / quflow auto = "
+                 f"{step / results[2][1]:.2f}, rpgeom step / quflow tight = "
+                 f"{step / results[3][1]:.2f}, rpgeom relax / rpgeom step = "
+                 f"{t['rpgeom relax(isospectral)'] / step:.2f}")
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=64)
@@ -72,7 +187,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steady-tol", type=float, default=1e-5)
     ap.add_argument("--euler-t", type=float, default=20.0)
     ap.add_argument("--euler-dt", type=float, default=0.1)
+    ap.add_argument("--peer-n", type=int, nargs="+", default=[64, 128])
+    ap.add_argument("--peer-steps", type=int, default=200)
+    ap.add_argument("--peer-only", action="store_true",
+                    help="only the quflow peer section (skip the relaxation rows)")
     a = ap.parse_args(argv)
+    if a.peer_only:
+        _peer_section(a)
+        return 0
     field, source = curvature_field(a.n)
     w0 = random_vorticity(a.n, a.seed, a.modes)
     print(f"N = {a.n}, seed {a.seed}, modes 1..{a.modes}, |W|_F^2 = {np.linalg.norm(w0)**2:g}, "
@@ -89,7 +211,21 @@ def main(argv: list[str] | None = None) -> int:
     run0 = relax(euler, w0, a.euler_t, a.euler_dt, method="isospectral")
     rows.append(_row(f"isospectral s=0 dt={a.euler_dt:g}", run0, time.perf_counter() - start))
     print(_table(rows))
+    _peer_section(a)
     return 0 if run.converged else 1
+
+
+def _peer_section(a: argparse.Namespace) -> None:
+    qf, why = _import_quflow()
+    if qf is None:
+        print(f"quflow not available: skipped ({why})")
+        return
+    print(f"\nPeer: quflow {why} from {os.environ['RPGEOM_QUFLOW_PATH']}, "
+          f"NUMBA_NUM_THREADS={os.environ['NUMBA_NUM_THREADS']}, "
+          f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}, "
+          f"load {os.getloadavg()[0]:.2f}", flush=True)
+    for n in a.peer_n:
+        print("\n".join(_peer(qf, n, a.seed, a.modes, a.euler_dt, a.peer_steps)), flush=True)
 
 
 if __name__ == "__main__":
