@@ -12,9 +12,9 @@ Run as ``python benchmarks/bench_curvature.py`` (with rpgeom importable). Prints
 3. heavy_top with a non-constant metric g = diag(1 + L1², 1, ..., 1): total time of
    torsion + metric compatibility + Bianchi I + Bianchi II (Γ and R computed inside).
 4. so(12), so(20), so(25), Euclidean and a constant diagonal rational metric: the exact
-   curvature as a user calls it (``components()``, a dict of sympy Rationals;
-   ``component_arrays()``, exact int64 numerators over one denominator; and
-   ``components_view()``, the lazy read-only mapping), beside a
+   curvature as a user calls it (``components()``, the lazy read-only mapping of sympy
+   Rationals; ``dict(components())``, every entry built as a tuple key and a Rational;
+   ``component_arrays()``, exact int64 numerators over one denominator), beside a
    scipy.sparse float64 version of the same formula (Γ from the Koszul formula, R from Γ,
    lowered with g) in the same run: interleaved, minimum of 7 runs, its nonzeros
    checked to be the same and its values to agree with the exact ones; the ratios printed.
@@ -268,10 +268,9 @@ def _peer_row(lp, label, metric, dvals):
         "peer": lambda: float_curvature(*inputs),
         "called": lambda: ContravariantLeviCivita(lp, metric).curvature().components(),
     }
-    for name, method in (("arrays", "component_arrays"), ("view", "components_view")):
-        if hasattr(curv, method):  # absent before the exact-array accessors
-            calls[name] = (lambda m=method:
-                           getattr(ContravariantLeviCivita(lp, metric).curvature(), m)())
+    if hasattr(curv, "component_arrays"):  # absent before the exact-array accessors
+        calls["arrays"] = lambda: ContravariantLeviCivita(lp, metric).curvature().component_arrays()
+        calls["dict"] = lambda: dict(ContravariantLeviCivita(lp, metric).curvature().components())
     best = {k: (math.inf, math.inf) for k, f in calls.items() if f is not None}
     results = {}
     for _ in range(PEER_RUNS):  # interleaved: load on the machine hits all alike
@@ -294,7 +293,7 @@ def bench_peer():
     print("4. exact curvature as called vs a scipy.sparse float64 version of the same formula "
           f"(interleaved, min of {PEER_RUNS}; wall [cpu] in s)")
     header = (f"{'n':>3} {'dim':>4} {'metric':<14} {'scipy f64':>15} {'components()':>15} "
-              f"{'ratio':>6} {'component_arrays()':>22} {'components_view()':>22} "
+              f"{'ratio':>6} {'component_arrays()':>22} {'dict(components())':>22} "
               f"{'nonzero':>8} {'same nz':>7} {'max |err|':>9}")
     print(header)
     print("-" * len(header))
@@ -304,7 +303,7 @@ def bench_peer():
             best, nnz, same, err = _peer_row(lp, label, metric, dvals)
             peer, called = best["peer"], best["called"]
             extra = " ".join(f"{best[k][0]:>7.3f} [{best[k][1]:.3f}] {best[k][0] / peer[0]:>6.2f}"
-                             if k in best else f"{'-':>15} {'-':>6}" for k in ("arrays", "view"))
+                             if k in best else f"{'-':>15} {'-':>6}" for k in ("arrays", "dict"))
             mark = ""
             if n == 25 and label == "Euclidean":
                 ratio = called[0] / peer[0]

@@ -53,7 +53,7 @@ def normalize_table(table: Any, dim: int | None) -> tuple[int, dict[Index3, symp
                 out[tuple(key)] = v  # type: ignore[index]
         return dim, out
     arr = sympy.Array(table) if not isinstance(table, sympy.NDimArray) else table
-    shape = arr.shape
+    shape = tuple(int(s) for s in arr.shape)  # sympy Integers: dim stays an int
     if len(shape) != 3 or len(set(shape)) != 1:
         raise LieAlgebraError(f"structure constants must have shape (n, n, n), got {shape}")
     n = shape[0]

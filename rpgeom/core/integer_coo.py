@@ -41,7 +41,7 @@ def strides(shape: Sequence[int]) -> list[int]:
     out, s = [], 1
     for n in reversed(shape):
         out.append(s)
-        s *= n
+        s *= int(n)
     return out[::-1]
 
 

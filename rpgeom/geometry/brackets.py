@@ -14,7 +14,7 @@ r"""4-brackets and the metriplectic 2-bracket derived from them.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, final
@@ -39,8 +39,8 @@ class FourBracket(ABC):
     coords: tuple[sympy.Symbol, ...]
 
     @abstractmethod
-    def components(self) -> dict[tuple[int, int, int, int], Any]:
-        """Nonzero :math:`T^{ijkl}` as ``{(i, j, k, l): expression}``."""
+    def components(self) -> Mapping[tuple[int, int, int, int], Any]:
+        """Nonzero :math:`T^{ijkl}` as a read-only mapping ``{(i, j, k, l): expression}``."""
 
     def __call__(self, f: Any, k: Any, g: Any, n: Any) -> sympy.Expr:
         """:math:`(F,K;G,N) = T^{ijkl}\\,F_i K_j G_k N_l`."""
@@ -70,7 +70,7 @@ class CurvatureFourBracket(FourBracket):
     def coords(self) -> tuple[sympy.Symbol, ...]:  # type: ignore[override]
         return self.curvature.coords
 
-    def components(self) -> dict[tuple[int, int, int, int], Any]:
+    def components(self) -> Mapping[tuple[int, int, int, int], Any]:
         return self.curvature.components()
 
 

@@ -4,9 +4,9 @@ The tensors are those of the connection's exact backend (sparse integer arrays f
 Lie–Poisson structure with a constant rational metric, rational functions otherwise; see
 :mod:`rpgeom.geometry.backend`); conventions as in :mod:`rpgeom.geometry.curvature`.
 
-Three views of the same exact components: :meth:`TensorCurvature.components` (a dict of
-sympy Rationals), :meth:`TensorCurvature.components_view` (the same as a lazy read-only
-mapping) and :meth:`TensorCurvature.component_arrays` (int64 indices and numerators over
+Two views of the same exact components: :meth:`TensorCurvature.components` (a read-only
+mapping of sympy values, lazy on the sparse backend: nothing is built until an entry is
+asked for) and :meth:`TensorCurvature.component_arrays` (int64 indices and numerators over
 one denominator, no sympy objects). On the sparse backend the library's own numerical
 uses (float :meth:`~TensorCurvature.action`, orbit counts, the symmetry checks) work on
 the integer arrays; a Python dict of a large tensor costs more than its arithmetic.
@@ -104,20 +104,15 @@ class TensorCurvature(Curvature):
         t, b = self._exact("endomorphism")
         return cast("dict[Index4, Any]", b.components(t))
 
-    def components(self) -> dict[Index4, Any]:
-        """Nonzero :math:`R^{ijkl}` (4-bracket convention) as ``{(i, j, k, l): exact value}``.
+    def components(self) -> Mapping[Index4, Any]:
+        """Nonzero :math:`R^{ijkl}` (4-bracket convention) as a read-only mapping
+        ``{(i, j, k, l): exact value}``.
 
-        On the sparse backend this never builds a dense :math:`n^4` array.
-        """
-        t, b = self._exact("lowered")
-        return cast("dict[Index4, Any]", b.components(t))
-
-    def components_view(self) -> Mapping[Index4, Any]:
-        """Nonzero :math:`R^{ijkl}` as a read-only mapping equal to :meth:`components`.
-
-        On the sparse backend nothing is built up front: a lookup is a binary search in
-        the exact integer arrays, and iteration creates the index tuples and sympy
-        Rationals as it goes (a large tensor's dict costs more than its arithmetic).
+        On the sparse backend nothing is built up front and no dense :math:`n^4` array ever
+        is: a lookup is a binary search in the exact integer arrays, and iteration creates
+        the index tuples and sympy Rationals as it goes (a Python dict of a large tensor
+        costs more than its arithmetic; ``dict(curv.components())`` builds one). Equal
+        (``==``) to the dict of the same entries.
         """
         t, b = self._exact("lowered")
         return cast("Mapping[Index4, Any]", b.view(t))
