@@ -293,28 +293,27 @@ class SparseRational:
 class RationalView(Mapping[tuple[int, ...], sympy.Rational]):
     """Read-only ``{index: sympy.Rational}`` over a reduced :class:`SparseRational`.
 
-    Nothing is built when it is made: a lookup is a binary search in the sorted keys;
-    iteration creates the index tuples and the (one per distinct value) Rationals as it
-    goes. Equal to the dict of :meth:`SparseRational.to_dict`.
+    Nothing is built when it is made; iteration (``items()``, ``values()``, ``iter``)
+    creates the index tuples and the (one per distinct value) Rationals as it goes; the
+    first lookup builds the dict of :meth:`SparseRational.to_dict` once and later lookups
+    use it (``dict(view)`` looks every key up: a binary search per key would cost ten times
+    the one conversion). Equal to that dict.
     """
 
     def __init__(self, t: SparseRational) -> None:
         self._t = t
+        self._dict: dict[tuple[int, ...], sympy.Rational] | None = None
 
     def __len__(self) -> int:
         return self._t.nnz
 
     def __getitem__(self, index: tuple[int, ...]) -> sympy.Rational:
-        t = self._t
-        if not (isinstance(index, tuple) and len(index) == len(t.shape)
-                and all(isinstance(x, (int, np.integer)) and 0 <= x < n
-                        for x, n in zip(index, t.shape, strict=True))):
-            raise KeyError(index)
-        flat = sum(int(x) * s for x, s in zip(index, strides(t.shape), strict=True))
-        p = int(np.searchsorted(t.raw_keys, flat))
-        if p == t.raw_keys.size or int(t.raw_keys[p]) != flat:
-            raise KeyError(index)
-        return sympy.Rational(int(t.raw_values[p]), t.denominator)
+        if self._dict is None:
+            self._dict = self._t.to_dict()
+        if not (isinstance(index, tuple) and all(isinstance(x, (int, np.integer))
+                                                 for x in index)):
+            raise KeyError(index)  # (0.0, 1) would hash like (0, 1): indices are integers
+        return self._dict[index]
 
     def __iter__(self) -> Any:
         coords = self._t.coords

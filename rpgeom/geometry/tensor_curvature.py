@@ -109,10 +109,10 @@ class TensorCurvature(Curvature):
         ``{(i, j, k, l): exact value}``.
 
         On the sparse backend nothing is built up front and no dense :math:`n^4` array ever
-        is: a lookup is a binary search in the exact integer arrays, and iteration creates
-        the index tuples and sympy Rationals as it goes (a Python dict of a large tensor
-        costs more than its arithmetic; ``dict(curv.components())`` builds one). Equal
-        (``==``) to the dict of the same entries.
+        is: iteration (``items()``) creates the index tuples and sympy Rationals as it goes,
+        and the first lookup builds the dict once (a Python dict of a large tensor costs
+        more than its arithmetic; :meth:`component_arrays` gives the exact integers with no
+        sympy objects). Equal (``==``) to the dict of the same entries.
         """
         t, b = self._exact("lowered")
         return cast("Mapping[Index4, Any]", b.view(t))
