@@ -7,9 +7,11 @@ Part 1, the figure-1 trajectory: the heavy top from ``rpgeom_systems`` (C = lam 
 lam = 0.1), z0 = L(1, 0, 4.2), Gamma(1, 0, 2.8), t in [0, 200], the default output grid
 (1001 samples), rtol 1e-10 / atol 1e-12.  Rows: ``top.simulate(...)`` as called (state
 check, compiled-integrator lookup, integration, sample checks, invariants, the
-Trajectory) for the default method (cvodes), ``erk`` and ``midpoint``; the integrators
-alone on the same grid (what ``simulate`` wraps: no checks, no invariants, no lookup, the
-result left as CasADi's DM, not converted to numpy);
+Trajectory, the entropy monitor) for the default method (cvodes), ``erk`` and
+``midpoint`` (for ``erk`` and ``midpoint`` the invariants are evaluated inside the same
+compiled call as the integration); the integrators alone on the same grid (the bare
+CasADi integrator: no checks, no invariants, no lookup, the result left as CasADi's DM,
+not converted to numpy);
 scipy DOP853 with a numpy RHS; numba Dormand-Prince 5(4) (same error test) and numba RK4
 (dt 0.02, the midpoint's step).  Errors: largest deviation on the grid from scipy
 DOP853 at rtol 1e-13.  The numba rows are skipped, with the reason printed, when numba

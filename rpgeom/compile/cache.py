@@ -50,7 +50,7 @@ from rpgeom.compile.toolchain import (
 from rpgeom.core.files import OutputPathError, atomic_write
 
 __all__ = ["CacheError", "CachedFunction", "cache_directory", "c_source", "cached_function",
-           "digest_path", "unchanged_since_verified"]
+           "digest_path", "unchanged_since_verified", "verified_stamp", "stamp_unchanged"]
 
 #: In-process record of verified libraries: path -> (inode, size, mtime), so a library
 #: is hashed once per process unless the file changes.
@@ -152,6 +152,23 @@ def unchanged_since_verified(library: Path) -> bool:
     except OSError:
         return False
     return _VERIFIED.get(library) == (st.st_ino, st.st_size, st.st_mtime_ns)
+
+
+def verified_stamp(library: Path) -> tuple[str, tuple[int, int, int]] | None:
+    """``(path, stamp)`` of a library verified in this process whose file has not changed
+    since, for :func:`stamp_unchanged`; None otherwise."""
+    stamp = _VERIFIED.get(library)
+    return (os.fspath(library), stamp) if stamp and unchanged_since_verified(library) else None
+
+
+def stamp_unchanged(path: str, stamp: tuple[int, int, int]) -> bool:
+    """:func:`unchanged_since_verified` for a ``(path, stamp)`` of :func:`verified_stamp`:
+    one ``os.stat`` of a string path (no :class:`~pathlib.Path` work on a hot path)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return False
+    return (st.st_ino, st.st_size, st.st_mtime_ns) == stamp
 
 
 def _load(library: Path, name: str) -> ca.Function | None:

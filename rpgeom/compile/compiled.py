@@ -36,17 +36,25 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from rpgeom.compile.cache import cache_directory, cached_function, unchanged_since_verified
+from rpgeom.compile.cache import (
+    cache_directory,
+    cached_function,
+    stamp_unchanged,
+    unchanged_since_verified,
+    verified_stamp,
+)
 from rpgeom.compile.toolchain import DEFAULT_FLAGS, check_flags, find_compiler
 
 __all__ = ["CompiledIntegrator", "compiled_integrator", "cache_directory", "DEFAULT_FLAGS",
-           "buffered_call", "erk_integrator", "erk_options"]
+           "buffered_call", "BufferedCall", "erk_integrator", "erk_options",
+           "whole_grid_integrator"]
 
 _FUNCTION_PREFIX = "rpgeom_integrator"
 
-#: In-process memo of loaded integrators: key -> (rhs, integrator).  The key names ``rhs``
-#: by ``id`` and the entry keeps ``rhs`` alive, so the id cannot be reused meanwhile.
-_LOADED: dict[tuple[Any, ...], tuple[ca.Function, CompiledIntegrator]] = {}
+#: In-process memo of loaded integrators: key -> ((rhs, monitors), integrator).  The key
+#: names both by ``id`` and the entry keeps them alive, so the ids cannot be reused meanwhile.
+_LOADED: dict[tuple[Any, ...], tuple[tuple[ca.Function, ca.Function | None],
+                                     CompiledIntegrator]] = {}
 _LOADED_SIZE = 256
 
 
@@ -117,6 +125,38 @@ def buffered_call(f: ca.Function, args: Mapping[str, Any],
     return None if b.ret() != 0 else out
 
 
+class BufferedCall:
+    """:func:`buffered_call` of one function with fixed inputs and outputs, for repeated calls.
+
+    The input and output indices are looked up once, and the CasADi buffers (each with its
+    own work memory) are kept in a pool: a call takes one (or makes one if every buffer is
+    in use by another thread), sets every input and output, evaluates and puts it back.
+    ``call(args, outs)`` writes into the given arrays (C-contiguous float64, the layout of
+    :func:`buffered_call`) and returns whether the evaluation succeeded.
+    """
+
+    def __init__(self, f: ca.Function, inputs: Sequence[str], outputs: Sequence[str]) -> None:
+        self.function = f
+        self._in = [f.index_in(n) for n in inputs]
+        self._out = [f.index_out(n) for n in outputs]
+        self._free: list[tuple[Any, Any]] = []
+
+    def call(self, args: Sequence[Any], outs: Sequence[Any]) -> bool:
+        try:
+            buf, trigger = self._free.pop()  # atomic: no two threads share a buffer
+        except IndexError:
+            buf, trigger = self.function.buffer()
+        b: Any = buf
+        for i, a in zip(self._in, args, strict=True):
+            b.set_arg(i, memoryview(a))
+        for i, a in zip(self._out, outs, strict=True):
+            b.set_res(i, memoryview(a))
+        trigger()
+        ok = b.ret() == 0
+        self._free.append((buf, trigger))
+        return ok
+
+
 def erk_integrator(name: str, rhs: ca.Function, t0: float, grid: Sequence[float] | np.ndarray,
                    opts: dict[str, Any]) -> ca.Function:
     r"""CasADi's ``erk`` integrator of :math:`\dot z = f(z, p)` over the output ``grid``.
@@ -182,6 +222,7 @@ def compiled_integrator(
     cache_dir: str | os.PathLike | None = None,
     compiler: str | None = None,
     flags: Sequence[str] = DEFAULT_FLAGS,
+    monitors: ca.Function | None = None,
 ) -> CompiledIntegrator:
     r"""Build a (compiled) CasADi ``erk`` integrator of :math:`\dot z = f(z, p)`.
 
@@ -215,6 +256,10 @@ def compiled_integrator(
         Compiler command, default ``gcc`` (else ``cc``) on PATH.
     flags : sequence of str
         Compiler flags, default ``("-O3", "-fno-semantic-interposition")``.
+    monitors : casadi.Function, optional
+        ``monitors(z, p) -> (m_1, ...)``, scalar outputs: the function then also returns
+        every ``m_k`` at the initial state and at every grid point (outputs named as in
+        ``monitors``, ``1 x (len(grid) + 1)``), evaluated in the same compiled call.
 
     Returns
     -------
@@ -235,13 +280,14 @@ def compiled_integrator(
     # a cheap in-process key first (the arguments as given, the cache location): on a hit
     # nothing is rebuilt, regenerated or hashed (the C source alone costs ms)
     times = np.asarray(grid, dtype=float).ravel()
-    key = (id(rhs), method, rtol, atol, step_size, t0, max_num_steps, compile, backend,
+    key = (id(rhs), id(monitors), method, rtol, atol, step_size, t0, max_num_steps, compile,
+           backend,
            os.fspath(cache_dir) if cache_dir else os.environ.get("RPGEOM_CACHE_DIR"),
            os.environ.get("HOME"), compiler, tuple(flags), times.tobytes())
     hit = _LOADED.get(key)
-    if (hit is not None and hit[0] is rhs and hit[1].library is not None
+    if (hit is not None and hit[0] == (rhs, monitors) and hit[1].library is not None
             and unchanged_since_verified(hit[1].library)):
-        return dataclasses.replace(hit[1], cache_hit=True)
+        return hit[1]
     if not isinstance(rhs, ca.Function) or rhs.n_in() != 2:
         raise TypeError("rhs must be a casadi.Function rhs(z, p) -> zdot")
     if backend not in ("cache", "jit"):
@@ -253,7 +299,8 @@ def compiled_integrator(
     opts = erk_options(method, rtol, atol, step_size, max_num_steps)
 
     def uncompiled() -> CompiledIntegrator:
-        return CompiledIntegrator(erk_integrator(_FUNCTION_PREFIX, rhs, start, times, opts),
+        f = erk_integrator(_FUNCTION_PREFIX, rhs, start, times, opts)
+        return CompiledIntegrator(f if monitors is None else _monitored(f, monitors),
                                   times, compiled=False, cache_hit=False, library=None)
 
     if not compile:
@@ -264,8 +311,8 @@ def compiled_integrator(
             return _fallback(uncompiled, compiler)
         jit = {"jit": True, "compiler": "shell",
                "jit_options": {"compiler": cc, "flags": list(flags), "verbose": False}}
-        return CompiledIntegrator(erk_integrator(_FUNCTION_PREFIX, rhs, start, times,
-                                                 {**opts, **jit}),
+        f = erk_integrator(_FUNCTION_PREFIX, rhs, start, times, {**opts, **jit})
+        return CompiledIntegrator(f if monitors is None else _monitored(f, monitors),
                                   times, compiled=True, cache_hit=False, library=None)
     cached = cached_function(uncompiled().function, cache_dir=cache_dir, compiler=compiler,
                              flags=flags)
@@ -275,8 +322,60 @@ def compiled_integrator(
                                 cache_hit=cached.cache_hit, library=cached.library)
     if len(_LOADED) >= _LOADED_SIZE:
         _LOADED.clear()
-    _LOADED[key] = (rhs, result)
+    # what a hit returns
+    _LOADED[key] = ((rhs, monitors), dataclasses.replace(result, cache_hit=True))
     return result
+
+
+def _monitored(integ: ca.Function, monitors: ca.Function) -> ca.Function:
+    """``(x0, p) -> (xf, m_1, ...)``: ``integ``'s samples and ``monitors`` mapped over the
+    initial state and every sample (``p`` shared), one graph."""
+    if monitors.n_in() != 2 or any(monitors.numel_out(k) != 1 for k in range(monitors.n_out())):
+        raise ValueError("monitors must be a casadi.Function monitors(z, p) -> scalars")
+    x0 = ca.MX.sym("x0", integ.size1_in("x0"))
+    p = ca.MX.sym("p", integ.size1_in("p"))
+    xf = integ(x0=x0, p=p)["xf"]
+    n = xf.size2() + 1
+    mapped = monitors.map(f"{monitors.name()}_map", "serial", n, [1], [])
+    out = mapped.call([ca.horzcat(x0, xf), p])
+    names = [monitors.name_out(k) for k in range(monitors.n_out())]
+    if "xf" in names:
+        raise ValueError("monitors must not have an output named 'xf'")
+    return ca.Function(f"{integ.name()}_monitored", [x0, p], [xf, *out], ["x0", "p"],
+                       ["xf", *names])
+
+
+#: The integrators of :func:`whole_grid_integrator`: a key of scalars (the grid is uniform:
+#: its size and end name it) -> (rhs, monitors, integrator, its BufferedCall, the library's
+#: path and verified stamp); the entry keeps the two functions its key names by ``id`` alive.
+_WHOLE: dict[tuple[Any, ...], tuple[Any, ...]] = {}
+
+
+def whole_grid_integrator(rhs: ca.Function, monitors: ca.Function, grid: np.ndarray,
+                          method: str, rtol: float, atol: float, step_size: float | None
+                          ) -> tuple[CompiledIntegrator, BufferedCall]:
+    """:func:`compiled_integrator` of ``rhs`` with ``monitors`` over the uniform ``grid``
+    (``grid[0]`` the start, ``grid[1:]`` the outputs) and its :class:`BufferedCall`,
+    looked up first by a key of a few scalars: a hit costs a dict lookup and one ``stat``
+    (the library unchanged since it was verified).  A process keeps using a library it has
+    loaded and verified when ``RPGEOM_CACHE_DIR`` changes (the same code; the directory
+    only decides where a library is compiled or looked up).
+    """
+    key = (id(rhs), id(monitors), method, rtol, atol, step_size, grid.size, float(grid[0]),
+           float(grid[-1]))
+    hit = _WHOLE.get(key)
+    if hit is not None and hit[0] is rhs and hit[1] is monitors and stamp_unchanged(*hit[4]):
+        return hit[2], hit[3]
+    ci = compiled_integrator(rhs, grid=grid[1:] - grid[0], t0=0.0, method=method, rtol=rtol,
+                             atol=atol, step_size=step_size, monitors=monitors)
+    f = ci.function
+    call = BufferedCall(f, ["x0", "p"], [f.name_out(k) for k in range(f.n_out())])
+    stamp = None if ci.library is None else verified_stamp(ci.library)
+    if stamp is not None:
+        if len(_WHOLE) >= _LOADED_SIZE:
+            _WHOLE.clear()
+        _WHOLE[key] = (rhs, monitors, dataclasses.replace(ci, cache_hit=True), call, stamp)
+    return ci, call
 
 
 def _fallback(uncompiled, compiler: str | None) -> CompiledIntegrator:

@@ -28,10 +28,11 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from rpgeom.compile.compiled import buffered_call, compiled_integrator
+from rpgeom.compile.compiled import BufferedCall, compiled_integrator, whole_grid_integrator
 from rpgeom.dynamics.methods import SIMULATE_METHODS, check_method
 from rpgeom.dynamics.midpoint import (
     NEWTON_ITERATIONS,
+    NEWTON_TARGET,
     compiled_midpoint,
     midpoint_solver,
     run_midpoint,
@@ -51,8 +52,27 @@ __all__ = ["simulate", "midpoint_solver", "METHODS"]
 METHODS = SIMULATE_METHODS
 
 
+_GRIDS: dict[tuple[float, int], np.ndarray] = {}
+
+
 def _grid(t_final: float, n_out: int) -> np.ndarray:
-    return np.linspace(0.0, t_final, n_out + 1)
+    """The output grid (memoised: callers copy what they hand out)."""
+    grid = _GRIDS.get((t_final, n_out))
+    if grid is None:
+        if len(_GRIDS) >= 256:
+            _GRIDS.clear()
+        grid = _GRIDS[t_final, n_out] = np.linspace(0.0, t_final, n_out + 1)
+    return grid
+
+
+def _state(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray) -> np.ndarray:
+    """:meth:`~rpgeom.dynamics.system.MetriplecticSystem.check_state`, with the usual case
+    (right length, finite, no domain constraints) checked by one numpy reduction."""
+    arr = np.ascontiguousarray(z0, dtype=float).reshape(-1)
+    # the sum of the entries is finite only if every entry is (an overflow falls through)
+    if arr.size == system.dim and not system.state_constraints and math.isfinite(arr.sum()):
+        return arr
+    return np.ascontiguousarray(system.check_state(z0))
 
 
 def simulate(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, t_final: float, *,
@@ -86,31 +106,32 @@ def simulate(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, t_fin
         raise ValueError(f"n_out must be >= 1, got {n_out}")
     if params:
         system = system.with_parameters(**params)
-    z = system.check_state(z0)
-    p = system.parameter_vector
+    z = _state(system, z0)
+    p = np.ascontiguousarray(system.parameter_vector, dtype=float)
     grid = _grid(float(t_final), int(n_out))
     h = float(dt) if dt is not None else float(t_final) / n_out / 10
     if method != "cvodes" and method != "erk" and not (h > 0 and math.isfinite(h)):
         raise ValueError(f"dt must be positive, got {dt!r}")
+    inv: Any = None  # the invariants, if the run computed them in its compiled call
     if method == "cvodes":
         ts, zs, status, msg, stats = _run_cvodes(system, z, p, grid, rtol, atol, segments,
                                                  max_norm)
     elif method in ("erk", "rk4"):
-        ts, zs, status, msg, stats = _run_compiled(system, z, p, grid, method, rtol, atol,
-                                                   h if method == "rk4" else None, segments,
-                                                   max_norm)
+        ts, zs, status, msg, stats, inv = _run_compiled(system, z, p, grid, method, rtol, atol,
+                                                        h if method == "rk4" else None,
+                                                        segments, max_norm)
     elif method == "midpoint":
         stats = {"method": method, "newton_tol": newton_tol}
-        ts, zs, status, msg, stats = _run_midpoint_compiled(system, z, p, grid, h, newton_tol,
-                                                            stats, max_norm)
+        ts, zs, status, msg, stats, inv = _run_midpoint_compiled(system, z, p, grid, h,
+                                                                 newton_tol, stats, max_norm)
     else:
         stats = {"method": method, "newton_iterations": int(newton_iterations)}
         step = memo((system.rhs, system.jac), ("unrolled", int(newton_iterations)),
                     lambda: midpoint_unrolled_step(system.rhs, system.jac, newton_iterations))
         ts, zs, status, msg, stats = run_midpoint(system, z, p, grid, h, step, stats, max_norm)
     samples = np.asarray(zs, dtype=float).reshape(-1, system.dim)
-    # one compiled call for all samples, the parameters shared (not tiled)
-    inv = evaluate_rows(system.invariants, samples, p)
+    if inv is None:  # one compiled call for all samples, the parameters shared (not tiled)
+        inv = evaluate_rows(system.invariants, samples, p)
     invariants = dict(zip(system.invariant_names, inv, strict=True))
     # state_names prints sympy symbols (~40 µs): once per system
     names = memo((system,), "state_names", lambda: system.state_names)
@@ -143,12 +164,17 @@ def _run_whole(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: 
                ) -> tuple[Any, Any, str, str, dict[str, Any]]:
     """The whole grid in one call of ``make(grid[1:] - grid[0])``, its samples checked
     after it (vectorised); if the call fails, :func:`_run_segments` recovers what it can."""
+    samples = np.empty((grid.size, z0.size))  # the integrator writes rows 1.. in place
+    samples[0] = z0
+    body = samples[1:]
     try:
-        out = make(grid[1:] - grid[0])(z0, p)
+        got = make(grid[1:] - grid[0])(z0, p, body)
     except RuntimeError:
         return _run_segments(system, z0, p, grid, segments, max_norm, make, stats, make_fine)
-    bad, status, msg = check_rows(system, grid[1:], out, p, max_norm)
-    return grid[:bad + 1], np.vstack([z0[None, :], out[:bad]]), status, msg, stats
+    if got is not body:  # a fallback that returned its own array
+        body[...] = got
+    bad, status, msg = check_rows(system, grid[1:], body, p, max_norm)
+    return grid[:bad + 1].copy(), samples[:bad + 1], status, msg, stats
 
 
 def _run_segments(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
@@ -230,12 +256,14 @@ def _run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid:
         f = memo((system.rhs,), ("cvodes", local.tobytes(), tuple(sorted(o.items()))),
                  lambda: build(local, o))
 
-        def run(z: np.ndarray, pp: np.ndarray) -> np.ndarray:
+        call = memo((f,), "buffered", lambda: BufferedCall(f, ["x0", "p"], ["xf"]))
+
+        def run(z: np.ndarray, pp: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
             # the buffer interface writes into numpy directly (a DM conversion of 10^3
             # samples costs 0.2 ms) but leaves no CVODES statistics (n_steps) behind
-            got = buffered_call(f, {"x0": z, "p": pp}, {"xf": (local.size, z.size)})
-            if got is not None:
-                return got["xf"]
+            out = np.empty((local.size, z.size)) if out is None else out
+            if call.call([z, pp], [out]):
+                return out
             # on failure, the ordinary call raises with CVODES' message
             out = np.asarray(f(x0=z, p=pp)["xf"]).T
             stats["n_steps"] = stats.get("n_steps", 0) + int(f.stats().get("nsteps", 0) or 0)
@@ -251,45 +279,88 @@ def _run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid:
 def _run_compiled(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
                   method: str, rtol: float, atol: float, step_size: float | None,
                   segments: int, max_norm: float
-                  ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
-    """``"erk"`` (adaptive, ``step_size`` None) or ``"rk4"`` (fixed ``step_size``), compiled."""
+                  ) -> tuple[Any, Any, str, str, dict[str, Any], np.ndarray | None]:
+    """``"erk"`` (adaptive, ``step_size`` None) or ``"rk4"`` (fixed ``step_size``), compiled.
+
+    The whole grid and the invariants at every sample in one compiled call, its samples
+    checked after it (vectorised); if that call fails, :func:`_run_segments` recovers what
+    it can (the invariants are then left to the caller, None)."""
     stats: dict[str, Any] = ({"method": method, "rtol": rtol, "atol": atol} if step_size is None
                              else {"method": method, "dt": step_size})
 
     def make(local: np.ndarray, compile: bool = True) -> Any:
         ci = compiled_integrator(system.rhs, grid=local, t0=0.0, method=method,
                                  rtol=rtol, atol=atol, step_size=step_size, compile=compile)
-        if compile:
-            stats["compiled"] = ci.compiled
-            stats["cache_hit"] = ci.cache_hit
-        return ci.integrate
+        if not compile:
+            return lambda z, pp, out=None: ci.integrate(z, pp)
+        stats["compiled"] = ci.compiled
+        stats["cache_hit"] = ci.cache_hit
+        f = ci.function
+        call = memo((f,), "buffered", lambda: BufferedCall(f, ["x0", "p"], ["xf"]))
 
-    # bisection near a failure: not worth compiling
-    return _run_whole(system, z0, p, grid, segments, max_norm, make, stats,
-                      lambda local: make(local, compile=False))
+        def run(z: np.ndarray, pp: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+            out = np.empty((local.size, z.size)) if out is None else out
+            if call.call([z, pp], [out]):
+                return out
+            return ci(z, pp)  # the ordinary call raises with CasADi's message
+
+        return run
+
+    whole = _compiled_whole(system, z0, p, grid, method, rtol, atol, step_size, stats)
+    if whole is None:
+        # bisection near a failure: not worth compiling
+        return (*_run_segments(system, z0, p, grid, segments, max_norm, make, stats,
+                               lambda local: make(local, compile=False)), None)
+    samples, inv = whole
+    bad, status, msg = check_rows(system, grid[1:], samples[1:], p, max_norm)
+    return grid[:bad + 1].copy(), samples[:bad + 1], status, msg, stats, inv[:, :bad + 1]
+
+
+def _compiled_whole(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray,
+                    grid: np.ndarray, method: str, rtol: float, atol: float,
+                    step_size: float | None, stats: dict[str, Any]
+                    ) -> tuple[np.ndarray, np.ndarray] | None:
+    """(samples, invariants) of the whole grid from one call of the compiled integrator
+    with the invariants as monitors (row ``k`` of ``invariants`` is output ``k`` of
+    ``system.invariants`` at every sample), or None if the call failed."""
+    ci, call = whole_grid_integrator(system.rhs, system.invariants, grid, method, rtol, atol,
+                                     step_size)
+    stats["compiled"] = ci.compiled
+    stats["cache_hit"] = ci.cache_hit
+    samples = np.empty((grid.size, z0.size))  # the integrator writes rows 1.. in place
+    samples[0] = z0
+    inv = np.empty((len(system.invariant_names), grid.size))
+    if not call.call([z0, p], [samples[1:], *inv]):
+        return None
+    return samples, inv
 
 
 def _run_midpoint_compiled(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray,
                            grid: np.ndarray, h: float, newton_tol: float, stats: dict[str, Any],
-                           max_norm: float) -> tuple[Any, Any, str, str, dict[str, Any]]:
-    """``"midpoint"``: the whole grid in one compiled call, accepted if every Newton
-    residual before the first bad sample is within ``newton_tol``; else the rootfinder."""
+                           max_norm: float) -> tuple[Any, Any, str, str, dict[str, Any], Any]:
+    """``"midpoint"``: the whole grid and the invariants at every sample in one compiled call,
+    accepted if every Newton residual before the first bad sample is within ``newton_tol``;
+    else the rootfinder (the invariants are then left to the caller, None)."""
     out_dt = float(grid[1] - grid[0])
     n = len(grid) - 1
     sub = max(1, int(round(out_dt / h)))
+    step, target = np.array(out_dt / sub), np.array(NEWTON_TARGET * float(newton_tol))
     for iterations in NEWTON_ITERATIONS:
-        fun = compiled_midpoint(system, sub, n, iterations)
-        got = None if fun is None else buffered_call(fun, {"z": z0, "p": p, "dt": out_dt / sub},
-                                                     {"z_out": (n, system.dim), "res": (n,)})
-        if got is None:
+        call = compiled_midpoint(system, sub, n, iterations)
+        if call is None:
             break
-        out, res = got["z_out"], got["res"]
-        bad, status, msg = check_rows(system, grid[1:], out, p, max_norm)
+        samples = np.empty((n + 1, system.dim))  # the call writes rows 1.. in place
+        samples[0] = z0
+        res, inv = np.empty(n), np.empty((len(system.invariant_names), n + 1))
+        if not call.call([z0, p, step, target], [samples[1:], res, *inv]):
+            break
+        bad, status, msg = check_rows(system, grid[1:], samples[1:], p, max_norm)
         if np.all(res[:bad] <= newton_tol):
             stats.update({"dt": out_dt / sub, "n_steps": bad * sub, "compiled": True,
                           "newton_iterations": iterations})
-            return grid[:bad + 1], np.vstack([z0[None, :], out[:bad]]), status, msg, stats
+            return (grid[:bad + 1].copy(), samples[:bad + 1], status, msg, stats,
+                    inv[:, :bad + 1])
     stats["compiled"] = False
     solver = memo((system.rhs,), ("solver", newton_tol),
                   lambda: midpoint_solver(system, newton_tol))
-    return run_midpoint(system, z0, p, grid, h, solver, stats, max_norm)
+    return (*run_midpoint(system, z0, p, grid, h, solver, stats, max_norm), None)

@@ -3,10 +3,12 @@ r"""The implicit midpoint rule over a whole output grid: compiled, and the Newto
 :func:`compiled_midpoint` is the method ``"midpoint"`` of :func:`rpgeom.dynamics.integrate.simulate`
 as one compiled call for the whole fixed grid: every step
 :math:`z_1 = z_0 + d`, :math:`d = h f(z_0 + d/2)`, is solved by Newton's method with the
-Jacobian of the first iterate (simplified Newton, :data:`NEWTON_ITERATIONS` iterations) and
-reports its scaled residual :math:`|d - h f(z_0 + d/2)|_\infty / (1 + |z_0|_\infty)`.  A
-run is accepted only if every residual is within ``newton_tol``; otherwise (or without a C
-compiler) :func:`run_midpoint` repeats it with :func:`midpoint_solver`, CasADi's Newton
+Jacobian of the first iterate (simplified Newton, at most :data:`NEWTON_ITERATIONS`
+iterations, a further one only while the residual exceeds :data:`NEWTON_TARGET` of the
+tolerance) and reports its scaled residual
+:math:`|d - h f(z_0 + d/2)|_\infty / (1 + |z_0|_\infty)`.  A run is accepted only if
+every residual is within ``newton_tol``; otherwise (or without a C compiler)
+:func:`run_midpoint` repeats it with :func:`midpoint_solver`, CasADi's Newton
 rootfinder iterated to the tolerance, one output interval per call.
 """
 
@@ -18,18 +20,31 @@ import casadi as ca
 import numpy as np
 
 from rpgeom.compile.cache import cached_function
+from rpgeom.compile.compiled import BufferedCall
 from rpgeom.compile.toolchain import CompilationError
-from rpgeom.dynamics.sample_checks import check_rows, classify_stop, first_line, memo
+from rpgeom.dynamics.sample_checks import check_rows, classify_stop, first_line
 from rpgeom.dynamics.status import COMPLETED
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["NEWTON_ITERATIONS", "compiled_midpoint", "midpoint_solver", "run_midpoint"]
+__all__ = ["NEWTON_ITERATIONS", "NEWTON_TARGET", "compiled_midpoint", "midpoint_solver",
+           "run_midpoint"]
 
-#: Simplified-Newton iterations per compiled step, tried in this order until every
-#: residual of the run is within the tolerance (each contracts the error by ~h |J|).
+#: Simplified-Newton iterations per compiled step (at most), tried in this order until
+#: every residual of the run is within the tolerance (each contracts the error by ~h |J|).
 NEWTON_ITERATIONS = (2, 4)
+
+#: A compiled step iterates again while its residual exceeds this fraction of
+#: ``newton_tol`` (and it has iterations left); the run is accepted if every residual is
+#: within ``newton_tol``.  A tenth keeps the drift of H and the Casimirs of the figure-1 run
+#: at 1e-14 (at the full tolerance it grows to 1e-13).
+NEWTON_TARGET = 0.1
+
+
+#: :func:`compiled_midpoint`'s memo: key (naming its functions by ``id``) -> (the functions,
+#: kept alive so the ids are not reused meanwhile; the call).
+_COMPILED: dict[tuple[Any, ...], tuple[tuple[ca.Function, ...], BufferedCall]] = {}
 
 
 def _lu(a: ca.SX) -> tuple[list[list[Any]], list[Any]]:
@@ -60,54 +75,109 @@ def _lu_solve(t: list[list[Any]], inv: list[Any], b: ca.SX) -> ca.SX:
     return ca.vertcat(*y)
 
 
-def _step(system: MetriplecticSystem, iterations: int) -> ca.Function:
-    """``step(z0, p, h) -> (z1, residual)``: one midpoint step, simplified Newton.
+def _newton_pieces(system: MetriplecticSystem) -> tuple[ca.Function, ca.Function]:
+    r"""``first(z0, p, h) -> (d, r, lu)`` and ``more(z0, p, h, d, lu, r) -> (d, r)``.
 
-    The Newton matrix :math:`I - \tfrac h2 J(z_0 + d_0/2)` at the explicit guess
-    :math:`d_0 = h f(z_0)` is factored once per step (LU without pivoting: it is close to
-    the identity for the steps this is meant for; a step where it is not fails the
-    residual test and the run is repeated with the rootfinder).
+    ``first``: the explicit guess :math:`d_0 = h f(z_0)`, the LU factors of the Newton
+    matrix :math:`I - \tfrac h2 J(z_0 + d_0/2)` (``lu``: the table of :func:`_lu` row by
+    row, then the pivots' reciprocals), one Newton iteration and the scaled residual
+    :math:`r = |d - h f(z_0 + d/2)|_\infty / (1 + |z_0|_\infty)` of its result.  ``more``:
+    one further simplified-Newton iteration with the same factors, and its residual.
     """
     z0, p, _ = system.sx_symbols
+    n = system.dim
     h = ca.SX.sym("h")
+
+    def residual(d: ca.SX) -> ca.SX:
+        return d - h * system.rhs(z0 + d / 2, p)
+
+    def scaled(r: ca.SX) -> ca.SX:
+        return ca.norm_inf(r) / (1 + ca.norm_inf(z0))
+
     d = h * system.rhs(z0, p)
-    t, inv = _lu(ca.SX.eye(system.dim) - (h / 2) * system.jac(z0 + d / 2, p))
-    for _ in range(iterations):
-        d = d - _lu_solve(t, inv, d - h * system.rhs(z0 + d / 2, p))
-    res = ca.norm_inf(d - h * system.rhs(z0 + d / 2, p)) / (1 + ca.norm_inf(z0))
-    return ca.Function("midpoint_step", [z0, p, h], [z0 + d, res], {"cse": True})
+    t, inv = _lu(ca.SX.eye(n) - (h / 2) * system.jac(z0 + d / 2, p))
+    d = d - _lu_solve(t, inv, residual(d))
+    lu = ca.vertcat(*(t[i][j] for i in range(n) for j in range(n)), *inv)
+    first = ca.Function("midpoint_first", [z0, p, h], [d, scaled(residual(d)), lu],
+                        {"cse": True})
+    dd, lus, r_in = ca.SX.sym("d", n), ca.SX.sym("lu", n * n + n), ca.SX.sym("r")
+    tt = [[lus[i * n + j] for j in range(n)] for i in range(n)]
+    d1 = dd - _lu_solve(tt, [lus[n * n + k] for k in range(n)], residual(dd))
+    more = ca.Function("midpoint_more", [z0, p, h, dd, lus, r_in], [d1, scaled(residual(d1))],
+                       {"cse": True})
+    return first, more
+
+
+def _step(system: MetriplecticSystem, iterations: int) -> ca.Function:
+    """``step(z0, p, h, tol) -> (z1, residual)``: one midpoint step, simplified Newton.
+
+    The Newton matrix is factored once per step (LU without pivoting: it is close to the
+    identity for the steps this is meant for; a step where it is not fails the residual
+    test and the run is repeated with more iterations, then with the rootfinder).  After
+    the first iteration, each further one (up to ``iterations``) runs only while the
+    residual exceeds ``tol`` (a conditional call: a converged step does not pay for it).
+    """
+    first, more = _newton_pieces(system)
+    n = system.dim
+    z0, p = ca.MX.sym("z0", n), ca.MX.sym("p", len(system.parameters))
+    h, tol = ca.MX.sym("h"), ca.MX.sym("tol")
+    d, r, lu = first.call([z0, p, h])
+    dd, lus, r_in = ca.MX.sym("d", n), ca.MX.sym("lu", n * n + n), ca.MX.sym("r")
+    keep = ca.Function("midpoint_keep", [z0, p, h, dd, lus, r_in], [dd, r_in])
+    again = ca.Function.conditional("midpoint_again", [keep], more)
+    for _ in range(iterations - 1):
+        d, r = again.call([r > tol, z0, p, h, d, lu, r])
+    return ca.Function("midpoint_step", [z0, p, h, tol], [z0 + d, r])
 
 
 def _interval(system: MetriplecticSystem, sub: int, iterations: int) -> ca.Function:
-    """``(z, p, h) -> (z_sub, r)``: ``sub`` steps and their largest residual (a loop of
+    """``(z, p, h, tol) -> (z_sub, r)``: ``sub`` steps and their largest residual (a loop of
     step calls: unrolling the steps into one graph measured slower)."""
     block = _step(system, iterations).mapaccum("block", sub, [0], [0])
     z, p, h = ca.MX.sym("z", system.dim), ca.MX.sym("p", len(system.parameters)), ca.MX.sym("h")
-    zs, rs = block(z, ca.repmat(p, 1, sub), ca.repmat(h, 1, sub))
-    return ca.Function("interval", [z, p, h], [zs[:, -1], ca.mmax(rs)])
+    tol = ca.MX.sym("tol")
+    zs, rs = block(z, ca.repmat(p, 1, sub), ca.repmat(h, 1, sub), ca.repmat(tol, 1, sub))
+    return ca.Function("interval", [z, p, h, tol], [zs[:, -1], ca.mmax(rs)])
 
 
 def _grid_function(system: MetriplecticSystem, sub: int, n: int, iterations: int
                    ) -> ca.Function:
-    """``(z0, p, h) -> (Z, R)``: ``n`` output intervals of ``sub`` steps each; column ``k``
-    of ``Z`` is the state after interval ``k``, ``R[k]`` its largest step residual."""
+    """``(z0, p, h, tol) -> (Z, R, H, S, ...)``: ``n`` output intervals of ``sub`` steps each;
+    column ``k`` of ``Z`` is the state after interval ``k``, ``R[k]`` its largest step
+    residual, then each invariant at ``z0`` and every column of ``Z`` (one graph)."""
     z, p, h = ca.MX.sym("z", system.dim), ca.MX.sym("p", len(system.parameters)), ca.MX.sym("h")
+    tol = ca.MX.sym("tol")
     grid = _interval(system, sub, iterations).mapaccum("grid", n, [0], [0])
-    zz, rr = grid(z, ca.repmat(p, 1, n), ca.repmat(h, 1, n))
-    return ca.Function("rpgeom_midpoint", [z, p, h], [zz, rr], ["z", "p", "dt"], ["z_out", "res"])
+    zz, rr = grid(z, ca.repmat(p, 1, n), ca.repmat(h, 1, n), ca.repmat(tol, 1, n))
+    inv = system.invariants.map("invariants_map", "serial", n + 1, [1], []).call(
+        [ca.horzcat(z, zz), p])
+    return ca.Function("rpgeom_midpoint", [z, p, h, tol], [zz, rr, *inv],
+                       ["z", "p", "dt", "tol"],
+                       ["z_out", "res", *(f"inv_{k}" for k in range(len(inv)))])
 
 
-def compiled_midpoint(system: MetriplecticSystem, sub: int, n: int, iterations: int) -> Any:
-    """The compiled :func:`_grid_function` of ``system`` (memoised in process), or None
-    without a C compiler."""
-    def build() -> Any:
-        try:
-            cached = cached_function(_grid_function(system, sub, n, iterations))
-        except CompilationError:
-            return None
-        return None if cached is None else cached.function
-
-    return memo((system.rhs, system.jac), ("midpoint", iterations, sub, n), build)
+def compiled_midpoint(system: MetriplecticSystem, sub: int, n: int, iterations: int
+                      ) -> BufferedCall | None:
+    """The compiled :func:`_grid_function` of ``system`` as a :class:`BufferedCall` of
+    ``(z, p, dt, tol) -> (z_out, res, invariants...)`` (``tol``: a step iterates again while
+    its residual exceeds it), memoised in process; None without a C compiler."""
+    owners = (system.rhs, system.jac, system.invariants)
+    key = (*map(id, owners), iterations, sub, n)
+    hit = _COMPILED.get(key)
+    if hit is not None and all(a is b for a, b in zip(hit[0], owners, strict=True)):
+        return hit[1]
+    try:
+        cached = cached_function(_grid_function(system, sub, n, iterations))
+    except CompilationError:
+        cached = None
+    if cached is None:
+        return None  # not memoised: a compiler may be found later
+    f = cached.function
+    call = BufferedCall(f, ["z", "p", "dt", "tol"], [f.name_out(k) for k in range(f.n_out())])
+    if len(_COMPILED) >= 256:
+        _COMPILED.clear()
+    _COMPILED[key] = (owners, call)
+    return call
 
 
 def midpoint_solver(system: MetriplecticSystem, newton_tol: float = 1e-15) -> ca.Function:

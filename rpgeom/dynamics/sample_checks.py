@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from rpgeom.compile.cache import CacheError, cached_function
-from rpgeom.compile.compiled import buffered_call
+from rpgeom.compile.compiled import BufferedCall
 from rpgeom.compile.toolchain import CompilationError
 from rpgeom.dynamics.status import COMPLETED, DIVERGED, FAILED, LEFT_DOMAIN
 
@@ -53,15 +53,19 @@ def mapped(fun: ca.Function, n: int) -> ca.Function:
                                                          int(n), [1], []))
 
 
-def _compiled_map(fun: ca.Function, n: int) -> ca.Function:
-    """:func:`mapped`, compiled through the cache when a compiler is there (memoised)."""
-    def build() -> ca.Function:
+def _compiled_map(fun: ca.Function, n: int) -> tuple[ca.Function, BufferedCall, list[int]]:
+    """:func:`mapped`, compiled through the cache when a compiler is there, with its
+    :class:`BufferedCall` and the output sizes (memoised)."""
+    def build() -> tuple[ca.Function, BufferedCall, list[int]]:
         m = fun.map(f"rpgeom_map_{fun.name()}", "serial", int(n), [1], [])
         try:
             cached = cached_function(m)
         except (CompilationError, CacheError):
             cached = None
-        return m if cached is None else cached.function
+        f = m if cached is None else cached.function
+        names = [f.name_out(k) for k in range(f.n_out())]
+        return f, BufferedCall(f, [f.name_in(0), f.name_in(1)], names), \
+            [fun.numel_out(k) for k in range(fun.n_out())]
 
     return memo((fun,), ("compiled_map", int(n)), build)
 
@@ -75,15 +79,18 @@ def evaluate_rows(fun: ca.Function, zs: np.ndarray, p: np.ndarray) -> list[np.nd
     if n == 0:
         return [np.zeros((0,) if fun.numel_out(k) == 1 else (0, fun.numel_out(k)))
                 for k in range(fun.n_out())]
-    f = _compiled_map(fun, n)
-    shapes = {f.name_out(k): (n,) if fun.numel_out(k) == 1 else (n, fun.numel_out(k))
-              for k in range(fun.n_out())}
-    out = buffered_call(f, {f.name_in(0): zs, f.name_in(1): p}, shapes)
-    if out is None:  # not expected of these plain expressions; the ordinary call says why
-        res = f(zs.T, p)
-        res = res if isinstance(res, (list, tuple)) else [res]
-        return [np.asarray(v).T.reshape(shapes[f.name_out(k)]) for k, v in enumerate(res)]
-    return [out[f.name_out(k)] for k in range(fun.n_out())]
+    f, call, sizes = _compiled_map(fun, n)
+    if all(size == 1 for size in sizes):  # the usual case: one (outputs, rows) block
+        block = np.empty((len(sizes), n))
+        outs = list(block)
+    else:
+        outs = [np.empty((n,) if size == 1 else (n, size)) for size in sizes]
+    if call.call([zs, np.ascontiguousarray(p, dtype=float)], outs):
+        return outs
+    # not expected of these plain expressions; the ordinary call says why
+    res = f(zs.T, p)
+    res = res if isinstance(res, (list, tuple)) else [res]
+    return [np.asarray(v).T.reshape(o.shape) for v, o in zip(res, outs, strict=True)]
 
 
 def check_rows(system: MetriplecticSystem, ts: np.ndarray, zs: np.ndarray, p: np.ndarray,
@@ -96,6 +103,12 @@ def check_rows(system: MetriplecticSystem, ts: np.ndarray, zs: np.ndarray, p: np
     """
     zs = np.asarray(zs, dtype=float).reshape(-1, system.dim)
     n = zs.shape[0]
+    limit = max_norm * max_norm
+    if n and not system.state_constraints and math.isfinite(limit):
+        # the usual case, one pass: |z|^2 is NaN or inf exactly for a non-finite row, and
+        # the max of the squares is NaN if any is (then the row is found below)
+        if np.einsum("ij,ij->i", zs, zs).max() <= limit:
+            return n, COMPLETED, ""
     with np.errstate(invalid="ignore", over="ignore"):
         if math.isfinite(max_norm * max_norm):
             # |z|^2 is NaN or inf exactly for a non-finite row (or beyond max_norm anyway)
