@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+import sympy
 
 from rpgeom.euler2d.dissipation import commutator, curvature_field, double_bracket
 from rpgeom.euler2d.hoppe_yau import HoppeYauLaplacian, spin_matrices
@@ -348,3 +349,34 @@ def test_cli_refuses_bad_initial_file(tmp_path, capsys):
     np.save(path, random_vorticity(5, seed=0))
     code, _, err = _run(["euler2d", "--n", "6", "--initial", str(path), "--quiet"], capsys)
     assert code == 2 and "--n is 6" in err
+
+
+@pytest.mark.parametrize("n", [3, pytest.param(4, marks=pytest.mark.slow)])  # su(4): ~30 s exact
+def test_laplacian_weighted_metric_matches_the_exact_tensors(n):
+    """The metric weighted by -Δ_N (positive on su(N), not bi-invariant): the matrix-form
+    operator curvature against the exact Koszul tensors of the same metric. -Δ_N has
+    integer entries in rpgeom's su(N) basis here, so the exact metric is the float one
+    read off exactly (checked); 1e-12 relative is float rounding of O(dim) sums."""
+    from rpgeom import ConstantMetric, ContravariantLeviCivita, LiePoisson, algebras
+    from rpgeom.geometry.metric_operator import OperatorMetric
+    from rpgeom.geometry.operator_curvature import OperatorCurvature
+
+    alg = algebras.get("su", n=n)
+    rep = alg.representation
+    lap = HoppeYauLaplacian(n)
+    metric = OperatorMetric(lambda a: -lap.apply(a), lambda a: -lap.solve(a), positive=True,
+                            name="-Laplacian")
+    g = metric.cometric(rep)
+    g_exact = sympy.Matrix(*g.shape, lambda i, j: sympy.nsimplify(g[i, j], rational=True,
+                                                                   tolerance=1e-12))
+    assert np.abs(np.array(g_exact, dtype=float) - g).max() < 1e-12
+    exact = ContravariantLeviCivita(LiePoisson(alg), ConstantMetric(g_exact)).curvature()
+    op = OperatorCurvature.for_matrices(rep, metric)
+    assert op.dissipation_verdict().verdict == "undecided"  # not bi-invariant
+    rng = np.random.default_rng(n)
+    for _ in range(3):
+        a, b, c = rng.standard_normal((3, rep.dim))
+        for got, ref in ((op.action(a, b, c), exact.action(a, b, c)),
+                         (op.metriplectic_field(a, b), exact.metriplectic_field(a, b))):
+            ref = np.asarray(ref, dtype=float)
+            assert np.abs(np.asarray(got) - ref).max() <= 1e-12 * np.abs(ref).max()
