@@ -2,10 +2,12 @@ r"""The implicit midpoint rule over a whole output grid: compiled, and the Newto
 
 :func:`compiled_midpoint` is the method ``"midpoint"`` of :func:`rpgeom.dynamics.integrate.simulate`
 as one compiled call for the whole fixed grid: every step
-:math:`z_1 = z_0 + d`, :math:`d = h f(z_0 + d/2)`, is solved by Newton's method with the
-Jacobian of the first iterate (simplified Newton, at most :data:`NEWTON_ITERATIONS`
-iterations, a further one only while the residual exceeds :data:`NEWTON_TARGET` of the
-tolerance) and reports its scaled residual
+:math:`z_1 = z_0 + d`, :math:`d = h f(z_0 + d/2)`, starts from the second-order
+predictor :math:`2 h f(z_0) - d_-` (:math:`d_-` the previous step's increment), keeps it
+if its residual is within :data:`NEWTON_TARGET` of the tolerance, and otherwise is
+solved by Newton's method with the Jacobian of the first iterate (simplified Newton, at
+most :data:`NEWTON_ITERATIONS` iterations, a further one only while the residual exceeds
+:data:`NEWTON_TARGET` of the tolerance); it reports its scaled residual
 :math:`|d - h f(z_0 + d/2)|_\infty / (1 + |z_0|_\infty)`.  A run is accepted only if
 every residual is within ``newton_tol``; otherwise (or without a C compiler)
 :func:`run_midpoint` repeats it with :func:`midpoint_solver`, CasADi's Newton
@@ -49,12 +51,15 @@ _COMPILED: dict[tuple[Any, ...], tuple[tuple[ca.Function, ...], BufferedCall]] =
 
 def _lu(a: ca.SX) -> tuple[list[list[Any]], list[Any]]:
     """LU factors of the square SX matrix ``a`` without pivoting: the multipliers below
-    the diagonal and ``U`` above it in one table, and the reciprocals of the pivots."""
+    the diagonal and ``U`` above it in one table, and the reciprocals of the pivots.
+
+    A reciprocal is ``0.5 * (2 / pivot)`` (the same number): CasADi rewrites a product by
+    ``1 / pivot`` into a division, ~10x a product's cost, for each of the 21 uses."""
     n = a.size1()
     t = [[a[i, j] for j in range(n)] for i in range(n)]
     inv = []
     for k in range(n):
-        inv.append(1 / t[k][k])
+        inv.append(0.5 * (2 / t[k][k]))
         for i in range(k + 1, n):
             t[i][k] = t[i][k] * inv[k]
             for j in range(k + 1, n):
@@ -75,80 +80,110 @@ def _lu_solve(t: list[list[Any]], inv: list[Any], b: ca.SX) -> ca.SX:
     return ca.vertcat(*y)
 
 
-def _newton_pieces(system: MetriplecticSystem) -> tuple[ca.Function, ca.Function]:
-    r"""``first(z0, p, h) -> (d, r, lu)`` and ``more(z0, p, h, d, lu, r) -> (d, r)``.
+def _newton_pieces(system: MetriplecticSystem
+                   ) -> tuple[ca.Function, ca.Function, ca.Function]:
+    r"""``guess(x, p, h, tol) -> (x1, res, r, r > tol)``, ``first(x, p, h, x1, res) -> (x1, r,
+    lu)`` and ``more(x, p, h, x1, lu, r) -> (x1, r)``, on states :math:`x = (z_0, d_-)` (the
+    previous step's increment beside the state) and :math:`x_1 = (z_0 + d, d)`.
 
-    ``first``: the explicit guess :math:`d_0 = h f(z_0)`, the LU factors of the Newton
-    matrix :math:`I - \tfrac h2 J(z_0 + d_0/2)` (``lu``: the table of :func:`_lu` row by
-    row, then the pivots' reciprocals), one Newton iteration and the scaled residual
-    :math:`r = |d - h f(z_0 + d/2)|_\infty / (1 + |z_0|_\infty)` of its result.  ``more``:
-    one further simplified-Newton iteration with the same factors, and its residual.
+    ``guess``: the predictor :math:`d_0 = 2 h f(z_0) - d_-` (second order: both terms
+    expand as :math:`h f + 	frac{h^2}{2} f' f`; the first step of a grid has
+    :math:`d_- = h f(z_0)`, the explicit guess), its residual
+    :math:`d_0 - h f(z_0 + d_0/2)`, the scaled residual
+    :math:`r = |d - h f(z_0 + d/2)|_\infty / (1 + |z_0|_\infty)` and whether it exceeds
+    ``tol``.  ``first``: the LU factors of the Newton matrix
+    :math:`I - \tfrac h2 J(z_0 + d/2)` (``lu``: the table of :func:`_lu` row by row, then
+    the pivots' reciprocals), one Newton iteration from ``d`` (``res`` its residual) and
+    the scaled residual of its result.  ``more``: one further simplified-Newton iteration
+    with the same factors, and its residual.  (Halving is a product by 0.5: exact, like
+    the division, and cheaper.)
     """
     z0, p, _ = system.sx_symbols
     n = system.dim
-    h = ca.SX.sym("h")
+    h, tol = ca.SX.sym("h"), ca.SX.sym("tol")
+    dm, x1 = ca.SX.sym("dprev", n), ca.SX.sym("x1", 2 * n)
+    x, d = ca.vertcat(z0, dm), x1[n:]
 
     def residual(d: ca.SX) -> ca.SX:
-        return d - h * system.rhs(z0 + d / 2, p)
+        return d - h * system.rhs(z0 + 0.5 * d, p)
 
     def scaled(r: ca.SX) -> ca.SX:
         return ca.norm_inf(r) / (1 + ca.norm_inf(z0))
 
-    d = h * system.rhs(z0, p)
-    t, inv = _lu(ca.SX.eye(n) - (h / 2) * system.jac(z0 + d / 2, p))
-    d = d - _lu_solve(t, inv, residual(d))
+    def state(d: ca.SX) -> ca.SX:
+        return ca.vertcat(z0 + d, d)
+
+    d0 = 2 * h * system.rhs(z0, p) - dm
+    r0 = residual(d0)
+    guess = ca.Function("midpoint_guess", [x, p, h, tol],
+                        [state(d0), r0, scaled(r0), scaled(r0) > tol], {"cse": True})
+    res = ca.SX.sym("res", n)
+    t, inv = _lu(ca.SX.eye(n) - (0.5 * h) * system.jac(z0 + 0.5 * d, p))
+    d1 = d - _lu_solve(t, inv, res)
     lu = ca.vertcat(*(t[i][j] for i in range(n) for j in range(n)), *inv)
-    first = ca.Function("midpoint_first", [z0, p, h], [d, scaled(residual(d)), lu],
-                        {"cse": True})
-    dd, lus, r_in = ca.SX.sym("d", n), ca.SX.sym("lu", n * n + n), ca.SX.sym("r")
+    first = ca.Function("midpoint_first", [x, p, h, x1, res],
+                        [state(d1), scaled(residual(d1)), lu], {"cse": True})
+    lus, r_in = ca.SX.sym("lu", n * n + n), ca.SX.sym("r")
     tt = [[lus[i * n + j] for j in range(n)] for i in range(n)]
-    d1 = dd - _lu_solve(tt, [lus[n * n + k] for k in range(n)], residual(dd))
-    more = ca.Function("midpoint_more", [z0, p, h, dd, lus, r_in], [d1, scaled(residual(d1))],
-                       {"cse": True})
-    return first, more
+    d2 = d - _lu_solve(tt, [lus[n * n + k] for k in range(n)], residual(d))
+    more = ca.Function("midpoint_more", [x, p, h, x1, lus, r_in],
+                       [state(d2), scaled(residual(d2))], {"cse": True})
+    return guess, first, more
 
 
 def _step(system: MetriplecticSystem, iterations: int) -> ca.Function:
-    """``step(z0, p, h, tol) -> (z1, residual)``: one midpoint step, simplified Newton.
+    """``step(x, p, h, tol) -> (x1, residual)``: one midpoint step on the states of
+    :func:`_newton_pieces`, simplified Newton.
 
-    The Newton matrix is factored once per step (LU without pivoting: it is close to the
-    identity for the steps this is meant for; a step where it is not fails the residual
-    test and the run is repeated with more iterations, then with the rootfinder).  After
-    the first iteration, each further one (up to ``iterations``) runs only while the
-    residual exceeds ``tol`` (a conditional call: a converged step does not pay for it).
+    The predictor is kept if its residual is within ``tol`` (no Jacobian, no factors:
+    most steps near an equilibrium); otherwise the Newton matrix is factored once (LU
+    without pivoting: it is close to the identity for the steps this is meant for; a
+    step where it is not fails the residual test and the run is repeated with more
+    iterations, then with the rootfinder).  After the first iteration, each further one
+    (up to ``iterations``) runs only while the residual exceeds ``tol`` (a conditional
+    call: a converged step does not pay for it).
     """
-    first, more = _newton_pieces(system)
+    guess, first, more = _newton_pieces(system)
     n = system.dim
-    z0, p = ca.MX.sym("z0", n), ca.MX.sym("p", len(system.parameters))
-    h, tol = ca.MX.sym("h"), ca.MX.sym("tol")
-    d, r, lu = first.call([z0, p, h])
-    dd, lus, r_in = ca.MX.sym("d", n), ca.MX.sym("lu", n * n + n), ca.MX.sym("r")
-    keep = ca.Function("midpoint_keep", [z0, p, h, dd, lus, r_in], [dd, r_in])
+    x, x1 = ca.MX.sym("x", 2 * n), ca.MX.sym("x1", 2 * n)
+    p, h, tol = ca.MX.sym("p", len(system.parameters)), ca.MX.sym("h"), ca.MX.sym("tol")
+    lus, r_in, res = ca.MX.sym("lu", n * n + n), ca.MX.sym("r"), ca.MX.sym("res", n)
+    keep = ca.Function("midpoint_keep", [x, p, h, x1, lus, r_in], [x1, r_in])
     again = ca.Function.conditional("midpoint_again", [keep], more)
+    y, r, lu = first.call([x, p, h, x1, res])
     for _ in range(iterations - 1):
-        d, r = again.call([r > tol, z0, p, h, d, lu, r])
-    return ca.Function("midpoint_step", [z0, p, h, tol], [z0 + d, r])
+        y, r = again.call([r > tol, x, p, h, y, lu, r])
+    newton = ca.Function("midpoint_newton", [x, p, h, tol, x1, res, r_in], [y, r])
+    kept = ca.Function("midpoint_kept", [x, p, h, tol, x1, res, r_in], [x1, r_in])
+    solve = ca.Function.conditional("midpoint_solve", [kept], newton)
+    y0, r0, s0, again0 = guess.call([x, p, h, tol])
+    return ca.Function("midpoint_step", [x, p, h, tol],
+                       solve.call([again0, x, p, h, tol, y0, r0, s0]))
 
 
 def _interval(system: MetriplecticSystem, sub: int, iterations: int) -> ca.Function:
-    """``(z, p, h, tol) -> (z_sub, r)``: ``sub`` steps and their largest residual (a loop of
-    step calls: unrolling the steps into one graph measured slower)."""
+    """``(x, p, h, tol) -> (x_sub, r)``: ``sub`` steps on the states of :func:`_newton_pieces`
+    and their largest residual (a loop of step calls: unrolling the steps into one graph
+    measured slower)."""
     block = _step(system, iterations).mapaccum("block", sub, [0], [0])
-    z, p, h = ca.MX.sym("z", system.dim), ca.MX.sym("p", len(system.parameters)), ca.MX.sym("h")
-    tol = ca.MX.sym("tol")
-    zs, rs = block(z, ca.repmat(p, 1, sub), ca.repmat(h, 1, sub), ca.repmat(tol, 1, sub))
-    return ca.Function("interval", [z, p, h, tol], [zs[:, -1], ca.mmax(rs)])
+    x, p = ca.MX.sym("x", 2 * system.dim), ca.MX.sym("p", len(system.parameters))
+    h, tol = ca.MX.sym("h"), ca.MX.sym("tol")
+    xs, rs = block(x, ca.repmat(p, 1, sub), ca.repmat(h, 1, sub), ca.repmat(tol, 1, sub))
+    return ca.Function("interval", [x, p, h, tol], [xs[:, -1], ca.mmax(rs)])
 
 
 def _grid_function(system: MetriplecticSystem, sub: int, n: int, iterations: int
                    ) -> ca.Function:
     """``(z0, p, h, tol) -> (Z, R, H, S, ...)``: ``n`` output intervals of ``sub`` steps each;
     column ``k`` of ``Z`` is the state after interval ``k``, ``R[k]`` its largest step
-    residual, then each invariant at ``z0`` and every column of ``Z`` (one graph)."""
+    residual, then each invariant at ``z0`` and every column of ``Z`` (one graph).  The
+    steps carry their increment (the predictor's data); the first has ``h f(z0)``."""
     z, p, h = ca.MX.sym("z", system.dim), ca.MX.sym("p", len(system.parameters)), ca.MX.sym("h")
     tol = ca.MX.sym("tol")
     grid = _interval(system, sub, iterations).mapaccum("grid", n, [0], [0])
-    zz, rr = grid(z, ca.repmat(p, 1, n), ca.repmat(h, 1, n), ca.repmat(tol, 1, n))
+    xx, rr = grid(ca.vertcat(z, h * system.rhs(z, p)), ca.repmat(p, 1, n), ca.repmat(h, 1, n),
+                  ca.repmat(tol, 1, n))
+    zz = xx[:system.dim, :]
     inv = system.invariants.map("invariants_map", "serial", n + 1, [1], []).call(
         [ca.horzcat(z, zz), p])
     return ca.Function("rpgeom_midpoint", [z, p, h, tol], [zz, rr, *inv],
@@ -159,8 +194,9 @@ def _grid_function(system: MetriplecticSystem, sub: int, n: int, iterations: int
 def compiled_midpoint(system: MetriplecticSystem, sub: int, n: int, iterations: int
                       ) -> BufferedCall | None:
     """The compiled :func:`_grid_function` of ``system`` as a :class:`BufferedCall` of
-    ``(z, p, dt, tol) -> (z_out, res, invariants...)`` (``tol``: a step iterates again while
-    its residual exceeds it), memoised in process; None without a C compiler."""
+    ``(z, p, dt, tol) -> (z_out, res, invariants...)`` (``tol``: a step keeps its predictor,
+    or stops iterating, once its residual is within it), memoised in process; None without
+    a C compiler."""
     owners = (system.rhs, system.jac, system.invariants)
     key = (*map(id, owners), iterations, sub, n)
     hit = _COMPILED.get(key)
