@@ -3,7 +3,14 @@
 import pytest
 import sympy
 
-from rpgeom import ConstantMetric, ContravariantLeviCivita, EuclideanMetric, LiePoisson, algebras
+from rpgeom import (
+    ConstantMetric,
+    ContravariantLeviCivita,
+    EuclideanMetric,
+    LieAlgebra,
+    LiePoisson,
+    algebras,
+)
 from rpgeom.core.tensor_ops import nonzero_dict
 
 
@@ -175,3 +182,26 @@ def test_components_view_is_the_components_dict(name):
             view[missing]
     idx, nums, den = view.arrays()
     assert _as_dict((idx, nums, den)) == comps
+
+
+def test_overflow_inside_an_identity_check_falls_back_to_the_symbolic_path():
+    """An algebra and metric (found by the thorough hypothesis profile) whose Bianchi II
+    residual overflows the int64 sum bound although the tensors themselves fit: every
+    identity still holds (they hold for any Levi-Civita connection of a Poisson tensor),
+    computed in the symbolic backend."""
+    half = sympy.Rational(1, 2)
+    rows = {(0, 1): (9, -9 * half, 9), (0, 2): (18, -9, 18), (1, 2): (-6, 3, -6),
+            (3, 1): (3, -3 * half, 3), (3, 2): (6, -3, 6)}
+    table = {}
+    for (i, j), values in rows.items():
+        for k, v in zip((1, 2, 3), values, strict=True):
+            table[(i, j, k)], table[(j, i, k)] = v, -v
+    alg = LieAlgebra(table, dim=4)
+    g = sympy.Matrix([[sympy.Rational(5, 4), 1, 0, 0], [1, sympy.Rational(53, 4), 2, half * 3],
+                      [0, 2, sympy.Rational(21, 4), -1], [0, half * 3, -1, 7]])
+    conn = ContravariantLeviCivita(LiePoisson(alg), ConstantMetric(g))
+    curv = conn.curvature()
+    for check in (curv.check_bianchi_second, curv.check_bianchi_first,
+                  curv.check_antisymmetry, curv.check_pair_symmetry,
+                  conn.check_torsion_free, conn.check_metric_compatibility):
+        assert check().holds, check.__name__

@@ -25,6 +25,7 @@ in :mod:`rpgeom.geometry.tensor_formulas`.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, final
@@ -95,9 +96,26 @@ class ContravariantConnection(ABC):
         except OverflowError:
             if not self._tensors.backend.sparse:
                 raise
+        self._fall_back()
+        return getattr(self._tensors, quantity)
+
+    def evaluate(self, quantity: str, fn: Callable[[Any, TensorBackend], Any]) -> Any:
+        """``fn(tensor, backend)`` of the exact ``quantity``, with the same overflow rule as
+        :meth:`exact` for whatever ``fn`` computes from the tensor (a residual, a sum): an
+        integer overflow there also switches every quantity to the symbolic backend, and
+        ``fn`` is evaluated again in it."""
+        t = self.exact(quantity)
+        try:
+            return fn(t, self.backend)
+        except OverflowError:
+            if not self.backend.sparse:
+                raise
+        self._fall_back()
+        return fn(self.exact(quantity), self.backend)
+
+    def _fall_back(self) -> None:
         fallback = select_backend(self.poisson, self.metric, sparse=False)
         self.__dict__["_tensors"] = tf.ExactTensors(fallback, self.christoffel_in)
-        return getattr(self._tensors, quantity)
 
     def _check(self, name: str, formula: str, residual: Any) -> CheckResult:
         return CheckResult(name, self.backend.components(residual), formula)
@@ -134,18 +152,16 @@ class ContravariantConnection(ABC):
 
     def check_torsion_free(self) -> CheckResult:
         """Residual :math:`T^{ij}_k = \\Gamma^{ij}_k - \\Gamma^{ji}_k - \\partial_k J^{ij}`."""
-        gam = self.exact("christoffel")
-        res = tf.torsion(self.backend, gam)
-        return self._check("torsion-free", "Gamma^{ij}_k - Gamma^{ji}_k - d_k J^{ij}", res)
+        return self.evaluate("christoffel", lambda gam, b: self._check(
+            "torsion-free", "Gamma^{ij}_k - Gamma^{ji}_k - d_k J^{ij}", tf.torsion(b, gam)))
 
     def check_metric_compatibility(self) -> CheckResult:
         r"""Residual :math:`J^{ia}\partial_a g^{jk} - g^{ka}\Gamma^{ij}_a - g^{ja}\Gamma^{ik}_a`."""
         if self.metric is None:
             raise ValueError("this connection has no metric to be compatible with")
-        gam = self.exact("christoffel")
-        res = tf.metric_incompatibility(self.backend, gam)
-        return self._check("metric compatibility",
-                           "J^{ia} d_a g^{jk} - g^{ka} Gamma^{ij}_a - g^{ja} Gamma^{ik}_a", res)
+        return self.evaluate("christoffel", lambda gam, b: self._check(
+            "metric compatibility", "J^{ia} d_a g^{jk} - g^{ka} Gamma^{ij}_a - g^{ja} Gamma^{ik}_a",
+            tf.metric_incompatibility(b, gam)))
 
     @property
     def is_levi_civita(self) -> bool:

@@ -198,9 +198,11 @@ class TensorCurvature(Curvature):
 
         Their keys are tagged 0 and 1 respectively, at the indices of nonzero components.
         """
+        return cast(CheckResult, self.connection.evaluate("lowered", self._antisymmetry))
+
+    def _antisymmetry(self, t: Any, b: Any) -> CheckResult:
         res: dict[tuple[int, ...], Any] = {}
         formula = "R^{ijkl} + R^{jikl} (tag 0), R^{ijkl} + R^{ijlk} (tag 1)"
-        t, b = self._exact("lowered")
         if b.sparse:  # exact integer residual tensors; sympy only for a failing check
             for tag, spec in ((0, "jikl->ijkl"), (1, "ijlk->ijkl")):
                 r = b.components(t + b.einsum(spec, t))
@@ -218,7 +220,9 @@ class TensorCurvature(Curvature):
 
     def check_pair_symmetry(self) -> CheckResult:
         """Residual :math:`R^{ijkl} - R^{klij}`."""
-        t, b = self._exact("lowered")
+        return cast(CheckResult, self.connection.evaluate("lowered", self._pair_symmetry))
+
+    def _pair_symmetry(self, t: Any, b: Any) -> CheckResult:
         if b.sparse:  # the residual tensor, exact on integers
             return CheckResult("pair symmetry", b.components(t - b.einsum("klij->ijkl", t)),
                                "R^{ijkl} - R^{klij}")
@@ -241,15 +245,15 @@ class TensorCurvature(Curvature):
         the Jacobiator, so it vanishes for Poisson tensors (and for almost-Poisson
         ones with a constant Jacobiator).
         """
-        t, b = self._exact("endomorphism")
-        return CheckResult("Bianchi I", b.components(tf.bianchi_first(b, t)),
-                           "R^{ijk}_l + R^{jki}_l + R^{kij}_l")
+        return cast(CheckResult, self.connection.evaluate("endomorphism", lambda t, b: CheckResult(
+            "Bianchi I", b.components(tf.bianchi_first(b, t)),
+            "R^{ijk}_l + R^{jki}_l + R^{kij}_l")))
 
     def check_bianchi_second(self) -> CheckResult:
         """Residual :math:`(D_m R)^{ijk}_l + (D_i R)^{jmk}_l + (D_j R)^{mik}_l` (second Bianchi)."""
-        t, b = self._exact("derivative")
-        return CheckResult("Bianchi II", b.components(tf.bianchi_second(b, t)),
-                           "(D_m R)^{ijk}_l + (D_i R)^{jmk}_l + (D_j R)^{mik}_l")
+        return cast(CheckResult, self.connection.evaluate("derivative", lambda t, b: CheckResult(
+            "Bianchi II", b.components(tf.bianchi_second(b, t)),
+            "(D_m R)^{ijk}_l + (D_i R)^{jmk}_l + (D_j R)^{mik}_l")))
 
 
 def _canon(e: Any) -> Any:
