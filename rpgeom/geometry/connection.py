@@ -35,6 +35,7 @@ import sympy
 
 from rpgeom.core import display
 from rpgeom.core.checks import CheckResult
+from rpgeom.core.sparse_rational import SparseRational
 from rpgeom.geometry import tensor_formulas as tf
 from rpgeom.geometry.backend import TensorBackend, select_backend
 from rpgeom.geometry.metric import Metric
@@ -92,7 +93,10 @@ class ContravariantConnection(ABC):
         symbolic backend (decided here, once, for all of them).
         """
         try:
-            return getattr(self._tensors, quantity)
+            t = getattr(self._tensors, quantity)
+            # a sparse tensor's sums are lazy: add them up here, where an overflow can still
+            # switch the backend (the reduction is cached on the tensor)
+            return t.reduced if isinstance(t, SparseRational) else t
         except OverflowError:
             if not self._tensors.backend.sparse:
                 raise
