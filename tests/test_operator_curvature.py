@@ -331,3 +331,78 @@ def test_small_matrix_backend_builds_its_exact_pieces():
     assert op.metric.matrix() == sympy.diag(*[int(w * g) for w, g in zip([1, 2, 3], rep.gram,
                                                                           strict=True)])
     _check_against_exact(conn, [op], rep.dim)
+
+
+# -- BasisWeight's matrix form against its coordinate definition ---------------------------
+class _CoordinatesOnly:
+    """A representation without a sparse basis: BasisWeight falls back to coordinates."""
+
+    def __init__(self, rep):
+        self._rep = rep
+        self.dim, self.n, self.dtype, self.gram = rep.dim, rep.n, rep.dtype, rep.gram
+
+    def __getattr__(self, name):
+        if name == "_basis":
+            raise AttributeError(name)
+        return getattr(self._rep, name)
+
+
+@pytest.mark.parametrize("family, n", [("so", 2), ("so", 5), ("su", 2), ("su", 4), ("sl", 2),
+                                       ("sl", 4), ("sp", 1), ("sp", 3), ("u", 1), ("u", 3)])
+def test_basis_weight_matrix_form_equals_coordinate_path(family, n):
+    rep = algebras.get(family, n=n).representation
+    rng = np.random.default_rng(17)
+    w = rng.uniform(0.5, 2.0, size=rep.dim) * rng.choice([-1.0, 1.0], size=rep.dim)
+    metric, slow = BasisWeight(rep, w), BasisWeight(_CoordinatesOnly(rep), w)
+    assert all(f is not None for f in metric._fast)  # the matrix form applies to every family
+    assert all(f is None for f in slow._fast)
+    a = rep.to_matrix(rng.normal(size=(3, rep.dim)))
+    for fast, ww in ((metric.apply, w), (metric.solve, 1 / w)):
+        ref = rep.to_matrix(ww * rep.from_matrix(a))
+        scale = np.abs(ref).max()
+        assert np.abs(fast(a) - ref).max() <= 1e-13 * scale  # batched
+        assert np.abs(fast(a[1]) - ref[1]).max() <= 1e-13 * scale
+    assert np.abs(slow.apply(a) - metric.apply(a)).max() <= 1e-13 * np.abs(a).max() * 2
+    # a basis element is scaled by its own weight
+    for k in range(rep.dim):
+        e = rep.basis_matrix(k)
+        assert np.abs(metric.apply(e) - w[k] * e).max() <= 1e-13 * abs(w[k]) * np.abs(e).max()
+
+
+def test_basis_weight_field_equals_the_coordinate_path():
+    rep = algebras.get("su", n=4).representation
+    rng = np.random.default_rng(18)
+    w = rng.uniform(0.5, 2.0, size=rep.dim)
+    fast = OperatorCurvature.for_matrices(rep, BasisWeight(rep, w))
+    slow = OperatorCurvature.for_matrices(rep, BasisWeight(_CoordinatesOnly(rep), w))
+    h, s = rng.normal(size=(2, rep.dim))
+    ref = slow.metriplectic_field(h, s)
+    assert np.abs(fast.metriplectic_field(h, s) - ref).max() <= 1e-13 * np.abs(ref).max()
+
+
+def test_basis_weight_complex_input_to_a_real_family_uses_coordinates():
+    rep = algebras.get("so", n=4).representation
+    w = np.arange(1.0, rep.dim + 1)
+    a = rep.to_matrix(np.ones(rep.dim)).astype(complex)
+    out = BasisWeight(rep, w).apply(a)
+    _close(out, rep.to_matrix(w))
+
+
+@pytest.mark.parametrize("family, n", [("so", 2), ("so", 5), ("su", 2), ("su", 4), ("sl", 3),
+                                       ("sp", 1), ("sp", 3), ("u", 1), ("u", 3)])
+def test_matrix_operations_conversions_equal_the_representation(family, n):
+    rep = algebras.get(family, n=n).representation
+    ops = OperatorCurvature.for_matrices(rep, TraceForm()).operations
+    assert ops._conversion is not None  # the sparse conversion applies to every family
+    rng = np.random.default_rng(19)
+    a = rng.normal(size=rep.dim)
+    m = rep.to_matrix(a)
+    assert np.abs(ops.element(a) - m).max() <= 1e-13 * np.abs(m).max()
+    assert np.abs(ops.coordinates(m) - a).max() <= 1e-13 * np.abs(a).max()
+    z = rep.dual_from_matrix(m)
+    assert np.abs(ops.dual_coordinates(m) - z).max() <= 1e-13 * np.abs(z).max()
+    # a transposed (non-contiguous) view and a batch take the same or the fallback path
+    assert np.abs(ops.coordinates(m.T) - rep.from_matrix(m.T)).max() <= 1e-13 * np.abs(a).max()
+    batch = rep.to_matrix(rng.normal(size=(2, rep.dim)))
+    _close(ops.coordinates(batch), rep.from_matrix(batch))
+    _close(ops.element(np.stack([a, a])), np.stack([m, m]))

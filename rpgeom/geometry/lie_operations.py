@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from typing import Any, final
 
 import numpy as np
+import scipy.sparse as sparse
 
 from rpgeom.algebras.lie_algebra import LieAlgebra
 from rpgeom.geometry.metric_operator import MetricOperator, as_float_matrix
@@ -39,6 +40,49 @@ from rpgeom.geometry.metric_operator import MetricOperator, as_float_matrix
 __all__ = ["LieOperations", "StructureConstantOperations", "MatrixOperations"]
 
 _PROBE_SEED = 20260  # fixed: the probes of bi-invariance are reproducible
+
+
+@final
+@dataclass(frozen=True, eq=False)
+class _Conversion:
+    r"""Coordinates to a single matrix and back as one sparse product each.
+
+    ``to`` maps coordinates to the (float view of the) flattened matrix, ``back`` the float
+    view to :math:`\langle E_k, A\rangle_F` (integer entries: the dual coordinates).
+    """
+
+    to: Any
+    back: Any
+    n: int
+    complex_: bool
+
+    @classmethod
+    def of(cls, rep: Any) -> _Conversion | None:
+        b = getattr(rep, "_basis", None)
+        if b is None or b.size != rep.n:
+            return None
+        complex_ = rep.dtype is np.complex128
+        if not complex_ and np.any(b.im):
+            return None
+        pos = b.row * rep.n + b.col
+        if complex_:
+            rows, vals = np.concatenate([2 * pos, 2 * pos + 1]), np.concatenate([b.re, b.im])
+            elems, size = np.concatenate([b.elem, b.elem]), 2 * rep.n * rep.n
+        else:
+            rows, vals, elems, size = pos, b.re, b.elem, rep.n * rep.n
+        to = sparse.csr_matrix((vals.astype(float), (rows, elems)), shape=(size, rep.dim))
+        return cls(to, to.T.tocsr(), rep.n, complex_)
+
+    def element(self, a: np.ndarray) -> np.ndarray:
+        out = self.to @ a
+        return (out.view(np.complex128) if self.complex_ else out).reshape(self.n, self.n)
+
+    def dual_coordinates(self, m: np.ndarray) -> np.ndarray | None:
+        """``None`` when ``m`` is not one matrix of the family's kind (the caller falls back)."""
+        if m.shape != (self.n, self.n) or (m.dtype.kind == "c") != self.complex_:
+            return None
+        flat = np.ascontiguousarray(m, dtype=np.complex128 if self.complex_ else np.float64)
+        return np.asarray(self.back @ flat.reshape(-1).view(np.float64))
 
 
 class LieOperations(ABC):
@@ -232,6 +276,7 @@ class MatrixOperations(LieOperations):
     representation: Any
     metric: MetricOperator
     sign: int = -1
+    _conversion: _Conversion | None = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.sign not in (1, -1):
@@ -239,6 +284,7 @@ class MatrixOperations(LieOperations):
         if not isinstance(self.metric, MetricOperator):
             raise TypeError(f"metric must be a MetricOperator, got {type(self.metric).__name__}")
         self.metric.check(self.representation)
+        object.__setattr__(self, "_conversion", _Conversion.of(self.representation))
 
     @property
     def dim(self) -> int:
@@ -264,15 +310,29 @@ class MatrixOperations(LieOperations):
         return float(np.real(np.vdot(np.asarray(mu), np.asarray(a))))
 
     def element(self, coords: Any) -> np.ndarray:
-        return np.asarray(self.representation.to_matrix(np.asarray(coords, dtype=float)))
+        a = np.asarray(coords, dtype=float)
+        if self._conversion is not None and a.shape == (self.dim,):
+            return self._conversion.element(a)
+        return np.asarray(self.representation.to_matrix(a))
+
+    def _pairings(self, m: Any) -> np.ndarray | None:
+        r""":math:`\langle E_k, M\rangle_F` of one matrix by the sparse product, if it applies."""
+        return None if self._conversion is None else self._conversion.dual_coordinates(
+            np.asarray(m))
 
     def coordinates(self, a: Any) -> np.ndarray:
+        z = self._pairings(a)
+        if z is not None:
+            return z / self.representation.gram
         return np.asarray(self.representation.from_matrix(a), dtype=float)
 
     def dual(self, z: Any) -> np.ndarray:
         return np.asarray(self.representation.dual_to_matrix(np.asarray(z, dtype=float)))
 
     def dual_coordinates(self, mu: Any) -> np.ndarray:
+        z = self._pairings(mu)
+        if z is not None:
+            return z
         return np.asarray(self.representation.dual_from_matrix(mu), dtype=float)
 
     def cometric(self) -> np.ndarray:

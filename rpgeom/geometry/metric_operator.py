@@ -165,6 +165,9 @@ class TraceForm(MetricOperator):
 class BasisWeight(MetricOperator):
     r""":math:`\mathcal G E_k = w_k E_k`, so :math:`g^{ij} = w_j\langle E_i, E_j\rangle_F`.
 
+    Applied on matrices entrywise (:func:`_entrywise_form`, built once per direction) when
+    the basis allows it, else through coordinates.
+
     Parameters
     ----------
     representation : MatrixRepresentation
@@ -175,6 +178,7 @@ class BasisWeight(MetricOperator):
 
     representation: Any
     weights: np.ndarray = field(repr=False)
+    _fast: tuple[_Entrywise | None, _Entrywise | None] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         n = int(self.representation.dim)
@@ -185,15 +189,22 @@ class BasisWeight(MetricOperator):
             raise ValueError("BasisWeight weights must be finite and nonzero")
         object.__setattr__(self, "weights", w)
 
-    def _scale(self, a: np.ndarray, w: np.ndarray) -> np.ndarray:
+        fast = _entrywise_form(self.representation, w), _entrywise_form(self.representation, 1 / w)
+        object.__setattr__(self, "_fast", fast)
+
+    def _scale(self, a: np.ndarray, w: np.ndarray, fast: _Entrywise | None) -> np.ndarray:
+        real_input = a.dtype.kind in "biuf" or self.representation.dtype is not np.float64
+        if fast is not None and real_input and a.shape[-2:] == fast.shape:
+            return fast(a)
         rep = self.representation
-        return np.asarray(rep.to_matrix(w * np.asarray(rep.from_matrix(a), dtype=float)))
+        return _batched(lambda x: np.asarray(rep.to_matrix(
+            w * np.asarray(rep.from_matrix(x), dtype=float))), a)
 
     def apply(self, a: Any) -> np.ndarray:
-        return _batched(lambda x: self._scale(x, self.weights), np.asarray(a))
+        return self._scale(np.asarray(a), self.weights, self._fast[0])
 
     def solve(self, a: Any) -> np.ndarray:
-        return _batched(lambda x: self._scale(x, 1.0 / self.weights), np.asarray(a))
+        return self._scale(np.asarray(a), 1.0 / self.weights, self._fast[1])
 
     def describe(self) -> str:
         return f"basis weights in [{self.weights.min():.3g}, {self.weights.max():.3g}]"
@@ -304,3 +315,75 @@ class OperatorMetric(MetricOperator):
 
     def is_bi_invariant(self, rep: Any) -> bool | None:
         return True if self.bi_invariant else None
+
+
+@final
+@dataclass(frozen=True, eq=False)
+class _Entrywise:
+    r"""A basis-weight operator in matrix form: :math:`W_r\circ\mathrm{Re}A
+    + i\,W_i\circ\mathrm{Im}A` off the diagonal, a dense ``d`` on the diagonal.
+
+    ``w`` is :math:`W_r` (real family) or the pairs :math:`(W_r, W_i)`, shape ``(N, N, 2)``
+    (complex family: one real product on the float view of the matrix). ``d`` acts on the
+    real (``imaginary_diagonal`` false) or imaginary part of the diagonal; ``None``: no
+    basis element lives on the diagonal.
+    """
+
+    w: np.ndarray
+    d: np.ndarray | None
+    imaginary_diagonal: bool
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.w.shape[0], self.w.shape[1])
+
+    def __call__(self, a: np.ndarray) -> np.ndarray:
+        if self.w.ndim == 2:
+            out = self.w * a
+            parts = out
+        else:
+            a = np.ascontiguousarray(a, dtype=np.complex128)
+            parts = a.view(np.float64).reshape(*a.shape, 2) * self.w
+            out = parts.view(np.complex128).reshape(a.shape)
+        if self.d is not None:
+            diag = np.diagonal(a, axis1=-2, axis2=-1)
+            part = 1 if self.imaginary_diagonal else 0
+            target = parts if parts.ndim == a.ndim else parts[..., part]
+            np.einsum("...ii->...i", target)[...] = (diag.imag if part else diag.real) @ self.d
+        return out
+
+
+def _entrywise_form(rep: Any, w: np.ndarray) -> _Entrywise | None:
+    r"""The matrix form of :math:`E_k \mapsto w_k E_k`, or ``None`` when it has none.
+
+    Off the diagonal, the weight of the real (imaginary) part at a position is the weight
+    of every basis element with a real (imaginary) entry there -- they must agree; each
+    element lies wholly on or wholly off the diagonal, and the diagonal elements are all
+    real or all imaginary. Checked entry by entry, so the form is exact on the basis.
+    """
+    b = getattr(rep, "_basis", None)
+    if b is None or b.size != rep.n or len(w) != rep.dim:
+        return None
+    n, on = rep.n, b.row == b.col
+    diag_elems = np.zeros(rep.dim, dtype=bool)
+    diag_elems[b.elem[on]] = True
+    if np.any(diag_elems[b.elem[~on]]) or (np.any(b.re[on]) and np.any(b.im[on])):
+        return None
+    pos, wt = b.row * n + b.col, w[b.elem]
+    wr, wi = np.zeros(n * n), np.zeros(n * n)
+    for part, m in ((b.re, wr), (b.im, wi)):
+        sel = (part != 0) & ~on
+        m[pos[sel]] = wt[sel]
+        if np.any(m[pos[sel]] != wt[sel]):
+            return None
+    complex_ = rep.dtype is np.complex128
+    if not complex_ and np.any(b.im):
+        return None
+    d, imaginary = None, bool(np.any(b.im[on]))
+    if np.any(on):
+        v = np.zeros((rep.dim, n))
+        v[b.elem[on], b.row[on]] = (b.im if imaginary else b.re)[on]
+        v = v[diag_elems]
+        d = v.T @ ((w[diag_elems] / rep.gram[diag_elems])[:, None] * v)
+    pairs = np.stack([wr.reshape(n, n), wi.reshape(n, n)], axis=-1)
+    return _Entrywise(pairs if complex_ else wr.reshape(n, n), d, imaginary)
