@@ -199,18 +199,34 @@ def isospectral_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = 
     if model.scale != 0:
         raise ValueError("the isospectral midpoint integrates the Hamiltonian flow only "
                          f"(scale s = 0); got s = {model.scale}; use the midpoint method")
-    eye = np.eye(model.n)
+    half = 0.5 * h
+    last: list[np.ndarray] = []
 
     def update(tilde: np.ndarray) -> np.ndarray:
-        # W~ = A^{-1} W_n A^{-H}, A = I - h/2 P~, and A^{-H} = (A^{-1})^H; W_n^H = -W_n
-        a = scipy.linalg.lu_factor(eye - 0.5 * h * model.stream(tilde))
-        b = scipy.linalg.lu_solve(a, w)
-        return -scipy.linalg.lu_solve(a, b.conj().T)
+        # W~ = W_n + h/2 [P~, W~] + h^2/4 P~ W~ P~ (W_n = A W~ A^H expanded, A = I - h/2 P~):
+        # two products; W~P~ = (P~W~)^H since both are skew-Hermitian
+        p = half * model.stream(tilde)
+        last[:] = [p]
+        pw = p @ tilde
+        out = pw @ p
+        out += pw
+        out -= pw.conj().T
+        out += w
+        return out
 
-    tilde, iterations, change = _fixed_point(update, _guess(w, previous), tol,
-                                             "isospectral midpoint")
-    a = eye - 0.5 * h * model.stream(tilde)
-    new = _skew(a.conj().T @ tilde @ a)
+    # plain iteration (memory 0): the map contracts fast here, and Anderson mixing cost
+    # more than it saved (measured, N = 64, dt = 0.1: 7.7 it, 5.5 ms/step mixed; 8.0 it,
+    # 3.7 ms/step plain)
+    _, iterations, change = _fixed_point(update, _guess(w, previous), tol,
+                                             "isospectral midpoint", memory=0)
+    # the update is an exact conjugation W_{n+1} = C W_n C^H by the Cayley transform
+    # C = A^H A^{-1} = 2A^{-1} - I (A^H = 2I - A), A = I - h/2 P~ with P~ of the last
+    # iterate: C is unitary to rounding, so the Casimirs do not see the solver tolerance
+    eye = np.eye(model.n)
+    lu = scipy.linalg.lu_factor(eye - last[0], check_finite=False)
+    cayley = scipy.linalg.lu_solve(lu, 2.0 * eye, check_finite=False)
+    cayley -= eye
+    new = _skew(cayley @ w @ cayley.conj().T)
     return new, StepInfo(iterations, change, model.entropy(new) - model.entropy(w))
 
 
