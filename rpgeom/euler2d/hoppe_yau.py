@@ -101,6 +101,7 @@ class HoppeYauLaplacian:
     _cols: np.ndarray = field(init=False, repr=False)
     _factor: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False)
     _main: slice = field(init=False, repr=False)
+    _flat: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         n = _check_n(self.n)
@@ -122,7 +123,8 @@ class HoppeYauLaplacian:
         if info != 0:
             raise ArithmeticError(f"tridiagonal factorization failed (info {info}) for N = {n}")
         for name, value in (("_m", m), ("_b", b), ("_rows", rows), ("_cols", cols),
-                            ("_factor", (d, e)), ("_main", main)):
+                            ("_factor", (d, e)), ("_main", main),
+                            ("_flat", 2 * (rows * n + cols))):
             object.__setattr__(self, name, value)
 
     @staticmethod
@@ -159,20 +161,29 @@ class HoppeYauLaplacian:
         The pseudo-inverse :math:`\Delta_N^{+}`: the trace (the :math:`l = 0` mode, the
         kernel) of ``w`` is dropped and :math:`P` is traceless. :math:`O(N^2)`.
         """
-        w = self._check(w)
-        y = np.asarray(w[self._rows, self._cols], dtype=complex)
+        w = np.ascontiguousarray(self._check(w), dtype=complex)
+        # gather / scatter through the float view (re, im interleaved) with flat indices:
+        # faster than 2-D fancy indexing, and the right-hand sides land in the Fortran
+        # (N^2, 2) layout dpttrs wants without a copy
+        re, im = self._flat, self._flat + 1
+        wv = w.reshape(-1).view(float)
+        rhs = np.empty((2, re.size))
+        np.take(wv, re, out=rhs[0])
+        np.take(wv, im, out=rhs[1])
         main = self._main
-        y[main] -= y[main].mean()  # the range of T_0 is the traceless part
-        y[main.stop - 1] = 0.0
-        rhs = np.stack([y.real, y.imag], axis=1)
+        rhs[:, main] -= rhs[:, main].mean(axis=1, keepdims=True)  # range of T_0: traceless
+        rhs[:, main.stop - 1] = 0.0
         d, e = self._factor
-        x, info = lapack.dpttrs(d, e, rhs)
+        x, info = lapack.dpttrs(d, e, rhs.T, overwrite_b=1)
         if info != 0:
             raise ArithmeticError(f"tridiagonal solve failed (info {info})")
-        z = -(x[:, 0] + 1j * x[:, 1])  # the factor is of -T
-        z[main] -= z[main].mean()
+        z = x.T
+        z[:, main] -= z[:, main].mean(axis=1, keepdims=True)
+        np.negative(z, out=z)  # the factor is of -T
         out = np.empty((self.n, self.n), dtype=complex)
-        out[self._rows, self._cols] = z
+        ov = out.reshape(-1).view(float)
+        ov[re] = z[0]
+        ov[im] = z[1]
         return out
 
     def diagonal_block(self, d: int) -> np.ndarray:
