@@ -121,6 +121,33 @@ def _fixed_point(update: Callable[[np.ndarray], np.ndarray], start: np.ndarray,
                       f"iterations (last relative change {change:.3g}); use a smaller --dt")
 
 
+def _contraction(update: Callable[[np.ndarray], np.ndarray], start: np.ndarray, tol: float,
+                 what: str) -> tuple[np.ndarray, int, float]:
+    r"""Solve ``x = update(x)`` by plain fixed-point iteration of a contraction.
+
+    With the observed ratio :math:`\rho` of consecutive changes (below 1/2), the a-posteriori
+    bound :math:`|g - x^*| \le \tfrac{\rho}{1-\rho}|g - x|` lets the iteration stop as soon
+    as the *error* of the image ``g`` is estimated within ``tol`` (relative), one iteration
+    before its change is: the isospectral map contracts by about 0.02 an iteration at
+    dt = 0.1, N = 64-128. The rounding-stall rule of :func:`_fixed_point` applies too.
+    """
+    x = start
+    scale = max(float(np.linalg.norm(start)), np.finfo(float).tiny)
+    previous, change = np.inf, np.inf
+    for it in range(1, MAX_ITERATIONS + 1):
+        g = update(x)
+        change = float(np.linalg.norm(g - x)) / scale
+        if not np.isfinite(change):
+            raise NonFiniteStateError(f"{what}: the solver produced non-finite values")
+        ratio = change / previous
+        if (change <= tol or (it > 1 and ratio < 0.5 and change * ratio / (1 - ratio) <= tol)
+                or (change <= 1e2 * tol and ratio > 0.5)):
+            return g, it, change
+        previous, x = change, g
+    raise SolverError(f"{what}: the fixed-point solve did not converge in {MAX_ITERATIONS} "
+                      f"iterations (last relative change {change:.3g}); use a smaller --dt")
+
+
 def _anderson(values: list[np.ndarray], residuals: list[np.ndarray]) -> np.ndarray:
     """The Anderson (type II) update from the stored images and residuals.
 
@@ -200,13 +227,11 @@ def isospectral_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = 
         raise ValueError("the isospectral midpoint integrates the Hamiltonian flow only "
                          f"(scale s = 0); got s = {model.scale}; use the midpoint method")
     half = 0.5 * h
-    last: list[np.ndarray] = []
 
     def update(tilde: np.ndarray) -> np.ndarray:
         # W~ = W_n + h/2 [P~, W~] + h^2/4 P~ W~ P~ (W_n = A W~ A^H expanded, A = I - h/2 P~):
         # two products; W~P~ = (P~W~)^H since both are skew-Hermitian
         p = half * model.stream(tilde)
-        last[:] = [p]
         pw = p @ tilde
         out = pw @ p
         out += pw
@@ -214,16 +239,17 @@ def isospectral_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = 
         out += w
         return out
 
-    # plain iteration (memory 0): the map contracts fast here, and Anderson mixing cost
-    # more than it saved (measured, N = 64, dt = 0.1: 7.7 it, 5.5 ms/step mixed; 8.0 it,
-    # 3.7 ms/step plain)
-    _, iterations, change = _fixed_point(update, _guess(w, previous), tol,
-                                             "isospectral midpoint", memory=0)
+    # plain iteration: the map contracts fast here, and Anderson mixing cost more than it
+    # saved (measured, N = 64, dt = 0.1: 7.7 it, 5.5 ms/step mixed; 8.0 it, 3.7 ms/step
+    # plain)
+    tilde, iterations, change = _contraction(update, _guess(w, previous), tol,
+                                             "isospectral midpoint")
     # the update is an exact conjugation W_{n+1} = C W_n C^H by the Cayley transform
-    # C = A^H A^{-1} = 2A^{-1} - I (A^H = 2I - A), A = I - h/2 P~ with P~ of the last
-    # iterate: C is unitary to rounding, so the Casimirs do not see the solver tolerance
+    # C = A^H A^{-1} = 2A^{-1} - I (A^H = 2I - A), A = I - h/2 P~ with P~ of the returned
+    # image (the one whose error is within tol): C is unitary to rounding, so the
+    # Casimirs do not see the solver tolerance
     eye = np.eye(model.n)
-    lu = scipy.linalg.lu_factor(eye - last[0], check_finite=False)
+    lu = scipy.linalg.lu_factor(eye - half * model.stream(tilde), check_finite=False)
     cayley = scipy.linalg.lu_solve(lu, 2.0 * eye, check_finite=False)
     cayley -= eye
     new = _skew(cayley @ w @ cayley.conj().T)
