@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import sympy
 
-from rpgeom.euler2d.dissipation import commutator, curvature_field, double_bracket
+from rpgeom.algebras.matrix_family import MatrixRepresentation
+from rpgeom.euler2d.dissipation import curvature_field, double_bracket
 from rpgeom.euler2d.hoppe_yau import HoppeYauLaplacian, spin_matrices
 from rpgeom.euler2d.initial import (
     check_vorticity,
@@ -22,6 +23,7 @@ from rpgeom.euler2d.relaxation import relax
 from rpgeom.euler2d.render import sphere_grid, symbol
 from rpgeom.euler2d.zeitlin import ZeitlinModel, pairing
 
+bracket = MatrixRepresentation.bracket  # the commutator AB - BA
 
 def _su(n: int, seed: int = 0) -> np.ndarray:
     rng = np.random.default_rng(seed)
@@ -41,7 +43,7 @@ def test_spin_matrices(n):
     s1, s2, s3 = spin_matrices(n)
     s = (n - 1) / 2
     for a, b, c in ((s1, s2, s3), (s2, s3, s1), (s3, s1, s2)):
-        assert np.allclose(commutator(a, b), 1j * c, atol=1e-13)
+        assert np.allclose(bracket(a, b), 1j * c, atol=1e-13)
         assert np.allclose(a, a.conj().T)
     assert np.allclose(s1 @ s1 + s2 @ s2 + s3 @ s3, s * (s + 1) * np.eye(n), atol=1e-12)
 
@@ -49,7 +51,7 @@ def test_spin_matrices(n):
 @pytest.mark.parametrize("n", [2, 3, 5, 9])
 def test_laplacian_is_minus_the_adjoint_casimir(n):
     w = _su(n, 1)
-    ref = -sum(commutator(s, commutator(s, w)) for s in spin_matrices(n))
+    ref = -sum(bracket(s, bracket(s, w)) for s in spin_matrices(n))
     assert np.allclose(HoppeYauLaplacian(n).apply(w), ref, atol=1e-12 * np.linalg.norm(ref))
 
 
@@ -178,7 +180,7 @@ def test_model_rates():
     assert abs(pairing(-p, f)) < 1e-12 * np.linalg.norm(p) * np.linalg.norm(f)  # dH/dt = 0
     assert np.isclose(pairing(-w, f), m.entropy_rate(w), rtol=1e-10)  # dS/dt = s (S, S)
     assert m.entropy_rate(w) > 0
-    assert np.allclose(m.dissipative_field(w), 0.5 * commutator(p, commutator(p, w)))
+    assert np.allclose(m.dissipative_field(w), 0.5 * bracket(p, bracket(p, w)))
     c = m.casimirs(w)
     assert np.isclose(c[0], -2 * m.entropy(w))
     for k in (3, 4):

@@ -23,23 +23,21 @@ from collections.abc import Callable
 import numpy as np
 
 from rpgeom import algebras
+from rpgeom.algebras.matrix_family import MatrixRepresentation
 from rpgeom.geometry.metric_operator import TraceForm
 from rpgeom.geometry.operator_curvature import OperatorCurvature
 
-__all__ = ["MatrixField", "double_bracket", "curvature_field", "commutator"]
+__all__ = ["MatrixField", "double_bracket", "curvature_field"]
 
 #: ``field(D_H, D_S) -> matrix``: the metriplectic field at the gradients (matrices).
 MatrixField = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
-
-def commutator(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """:math:`[a, b] = ab - ba`."""
-    return a @ b - b @ a
+_bracket = MatrixRepresentation.bracket  # the commutator AB - BA
 
 
 def double_bracket(dh: np.ndarray, ds: np.ndarray) -> np.ndarray:
     r""":math:`\tfrac14[[D_H, D_S], D_H]`: the bi-invariant case written out (reference)."""
-    return 0.25 * commutator(commutator(dh, ds), dh)
+    return 0.25 * _bracket(_bracket(dh, ds), dh)
 
 
 def curvature_field(n: int) -> tuple[MatrixField, str]:

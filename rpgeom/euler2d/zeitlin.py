@@ -31,8 +31,11 @@ from typing import final
 
 import numpy as np
 
-from rpgeom.euler2d.dissipation import MatrixField, commutator
+from rpgeom.algebras.matrix_family import MatrixRepresentation
+from rpgeom.euler2d.dissipation import MatrixField
 from rpgeom.euler2d.hoppe_yau import HoppeYauLaplacian
+
+_bracket = MatrixRepresentation.bracket  # the commutator AB - BA
 
 __all__ = ["ZeitlinModel", "pairing"]
 
@@ -101,7 +104,7 @@ class ZeitlinModel:
 
     def hamiltonian_field(self, w: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
         """Euler's field :math:`[P, W]` (``p`` the stream matrix, if already known)."""
-        return commutator(self.stream(w) if p is None else p, w)
+        return _bracket(self.stream(w) if p is None else p, w)
 
     def dissipative_field(self, w: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
         r""":math:`s\,M(D_H, D_S)` with :math:`D_H = -P`, :math:`D_S = -W`."""
@@ -134,7 +137,7 @@ class ZeitlinModel:
         """
         p = self.stream(w)
         dc = self.casimir_gradient(w, k)
-        return 0.25 * self.scale * pairing(commutator(dc, -p), commutator(-w, -p))
+        return 0.25 * self.scale * pairing(_bracket(dc, -p), _bracket(-w, -p))
 
     def steadiness(self, w: np.ndarray) -> float:
         r""":math:`\|[P, W]\| / (\|P\|\,\|W\|)`: 0 exactly at a steady Euler flow."""
@@ -142,4 +145,4 @@ class ZeitlinModel:
         denom = float(np.linalg.norm(p) * np.linalg.norm(w))
         if denom == 0:
             raise ValueError("the zero vorticity has no steadiness measure")
-        return float(np.linalg.norm(commutator(p, w))) / denom
+        return float(np.linalg.norm(_bracket(p, w))) / denom

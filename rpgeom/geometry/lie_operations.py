@@ -291,8 +291,7 @@ class MatrixOperations(LieOperations):
         return int(self.representation.dim)
 
     def bracket(self, a: Any, b: Any) -> np.ndarray:
-        a, b = np.asarray(a), np.asarray(b)
-        return a @ b - b @ a  # the representation's bracket is the commutator
+        return self.representation.bracket(a, b)
 
     def coad(self, b: Any, mu: Any) -> np.ndarray:
         b, mu = np.asarray(b), np.asarray(mu)
