@@ -92,7 +92,7 @@ def test_entropy_decrease_gets_a_status() -> None:
     s = _so3((1, 1, 5))
     w = s.admissibility.witness
     assert w is not None and w.entropy_state is not None
-    traj = s.simulate([float(x) for x in w.entropy_state], 1.0, n_out=50)
+    traj = s.simulate([float(x) for x in w.entropy_state], 1.0, n_out=50, allow_indefinite=True)
     assert traj.status == ENTROPY_DECREASED and "t = " in traj.message
     assert _so3((1, 1, 1)).simulate([1.0, 0.5, 0.2], 1.0, n_out=50).status == COMPLETED
 

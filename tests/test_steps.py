@@ -148,17 +148,16 @@ def test_mx_rhs_is_expanded():
 
 
 def test_method_table_names_each_algorithm_once():
-    from rpgeom.batch.function import METHODS as BATCH
-    from rpgeom.dynamics.integrate import METHODS as SIMULATE
-    from rpgeom.dynamics.methods import METHODS, check_method
+    from rpgeom.dynamics.solvers import SOLVERS, as_solver
 
-    assert set(BATCH) <= set(SIMULATE) == set(METHODS)
-    assert "midpoint" not in BATCH and "midpoint_unrolled" in BATCH
-    assert METHODS["midpoint"].meaning != METHODS["midpoint_unrolled"].meaning
+    batch = {n for n, c in SOLVERS.items() if c.batch}
+    assert batch == {"rk4", "erk", "midpoint_unrolled"}
+    assert len({c.meaning for c in SOLVERS.values()}) == len(SOLVERS)
+    assert all(as_solver(n).name == n for n in SOLVERS)
     with pytest.raises(ValueError, match="simulate only"):
-        check_method("midpoint", "batch")
+        as_solver("midpoint").require_batch()
     with pytest.raises(ValueError, match="unknown method 'rk5'.*midpoint_unrolled"):
-        check_method("rk5", "simulate")
+        as_solver("rk5")
 
 
 @pytest.mark.parametrize("method", ["rk4", "midpoint_unrolled"])

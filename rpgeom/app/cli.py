@@ -29,7 +29,7 @@ from rpgeom.app.cli_support import (
 )
 from rpgeom.app.euler2d_command import add_euler2d_command
 from rpgeom.compile.target import TARGETS
-from rpgeom.dynamics.methods import SIMULATE_METHODS
+from rpgeom.dynamics.solvers import SOLVERS
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "EXIT_INTERRUPTED"]
 
@@ -92,8 +92,9 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
                         "negative first value is fine: --z0 -1,0,2)")
     p.add_argument("--t-final", type=float, required=True, metavar="T",
                    help="integrate from t = 0 to T (required)")
-    p.add_argument("--method", default="cvodes", choices=list(SIMULATE_METHODS),
-                   help="integration method (default: %(default)s)")
+    p.add_argument("--method", default="cvodes", choices=list(SOLVERS),
+                   help="integration method, a solver of rpgeom.dynamics.solvers "
+                        "(default: %(default)s)")
     p.add_argument("--rtol", type=float, default=1e-10,
                    help="relative tolerance of adaptive methods (default: %(default)g)")
     p.add_argument("--atol", type=float, default=1e-12,
@@ -112,6 +113,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
                    help="relax to an equilibrium from this state (give this or --equilibrium)")
     p.add_argument("--equilibrium", metavar="A,B,...",
                    help="linearize at this state (give this or --z0)")
+    p.add_argument("--allow-indefinite", action="store_true", help=sc.ALLOW_INDEFINITE_HELP)
     p.set_defaults(func=sc.cmd_stability)
 
 

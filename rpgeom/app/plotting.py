@@ -8,7 +8,7 @@ from typing import IO, TYPE_CHECKING, Any
 import numpy as np
 
 from rpgeom.core.files import atomic_write
-from rpgeom.dynamics.integrate import Trajectory
+from rpgeom.dynamics.trajectory import Trajectory
 
 if TYPE_CHECKING:
     from rpgeom.app.stability_map import StabilityMap

@@ -15,8 +15,10 @@ Outcome classes
 the family's ``target`` (the heavy top: ``"upright"``): converged (:math:`|f| <`
 ``field_tol``), ``aligned`` within ``align_tol`` and ``side > 0``; the family's ``other``
 (``"inverted/other"``): converged elsewhere; ``"not_converged"``: still moving at
-``t_final``; ``"invalid"``: left the domain, diverged, failed, or started outside the
-domain (e.g. :math:`\Gamma\cdot L \le 0` for the heavy top's logarithmic entropy).
+``t_final``; ``"invalid"``: left the domain, diverged, failed, entropy decreased (a
+dissipation run with ``allow_indefinite=True``), or started outside the domain (e.g.
+:math:`\Gamma\cdot L \le 0` for the heavy top's logarithmic entropy); the batch status of
+every cell is kept beside its outcome. The gate of :mod:`rpgeom.dynamics.gate` applies.
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ import numpy as np
 from rpgeom.batch.result import CONVERGED, INTERRUPTED, NOT_CONVERGED
 from rpgeom.batch.run import simulate_batch
 from rpgeom.core.files import atomic_write_all
+from rpgeom.dynamics.gate import admit_run
+from rpgeom.dynamics.solvers import Solver, as_solver
 from rpgeom.dynamics.stability import MARGINAL, STABLE, UNSTABLE, linear_classification
 
 if TYPE_CHECKING:
@@ -256,8 +260,10 @@ class StabilityMap:
 
 
 def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[float] | np.ndarray,
-                  grid_b: Sequence[float] | np.ndarray, t_final: float, *, method: str = "rk4",
-                  dt: float = 0.02, field_tol: float = 1e-6, align_tol: float = 1e-3,
+                  grid_b: Sequence[float] | np.ndarray, t_final: float,
+                  solver: Solver | str | None = None, *, method: str | None = None,
+                  dt: float | None = None, allow_indefinite: bool = False,
+                  field_tol: float = 1e-6, align_tol: float = 1e-3,
                   linear_tol: float = 1e-8, threads: int = 2, chunk_size: int | None = None,
                   progress: Any = None, family_options: Mapping[str, float] | None = None,
                   **batch_options: Any) -> StabilityMap:
@@ -272,10 +278,14 @@ def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[floa
     grid_a, grid_b : 1-D increasing sequences
     t_final : float
         Integration time.
-    method, dt, threads, chunk_size, progress, batch_options
-        Passed to :func:`rpgeom.simulate_batch` (default RK4 with ``dt = 0.02``: the
-        outcome class, not 1e-10 accuracy, is what a map needs; see
-        benchmarks/bench_batch.py).
+    solver : Solver or str, optional
+        A batch solver (default ``RK4(dt=0.02)``: the outcome class, not 1e-10 accuracy, is
+        what a map needs; see benchmarks/bench_batch.py); ``method``/``dt`` its keyword
+        spelling.
+    allow_indefinite : bool
+        Run although the dissipation is proven indefinite (:mod:`rpgeom.dynamics.gate`).
+    threads, chunk_size, progress, batch_options
+        Passed to :func:`rpgeom.simulate_batch`.
     field_tol : float
         "converged" threshold on :math:`|f|` at ``t_final``.
     align_tol : float
@@ -291,6 +301,13 @@ def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[floa
         Deterministic: same inputs, same arrays (the batch is independent of threads and
         chunking).
     """
+    if solver is not None and (method is not None or dt is not None):
+        raise ValueError("give either solver or method/dt, not both")
+    # the map's default step is 0.02 (a coarser step than a batch's: outcomes, not digits)
+    default_dt = None if isinstance(solver, Solver) else 0.02
+    run_with = as_solver(solver if solver is not None else method, default="rk4",
+                         dt=dt if dt is not None else default_dt)
+    admit_run(system, "stability_map", allow_indefinite)
     fam = family_of(system, family)
     ga = np.asarray(grid_a, dtype=float).ravel()
     gb = np.asarray(grid_b, dtype=float).ravel()
@@ -298,9 +315,9 @@ def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[floa
         raise ValueError("grids must not be empty")
     A, B = np.meshgrid(ga, gb, indexing="ij")
     z0, z_eq, opts = fam.build(A.ravel(), B.ravel(), family_options)
-    res = simulate_batch(system, z0, t_final, method=method, dt=dt, field_tol=field_tol,
+    res = simulate_batch(system, z0, t_final, run_with, field_tol=field_tol,
                          threads=threads, chunk_size=chunk_size, progress=progress,
-                         on_invalid="mark", **batch_options)
+                         on_invalid="mark", allow_indefinite=allow_indefinite, **batch_options)
     zf = res.z_final
     converged = res.status == CONVERGED
     aligned = fam.aligned(zf, align_tol)
@@ -338,7 +355,7 @@ def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[floa
         criteria={k: grid(np.where(use, v, False)) for k, (v, _) in printed.items()},
         criteria_applies={k: grid(use & a) for k, (_, a) in printed.items()},
         parameters=dict(system.parameters), entropy=str(system.entropy or ""),
-        options={"method": method, "dt": res.dt, "field_tol": field_tol,
+        options={"method": run_with.name, "dt": res.dt, "field_tol": field_tol,
                  "align_tol": align_tol, "linear_tol": linear_tol, **opts},
         timing={k: res.timing[k] for k in ("build_s", "compile_s", "run_s",
                                            "trajectories_per_s", "threads")})

@@ -19,22 +19,18 @@ from rpgeom.app.cli_support import (
     plain_stem,
     system_from_args,
 )
+from rpgeom.dynamics.admissibility import VIOLATED
+from rpgeom.dynamics.gate import admit_run
 from rpgeom.dynamics.status import COMPLETED
 
-__all__ = ["ALLOW_INDEFINITE_HELP", "refuse_indefinite", "cmd_systems", "cmd_bracket",
+__all__ = ["ALLOW_INDEFINITE_HELP", "cmd_systems", "cmd_bracket",
            "cmd_simulate", "cmd_stability", "cmd_codegen", "cmd_map", "cmd_reproduce", "cmd_check"]
 
 
 ALLOW_INDEFINITE_HELP = ("run although the dissipation is proven indefinite (admissibility "
                          "verdict 'violated'; the entropy can decrease) (default: refuse)")
-
-
-def refuse_indefinite(args: argparse.Namespace, system: Any) -> None:
-    """Exit 2 (a one-line :class:`UsageError`) for a violated system without --allow-indefinite."""
-    verdict = system.admissibility
-    if verdict.verdict == "violated" and not getattr(args, "allow_indefinite", False):
-        raise UsageError(f"system {system.name!r} is not metriplectic: {verdict.summary()} "
-                         "(pass --allow-indefinite to run it anyway)")
+# The gate itself is the library's (rpgeom.dynamics.gate): every subcommand that runs a model
+# passes --allow-indefinite to the library call, which refuses a violated model (exit 2).
 
 
 def cmd_systems(args: argparse.Namespace) -> None:
@@ -75,11 +71,11 @@ def cmd_bracket(args: argparse.Namespace) -> None:
 
 def cmd_simulate(args: argparse.Namespace) -> None:
     s = system_from_args(args)
-    refuse_indefinite(args, s)
+    admit_run(s, "simulate", args.allow_indefinite)  # before the outputs are checked
     z0 = parse_floats(args.z0, "--z0")
     output_file(args.out, "--out"), output_file(args.plot, "--plot")
     traj = s.simulate(z0, args.t_final, method=args.method, rtol=args.rtol, atol=args.atol,
-                      n_out=args.n_out)
+                      n_out=args.n_out, allow_indefinite=args.allow_indefinite)
     if args.out:
         traj.to_csv(args.out)
     if args.plot:
@@ -111,8 +107,9 @@ def cmd_stability(args: argparse.Namespace) -> None:
     s = system_from_args(args)
     if bool(args.z0) == bool(args.equilibrium):
         raise UsageError("give exactly one of --z0 (relax from it) or --equilibrium")
+    allow = args.allow_indefinite
     if args.z0:
-        eq = s.relax(parse_floats(args.z0, "--z0"))
+        eq = s.relax(parse_floats(args.z0, "--z0"), allow_indefinite=allow)
         if not eq.converged:
             data = {"system": s.name, "converged": False, "message": eq.message}
             emit(args, data, f"{s.name}: no equilibrium: {eq.message}")
@@ -120,7 +117,7 @@ def cmd_stability(args: argparse.Namespace) -> None:
         z = eq.z
     else:
         z = parse_floats(args.equilibrium, "--equilibrium")
-    lin = s.linearize(z)
+    lin = s.linearize(z, allow_indefinite=allow)
     data = {"system": s.name, "state": s.state_names, "equilibrium": list(map(float, lin.z)),
             "eigenvalues": [[float(e.real), float(e.imag)] for e in lin.eigenvalues],
             "classification": lin.classification, "expected_zero_eigenvalues": lin.expected_zeros}
@@ -133,10 +130,10 @@ def cmd_stability(args: argparse.Namespace) -> None:
 
 def cmd_codegen(args: argparse.Namespace) -> None:
     s = system_from_args(args)
-    refuse_indefinite(args, s)
+    admit_run(s, "codegen", args.allow_indefinite)  # before the output directory is made
     out = output_dir(args.out, "--out")
     paths = s.codegen(out, target=args.target, precision=args.precision, bake=args.bake,
-                      force=args.force)
+                      force=args.force, allow_indefinite=args.allow_indefinite)
     data = {"system": s.name, "files": [str(p) for p in paths]}
     emit(args, data, "\n".join(str(p) for p in paths))
 
@@ -160,12 +157,13 @@ def cmd_map(args: argparse.Namespace) -> None:
     from rpgeom.app.stability_map import stability_map
 
     s = system_from_args(args)
-    refuse_indefinite(args, s)
+    admit_run(s, "map", args.allow_indefinite)  # before the output directory is made
     ga, gb = parse_range(args.a, "--a"), parse_range(args.b, "--b")
     output_dir(args.out, "--out"), plain_stem(args.stem)
     check_map_budget(len(ga), len(gb), args.t_final, args.dt)
     extra = {"dask": args.dask} if args.dask else {}
-    smap = stability_map(s, args.family, ga, gb, args.t_final, dt=args.dt, **extra)
+    smap = stability_map(s, args.family, ga, gb, args.t_final, dt=args.dt,
+                         allow_indefinite=args.allow_indefinite, **extra)
     paths = smap.save(args.out, args.stem)  # both checked before the run
     data = {"system": s.name, "family": args.family, "shape": list(smap.shape),
             "complete": smap.complete, "completed_cells": smap.completed,
@@ -187,3 +185,8 @@ def cmd_check(args: argparse.Namespace) -> None:
     text = [f"{k}: {v}" for k, v in data.items() if k != "admissibility"]
     text += [s.admissibility.summary()] + [f"warning: {w}" for w in s.admissibility.warnings]
     emit(args, data, "\n".join(text))
+    if s.admissibility.verdict == VIOLATED:
+        # the file is well-formed, but every door that runs it refuses it: say so in the status
+        print(f"rpgeom: {s.name}: the dissipation is indefinite; simulate, stability, map and "
+              "codegen refuse it without --allow-indefinite", file=sys.stderr)
+        sys.exit(1)

@@ -2,7 +2,7 @@
 driver, its result and its Dask runner.
 """
 
-from rpgeom.batch.function import DEFAULT_DT, METHODS, BatchFunction, batch_function
+from rpgeom.batch.function import BatchFunction, batch_function
 from rpgeom.batch.result import (
     CONVERGED,
     DIVERGED,
@@ -18,4 +18,4 @@ from rpgeom.batch.settings import BatchSettings
 
 __all__ = ["simulate_batch", "BatchSettings", "BatchResult", "BatchFunction", "batch_function",
            "STATUSES", "CONVERGED", "NOT_CONVERGED", "LEFT_DOMAIN", "DIVERGED", "FAILED",
-           "INTERRUPTED", "METHODS", "DEFAULT_DT"]
+           "INTERRUPTED"]

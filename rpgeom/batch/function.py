@@ -1,8 +1,9 @@
 r"""The compiled single-trajectory function of :func:`rpgeom.batch.run.simulate_batch`.
 
 Holds :class:`BatchFunction` and :func:`batch_function`, which builds it (or fetches it
-from the in-process memo or the on-disk cache), with the method names :data:`METHODS`
-and the default fixed step :data:`DEFAULT_DT`.
+from the in-process memo or the on-disk cache), for the batch solvers of
+:mod:`rpgeom.dynamics.solvers` (by name; default fixed step
+:data:`~rpgeom.dynamics.solvers.BATCH_DT`).
 
 One trajectory over :math:`[0, t_f]` is built as a single CasADi graph
 
@@ -18,8 +19,7 @@ keeps the last good state, the sticky :class:`rpgeom.dynamics.status.StopCode` a
 maximal drift of every conserved invariant. The graph goes through the compile cache
 (:func:`rpgeom.compile.cache.cached_function`: C source, key, compile once with the flag
 policy of :mod:`rpgeom.compile.toolchain`, verify, load) and is mapped over the batch with
-``Function.map(chunk, "thread", threads)``. The method names are those of
-:mod:`rpgeom.dynamics.methods` (:data:`METHODS`).
+``Function.map(chunk, "thread", threads)``.
 """
 
 from __future__ import annotations
@@ -40,31 +40,28 @@ from rpgeom.compile.cache import cached_function
 from rpgeom.compile.compiled import erk_integrator, erk_options
 from rpgeom.compile.reciprocals import parametric_reciprocals
 from rpgeom.compile.toolchain import DEFAULT_FLAGS, check_flags
-from rpgeom.dynamics.methods import BATCH_METHODS, check_method
+from rpgeom.dynamics.solvers import BATCH_DT, SOLVERS
 from rpgeom.dynamics.status import StopCode
 from rpgeom.dynamics.steps import midpoint_unrolled_step, rk4_step
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["BatchFunction", "batch_function", "METHODS", "DEFAULT_DT"]
+__all__ = ["BatchFunction", "batch_function"]
 
-#: The method names batches accept (see :mod:`rpgeom.dynamics.methods`).
-METHODS = BATCH_METHODS
-#: Default fixed step of "rk4" and "midpoint_unrolled" (see benchmarks/bench_batch.py for the
-#: accuracy of RK4 on the heavy top at this and other steps).
-DEFAULT_DT = 0.01
 _UNROLL = 10  # RK4 steps per fold iteration (at most; a divisor of the steps per check)
 
 
 @final
 @dataclass(frozen=True, eq=False)
 class BatchFunction:
-    """A compiled single-trajectory function and its layout.
+    r"""A compiled single-trajectory function and its layout.
 
-    ``function(z0, p) -> (z_good, t_good, code, drift, field_norm[, samples])`` with
-    ``code`` a :class:`rpgeom.dynamics.status.StopCode` (``RUNNING`` if the trajectory
-    completed, ``LEFT_DOMAIN``, ``DIVERGED``); ``samples`` is ``n x K``.
+    ``function(z0, p) -> (z_good, t_good, code, drift, field_norm, entropy_drop[, samples])``
+    with ``code`` a :class:`rpgeom.dynamics.status.StopCode` (``RUNNING`` if the trajectory
+    completed, ``LEFT_DOMAIN``, ``DIVERGED``), ``entropy_drop`` the entropy's largest fall
+    below its running maximum over the good check times relative to
+    :math:`\max(1, \max|S|)`; ``samples`` is ``n x K``.
     """
 
     function: ca.Function
@@ -110,9 +107,10 @@ class BatchFunction:
             "drift": np.asarray(out[3]).reshape(len(self.conserved), chunk)[:, :m]
             if self.conserved else np.zeros((0, m)),
             "fnorm": np.asarray(out[4]).reshape(-1)[:m],
+            "sdrop": np.asarray(out[5]).reshape(-1)[:m],
         }
         if self.with_samples:
-            s = np.asarray(out[5])  # n x (K * chunk), trajectory j in columns j*K..j*K+K-1
+            s = np.asarray(out[6])  # n x (K * chunk), trajectory j in columns j*K..j*K+K-1
             res["samples"] = s.reshape(self.n, chunk, self.n_checks).transpose(1, 2, 0)[:m]
         return res
 
@@ -133,22 +131,26 @@ def _monitor(system: MetriplecticSystem, n_p: int, max_norm: float, dt_check: fl
              has_cmin: bool) -> ca.Function:
     """``monitor(acc, z1, cmin) -> acc`` at one check time (SX).
 
-    ``acc = [zg (n), tg, code, I0 (k), drift (k), p (n_p), t]``: the last good state
-    and its time, the sticky status code, the initial conserved invariants, the drift
-    so far, the parameters and the time of the previous check.
+    ``acc = [zg (n), tg, code, I0 (k), drift (k), p (n_p), t, S_max, |S|_max, S_drop]``:
+    the last good state and its time, the sticky status code, the initial conserved
+    invariants, the drift so far, the parameters, the time of the previous check, and the
+    entropy monitor (running maximum of S, of |S|, and the largest fall below the running
+    maximum: :func:`rpgeom.dynamics.admissibility.monitor_entropy` at the check times).
     """
     n = system.dim
     idx = _conserved_indices(system)
     k = len(idx)
-    na = n + 2 + 2 * k + n_p + 1
+    base = n + 2 + 2 * k + n_p
+    na = base + 4
     acc = ca.SX.sym("acc", na)
     z1 = ca.SX.sym("z1", n)
     cmin = ca.SX.sym("cmin")
     zg, tg, code = acc[:n], acc[n], acc[n + 1]
     i0 = acc[n + 2:n + 2 + k]
     drift = acc[n + 2 + k:n + 2 + 2 * k]
-    p = acc[n + 2 + 2 * k:n + 2 + 2 * k + n_p]
-    t = acc[na - 1]
+    p = acc[n + 2 + 2 * k:base]
+    t = acc[base]
+    s_max, s_abs, s_drop = acc[base + 1], acc[base + 2], acc[base + 3]
     t1 = t + dt_check
     finite: ca.SX | int = 1
     for i in range(n):
@@ -171,14 +173,18 @@ def _monitor(system: MetriplecticSystem, n_p: int, max_norm: float, dt_check: fl
     good = new_code == running
     zg1 = ca.vertcat(*[ca.if_else(good, z1[i], zg[i], True) for i in range(n)])
     tg1 = ca.if_else(good, t1, tg, True)
+    inv = system.invariants(z1, p)
     if k:
-        inv = system.invariants(z1, p)
         dr = [ca.if_else(good, ca.fmax(drift[j], ca.fabs(inv[i] - i0[j])), drift[j], True)
               for j, i in enumerate(idx)]
         drift1 = ca.vertcat(*dr)
     else:
         drift1 = ca.SX(0, 1)
-    out = ca.vertcat(zg1, tg1, new_code, i0, drift1, p, t1)
+    s1 = inv[system.invariant_names.index("S")]
+    entropy = [ca.if_else(good, ca.fmax(s_max, s1), s_max, True),
+               ca.if_else(good, ca.fmax(s_abs, ca.fabs(s1)), s_abs, True),
+               ca.if_else(good, ca.fmax(s_drop, s_max - s1), s_drop, True)]
+    out = ca.vertcat(zg1, tg1, new_code, i0, drift1, p, t1, *entropy)
     return ca.Function("batch_monitor", [acc, z1, cmin], [out])
 
 
@@ -287,7 +293,9 @@ def _graph(system: MetriplecticSystem, t_final: float, method: str, dt: float | 
     p = ca.MX.sym("p", n_p)
     inv0 = system.invariants(z0, p)
     i0 = ca.vertcat(*[inv0[i] for i in idx]) if k else ca.MX(0, 1)
-    acc0 = ca.vertcat(z0, 0, int(StopCode.RUNNING), i0, ca.MX.zeros(k), p, 0)
+    s0 = inv0[system.invariant_names.index("S")]
+    acc0 = ca.vertcat(z0, 0, int(StopCode.RUNNING), i0, ca.MX.zeros(k), p, 0, s0,
+                      ca.fabs(s0), 0)
     eff_dt: float | None = None
     if method == "erk":
         accf, samples = _erk_run(system, dt_check, n_checks, with_samples, max_norm, rtol,
@@ -300,8 +308,11 @@ def _graph(system: MetriplecticSystem, t_final: float, method: str, dt: float | 
     zg, tg, code = accf[:n], accf[n], accf[n + 1]
     drift = accf[n + 2 + k:n + 2 + 2 * k] if k else ca.MX(0, 1)
     fnorm = ca.norm_2(system.rhs(zg, p))
-    outs = [zg, tg, code, drift, fnorm]
-    names = ["z", "t", "code", "drift", "field_norm"]
+    base = n + 2 + 2 * k + n_p
+    # the entropy's largest fall below its running maximum, relative to max(1, max |S|)
+    drop = accf[base + 3] / ca.fmax(1, accf[base + 2])
+    outs = [zg, tg, code, drift, fnorm, drop]
+    names = ["z", "t", "code", "drift", "field_norm", "entropy_drop"]
     if samples is not None:  # exactly when with_samples
         outs.append(samples)
         names.append("samples")
@@ -325,10 +336,13 @@ def batch_function(system: MetriplecticSystem, t_final: float, *, method: str = 
     keyed by the SHA-256 of its C source and the flags; identical requests in one process
     reuse the loaded function.
     """
-    check_method(method, "batch")
+    solver = SOLVERS.get(method)
+    if solver is None or not solver.batch:
+        raise ValueError(f"unknown batch method {method!r} (batch solvers: "
+                         f"{', '.join(n for n, c in SOLVERS.items() if c.batch)})")
     flags = check_flags(flags)
     if method != "erk":
-        dt = DEFAULT_DT if dt is None else float(dt)
+        dt = BATCH_DT if dt is None else float(dt)
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a positive number, got {dt!r}")
     if int(n_checks) < 1:

@@ -9,6 +9,11 @@ Statuses (per trajectory)
     Stayed finite and in the domain, and :math:`|f(z(t_f))| <` ``field_tol``.
 ``"not_converged"``
     Stayed finite and in the domain, :math:`|f(z(t_f))| \ge` ``field_tol``.
+``"entropy_decreased"``
+    Stayed finite and in the domain, but the entropy fell below its running maximum at a
+    check time by more than :data:`~rpgeom.dynamics.admissibility.ENTROPY_TOL`
+    :math:`\cdot\max(1, \max|S|)` (a dissipation that is not semi-definite, run with
+    ``allow_indefinite=True``).
 ``"left_domain"``
     A state constraint (e.g. :math:`\Gamma\cdot L > 0` for a logarithmic entropy) was
     violated at a check time or, for the fixed-step methods, after any step.
@@ -53,7 +58,7 @@ __all__ = ["BatchResult", "STATUSES", "CONVERGED", "NOT_CONVERGED", "LEFT_DOMAIN
 
 #: The batch statuses (defined once, with single trajectories', in rpgeom.dynamics.status).
 STATUSES = BATCH_STATUSES
-STATUS_DTYPE = "<U13"
+STATUS_DTYPE = "<U17"  # the longest status word, "entropy_decreased"
 #: Status of the codes the compiled trajectory function returns (``StopCode.RUNNING``: ran
 #: to the end, then ``converged`` or ``not_converged`` by the field norm).
 CODE_STATUS = {int(c): s for c, s in STATUS_OF_CODE.items() if c != StopCode.NOT_COMPUTED}

@@ -16,7 +16,7 @@ import sys
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -34,23 +34,35 @@ from rpgeom.batch.result import (
     BatchResult,
 )
 from rpgeom.batch.settings import BatchSettings
-from rpgeom.dynamics.status import StopCode
+from rpgeom.dynamics.admissibility import ENTROPY_TOL
+from rpgeom.dynamics.gate import admit_run
+from rpgeom.dynamics.solvers import Solver, as_solver
+from rpgeom.dynamics.status import ENTROPY_DECREASED, StopCode
 
 if TYPE_CHECKING:
-    from rpgeom.dynamics.system import MetriplecticSystem
+    from rpgeom.dynamics.model import NumericModel
 
 __all__ = ["simulate_batch"]
 
 
-def simulate_batch(system: MetriplecticSystem, z0s: Any, t_final: float, *, params: Any = None,
+def simulate_batch(system: NumericModel, z0s: Any, t_final: float,
+                   solver: Solver | str | None = None, *, params: Any = None,
                    settings: BatchSettings | None = None,
                    progress: bool | Callable[[int, int], Any] | None = None,
-                   dask: Any = None, **options: Any) -> BatchResult:
+                   dask: Any = None, allow_indefinite: bool = False,
+                   **options: Any) -> BatchResult:
     r"""Integrate many initial states (and parameter sets) of ``system`` over ``[0, t_final]``.
+
+    The gate of :mod:`rpgeom.dynamics.gate` applies first (``allow_indefinite``), and every
+    trajectory is watched by the entropy monitor at the check times (status
+    ``entropy_decreased``).
 
     Parameters
     ----------
-    system : MetriplecticSystem
+    system : NumericModel
+    solver : Solver or str, optional
+        A batch solver of :mod:`rpgeom.dynamics.solvers` (default ``RK4()``), or its name;
+        the same as ``settings=BatchSettings(solver=...)``.
     z0s : (N, n) array_like
         Initial states (a single state is accepted as ``(n,)``).
     t_final : float
@@ -76,7 +88,10 @@ def simulate_batch(system: MetriplecticSystem, z0s: Any, t_final: float, *, para
     -------
     BatchResult
     """
+    if solver is not None:
+        options["solver"] = as_solver(solver)
     cfg = _settings(settings, options)
+    admit_run(system, "simulate_batch", allow_indefinite)
     if not (isinstance(t_final, (int, float)) and math.isfinite(t_final) and t_final > 0):
         raise ValueError(f"t_final must be a positive finite number, got {t_final!r}")
     z = initial_states(system, z0s)
@@ -107,17 +122,21 @@ def simulate_batch(system: MetriplecticSystem, z0s: Any, t_final: float, *, para
     return _result(system, bf, cfg, float(t_final), z, p, inside, out, timing)
 
 
+# the option fields of BatchSettings that spell its solver
+_SPELLING = ("method", "dt", "rtol", "atol", "newton_iterations", "max_num_steps")
+
+
 def _settings(settings: BatchSettings | None, options: dict[str, Any]) -> BatchSettings:
     if settings is None:
         return BatchSettings(**options)
     if not isinstance(settings, BatchSettings):
         raise TypeError(f"settings must be a BatchSettings, got {type(settings).__name__}")
-    from dataclasses import replace
-
+    if "solver" not in options and any(k in options for k in _SPELLING):
+        options = {**options, "solver": None}  # spelled anew: the solver follows the spelling
     return replace(settings, **options) if options else settings
 
 
-def _stand_ins(system: MetriplecticSystem, z: np.ndarray, inside: np.ndarray,
+def _stand_ins(system: NumericModel, z: np.ndarray, inside: np.ndarray,
                on_invalid: str) -> np.ndarray:
     """The states to integrate: ``z`` with a harmless stand-in for each invalid start."""
     if on_invalid == "raise" and not inside.all():
@@ -139,6 +158,7 @@ class _Outputs:
     code: np.ndarray
     fnorm: np.ndarray
     drift: np.ndarray
+    sdrop: np.ndarray
     samples: np.ndarray | None
     done: np.ndarray
 
@@ -148,6 +168,7 @@ class _Outputs:
         return cls(z=z0.copy(), t=np.zeros(n_traj),
                    code=np.full(n_traj, float(StopCode.NOT_COMPUTED)),
                    fnorm=np.full(n_traj, np.nan), drift=np.full((n_conserved, n_traj), np.nan),
+                   sdrop=np.zeros(n_traj),
                    samples=np.full((n_traj, n_samples, dim), np.nan) if n_samples else None,
                    done=np.zeros(n_traj, dtype=bool))
 
@@ -155,6 +176,7 @@ class _Outputs:
         hi = lo + res["z"].shape[0]
         self.z[lo:hi], self.t[lo:hi], self.code[lo:hi] = res["z"], res["t"], res["code"]
         self.fnorm[lo:hi], self.drift[:, lo:hi] = res["fnorm"], res["drift"]
+        self.sdrop[lo:hi] = res["sdrop"]
         if self.samples is not None:
             self.samples[lo:hi] = res["samples"]
         self.done[lo:hi] = True
@@ -188,13 +210,14 @@ class _Runner:
         if r is not None:
             return r
         r = {"z": self.z[i][None], "t": np.zeros(1), "code": np.array([float(StopCode.FAILED)]),
-             "drift": np.full((len(self.bf.conserved), 1), np.nan), "fnorm": np.full(1, np.nan)}
+             "drift": np.full((len(self.bf.conserved), 1), np.nan), "fnorm": np.full(1, np.nan),
+             "sdrop": np.zeros(1)}
         if self.with_samples:
             r["samples"] = np.full((1, self.n_checks, self.z.shape[1]), np.nan)
         return r
 
 
-def _drive(system: MetriplecticSystem, cfg: BatchSettings, runner: _Runner, out: _Outputs,
+def _drive(system: NumericModel, cfg: BatchSettings, runner: _Runner, out: _Outputs,
            starts: list[int], progress: Any, dask: Any, fn_options: dict[str, Any]) -> bool:
     """Run every chunk (in process or on dask); True if interrupted."""
     n_traj = out.z.shape[0]
@@ -230,7 +253,7 @@ def _drive(system: MetriplecticSystem, cfg: BatchSettings, runner: _Runner, out:
     return False
 
 
-def _result(system: MetriplecticSystem, bf: BatchFunction, cfg: BatchSettings, t_final: float,
+def _result(system: NumericModel, bf: BatchFunction, cfg: BatchSettings, t_final: float,
             z: np.ndarray, p: np.ndarray, inside: np.ndarray, out: _Outputs,
             timing: dict[str, Any]) -> BatchResult:
     """Statuses from the codes and field norms; invalid starts reset to ``z0`` at 0."""
@@ -240,6 +263,7 @@ def _result(system: MetriplecticSystem, bf: BatchFunction, cfg: BatchSettings, t
     ok = done & (out.code == StopCode.RUNNING)
     status[ok & (out.fnorm < cfg.field_tol)] = CONVERGED
     status[ok & ~(out.fnorm < cfg.field_tol)] = NOT_CONVERGED
+    status[ok & (out.sdrop > ENTROPY_TOL)] = ENTROPY_DECREASED
     for code, name in CODE_STATUS.items():
         status[done & (out.code == code)] = name
     outside = done & ~inside

@@ -13,7 +13,7 @@ import os
 from dataclasses import dataclass
 from typing import Any, final
 
-from rpgeom.dynamics.methods import check_method
+from rpgeom.dynamics.solvers import Solver, as_solver
 
 __all__ = ["BatchSettings"]
 
@@ -25,13 +25,17 @@ class BatchSettings:
 
     Parameters
     ----------
+    solver : Solver, optional
+        A batch solver of :mod:`rpgeom.dynamics.solvers` (``RK4``, ``Erk``,
+        ``UnrolledMidpoint``). Without it, ``method`` and the option fields below spell it
+        (:func:`~rpgeom.dynamics.solvers.as_solver`); with it, those fields are set from it.
     method : {"rk4", "erk", "midpoint_unrolled"}
         Fixed-step RK4 (:func:`rpgeom.dynamics.steps.rk4_step`), CasADi's adaptive RK 5(4)
         with ``rtol``/``atol``, or the unrolled-Newton implicit midpoint rule
         (:func:`rpgeom.dynamics.steps.midpoint_unrolled_step`, ``newton_iterations``), which keeps
         the quadratic invariants.
     dt : float, optional
-        Fixed step (default :data:`~rpgeom.batch.function.DEFAULT_DT`), shortened so that
+        Fixed step (default :data:`~rpgeom.dynamics.solvers.BATCH_DT`), shortened so that
         each check interval holds a whole number of steps; the step used is ``result.dt``.
     n_samples : int
         If > 0, also return the states at ``n_samples + 1`` equally spaced times (the
@@ -76,9 +80,19 @@ class BatchSettings:
     on_invalid: str = "raise"
     compile: bool = True
     cache_dir: str | os.PathLike | None = None
+    solver: Solver | None = None
 
     def __post_init__(self) -> None:
-        check_method(self.method, "batch")
+        if self.solver is None:
+            solver = as_solver(self.method, dt=self.dt, rtol=self.rtol, atol=self.atol,
+                               newton_iterations=self.newton_iterations,
+                               max_num_steps=self.max_num_steps)
+            solver.require_batch()
+            object.__setattr__(self, "solver", solver)
+        else:
+            # the solver object is the source: the spelling fields mirror it
+            for key, value in as_solver(self.solver).batch_options().items():
+                object.__setattr__(self, key, value)
         if int(self.n_samples) < 0:
             raise ValueError(f"n_samples must be >= 0, got {self.n_samples}")
         if self.on_invalid not in ("raise", "mark"):
@@ -107,9 +121,8 @@ class BatchSettings:
 
     def function_options(self, t_final: float) -> dict[str, Any]:
         """Keyword arguments of :func:`rpgeom.batch.function.batch_function`."""
-        return dict(t_final=float(t_final), method=self.method, dt=self.dt,
+        assert self.solver is not None  # set by __post_init__
+        return dict(t_final=float(t_final), **self.solver.batch_options(),
                     n_checks=self.check_count, with_samples=self.with_samples,
-                    max_norm=float(self.max_norm), rtol=self.rtol, atol=self.atol,
-                    newton_iterations=self.newton_iterations,
-                    max_num_steps=self.max_num_steps, compile=self.compile,
+                    max_norm=float(self.max_norm), compile=self.compile,
                     cache_dir=None if self.cache_dir is None else str(self.cache_dir))

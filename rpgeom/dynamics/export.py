@@ -12,6 +12,7 @@ import casadi as ca
 
 from rpgeom.compile.codegen import export_c
 from rpgeom.compile.target import bake_parameters, get_target
+from rpgeom.dynamics.gate import admit_run
 from rpgeom.dynamics.steps import midpoint_unrolled_step, rk4_step
 
 if TYPE_CHECKING:
@@ -72,8 +73,11 @@ def export_metadata(system: MetriplecticSystem, newton_iterations: int = 4) -> d
 
 def export_system(system: MetriplecticSystem, out_dir: Any, *, target: str = "host",
                   precision: str | None = None, bake: bool | None = None, force: bool = False,
-                  newton_iterations: int = 4) -> list[Any]:
+                  newton_iterations: int = 4, allow_indefinite: bool = False) -> list[Any]:
     """Write ``<name>.c``, ``<name>.h`` and ``manifest.json`` for ``target``.
+
+    The gate of :mod:`rpgeom.dynamics.gate` applies first: a system whose dissipation is
+    proven indefinite is not exported unless ``allow_indefinite``.
 
     Parameters
     ----------
@@ -88,6 +92,7 @@ def export_system(system: MetriplecticSystem, out_dir: Any, *, target: str = "ho
         reciprocals). Default the target's. The manifest records the baked values under
         ``baked_parameters`` and lists no run-time ``parameters``.
     """
+    admit_run(system, "codegen", allow_indefinite)
     tgt = get_target(target)
     bake = tgt.bake if bake is None else bake
     functions = export_functions(system, newton_iterations)

@@ -99,6 +99,6 @@ class NumericModel(Protocol):
 
 
 def state_shape(model: Any) -> tuple[int, ...]:
-    """The shape of one state of ``model``: its ``state_shape`` if it declares one, else ``(dim,)``."""
+    """The shape of one state of ``model``: its ``state_shape`` if declared, else ``(dim,)``."""
     shape = getattr(model, "state_shape", None)
     return tuple(int(k) for k in shape) if shape is not None else (int(model.dim),)

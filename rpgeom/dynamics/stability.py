@@ -26,6 +26,9 @@ from typing import TYPE_CHECKING, final
 import numpy as np
 
 from rpgeom.core import display
+from rpgeom.dynamics.gate import admit_run
+from rpgeom.dynamics.integrate import simulate
+from rpgeom.dynamics.solvers import Solver, as_solver
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
@@ -88,8 +91,13 @@ class Linearization:
 
 def relax(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, *, t_max: float = 5000.0,
           chunk: float = 50.0, field_tol: float = 1e-6, polish_tol: float = 1e-11,
-          rtol: float = 1e-10, atol: float = 1e-12) -> Equilibrium:
+          solver: Solver | str | None = None, allow_indefinite: bool = False,
+          rtol: float | None = None, atol: float | None = None) -> Equilibrium:
     """Integrate from ``z0`` until :math:`|f| <` ``field_tol`` (or ``t_max``), then polish.
+
+    ``solver`` (default :class:`~rpgeom.dynamics.solvers.Cvodes`; ``rtol``/``atol`` its
+    keyword spelling) integrates in chunks of ``chunk``; the gate of
+    :mod:`rpgeom.dynamics.gate` applies (``allow_indefinite``).
 
     Returns an :class:`Equilibrium`; ``converged`` is False if the trajectory failed,
     never came near an equilibrium by ``t_max``, or the polished point does not satisfy
@@ -98,6 +106,8 @@ def relax(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, *, t_max
     # imported here: scipy.optimize costs ~0.2 s and only relax needs it (short CLI start-up)
     from scipy.optimize import least_squares
 
+    run_with = as_solver(solver, rtol=rtol, atol=atol)
+    admit_run(system, "relax", allow_indefinite)
     z = system.check_state(z0)
     p = system.parameter_vector
     cons = system.conserved_function
@@ -110,7 +120,7 @@ def relax(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, *, t_max
         if t >= t_max:
             return Equilibrium(z, False, t, f_norm, float("nan"),
                                f"no equilibrium reached by t = {t:g} (|f| = {f_norm:.3g})")
-        traj = system.simulate(z, chunk, rtol=rtol, atol=atol, n_out=10)
+        traj = simulate(system, z, chunk, run_with, n_out=10, allow_indefinite=True)
         if not traj.ok:
             return Equilibrium(traj.final, False, t + float(traj.t[-1]), float("nan"),
                                float("nan"), f"trajectory stopped: {traj.message}")
@@ -232,13 +242,16 @@ def linear_classification(system: MetriplecticSystem, z: np.ndarray, p: np.ndarr
 
 
 def linearize(system: MetriplecticSystem, z_eq: Sequence[float] | np.ndarray, *, tol: float = 1e-8,
-              require_equilibrium: bool = True) -> Linearization:
+              require_equilibrium: bool = True, allow_indefinite: bool = False) -> Linearization:
     """Jacobian of the vector field at ``z_eq``, its eigenvalues and a classification.
 
     ``tol`` is relative to the largest eigenvalue modulus (at least 1). The number of
     expected zero eigenvalues is the rank of the gradients of the conserved invariants;
-    the rule is :func:`classify_spectrum`.
+    the rule is :func:`classify_spectrum`. The gate of :mod:`rpgeom.dynamics.gate` applies
+    (``allow_indefinite``): the stability of a flow whose entropy can decrease is not the
+    metriplectic question.
     """
+    admit_run(system, "linearize", allow_indefinite)
     z = system.check_state(z_eq)
     p = system.parameter_vector
     f = np.asarray(system.rhs(z, p)).reshape(-1)

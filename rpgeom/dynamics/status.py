@@ -4,7 +4,8 @@ Every run reports *how it ended* with one of these words.  A single trajectory
 (:class:`rpgeom.dynamics.trajectory.Trajectory`, from ``simulate``) ends
 :data:`COMPLETED`, :data:`LEFT_DOMAIN`, :data:`DIVERGED` or :data:`FAILED`
 (:data:`TRAJECTORY_STATUSES`), or :data:`ENTROPY_DECREASED` when it completed but its
-entropy fell (the monitor of ``MetriplecticSystem.simulate``).
+entropy fell (the entropy monitor, applied by every door that integrates: ``simulate``,
+batches and maps).
 A batch (``simulate_batch``) also knows a field
 tolerance and can be interrupted, so it refines :data:`COMPLETED` into
 :data:`CONVERGED` / :data:`NOT_CONVERGED` and adds :data:`INTERRUPTED`
@@ -20,7 +21,8 @@ status                 meaning
 ``diverged``           a state became non-finite or :math:`|z| >` ``max_norm``
 ``entropy_decreased``  completed, but the entropy fell below its running maximum by more
                        than the tolerance (a dissipation that is not semi-definite; the message
-                       gives the time; :func:`rpgeom.dynamics.admissibility.monitor_entropy`)
+                       gives the time; :func:`rpgeom.dynamics.admissibility.monitor_entropy`;
+                       in batches, at the check times)
 ``failed``             the integrator reported an error (step-size underflow, too many steps,
                        Newton not converging)
 ``interrupted``        not computed: the run was interrupted first (batches)
@@ -33,25 +35,47 @@ turns it into a status.
 
 from __future__ import annotations
 
-from enum import IntEnum
+from enum import Enum, IntEnum
 
-__all__ = ["COMPLETED", "CONVERGED", "NOT_CONVERGED", "LEFT_DOMAIN", "DIVERGED", "FAILED",
-           "INTERRUPTED", "ENTROPY_DECREASED", "TRAJECTORY_STATUSES", "BATCH_STATUSES", "StopCode",
-           "STATUS_OF_CODE"]
+__all__ = ["Status", "COMPLETED", "CONVERGED", "NOT_CONVERGED", "LEFT_DOMAIN", "DIVERGED",
+           "FAILED", "INTERRUPTED", "ENTROPY_DECREASED", "TRAJECTORY_STATUSES", "BATCH_STATUSES",
+           "StopCode", "STATUS_OF_CODE"]
 
-COMPLETED = "completed"
-CONVERGED = "converged"
-NOT_CONVERGED = "not_converged"
-LEFT_DOMAIN = "left_domain"
-DIVERGED = "diverged"
-FAILED = "failed"
-INTERRUPTED = "interrupted"
-ENTROPY_DECREASED = "entropy_decreased"
+
+class Status(str, Enum):
+    """The one status enum (see the table above). A member equals its word
+    (``Status.COMPLETED == "completed"``), prints as it and is written as it to JSON, so
+    files and the command line show the words."""
+
+    COMPLETED = "completed"
+    CONVERGED = "converged"
+    NOT_CONVERGED = "not_converged"
+    LEFT_DOMAIN = "left_domain"
+    DIVERGED = "diverged"
+    ENTROPY_DECREASED = "entropy_decreased"
+    FAILED = "failed"
+    INTERRUPTED = "interrupted"
+
+    def __str__(self) -> str:
+        return str(self.value)
+
+    __format__ = str.__format__
+
+
+COMPLETED = Status.COMPLETED
+CONVERGED = Status.CONVERGED
+NOT_CONVERGED = Status.NOT_CONVERGED
+LEFT_DOMAIN = Status.LEFT_DOMAIN
+DIVERGED = Status.DIVERGED
+FAILED = Status.FAILED
+INTERRUPTED = Status.INTERRUPTED
+ENTROPY_DECREASED = Status.ENTROPY_DECREASED
 
 #: The statuses of a single trajectory.
 TRAJECTORY_STATUSES = (COMPLETED, ENTROPY_DECREASED, LEFT_DOMAIN, DIVERGED, FAILED)
 #: The statuses of a batch trajectory (``completed`` refined by the field tolerance).
-BATCH_STATUSES = (CONVERGED, NOT_CONVERGED, LEFT_DOMAIN, DIVERGED, FAILED, INTERRUPTED)
+BATCH_STATUSES = (CONVERGED, NOT_CONVERGED, ENTROPY_DECREASED, LEFT_DOMAIN, DIVERGED, FAILED,
+                  INTERRUPTED)
 
 
 class StopCode(IntEnum):

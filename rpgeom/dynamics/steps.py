@@ -93,7 +93,7 @@ def midpoint_unrolled_step(
 
     This is the method ``"midpoint_unrolled"`` of :mod:`rpgeom.dynamics.methods`; the
     method ``"midpoint"`` solves the same equation to a tolerance instead
-    (:func:`rpgeom.dynamics.integrate.midpoint_solver`).
+    (:func:`rpgeom.dynamics.midpoint.midpoint_solver`).
 
     The implicit midpoint rule defines :math:`z_1` by
 

@@ -55,8 +55,8 @@ from rpgeom.geometry.poisson import PoissonStructure
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.families import Criteria, Family
-    from rpgeom.dynamics.integrate import Trajectory
     from rpgeom.dynamics.stability import Equilibrium, Linearization
+    from rpgeom.dynamics.trajectory import Trajectory
 
 __all__ = ["MetriplecticSystem", "Constraint", "parameter_symbols"]
 
@@ -363,9 +363,9 @@ class MetriplecticSystem:
 
     # -- dynamics (delegated) -------------------------------------------------------------
     def simulate(self, z0: Sequence[float] | np.ndarray, t_final: float,
-                 **options: Any) -> Trajectory:
+                 solver: Any = None, **options: Any) -> Trajectory:
         """Integrate from ``z0``, monitoring S; see :func:`rpgeom.dynamics.integrate.simulate`."""
-        return adm.monitor_entropy(integrate.simulate(self, z0, t_final, **options))
+        return integrate.simulate(self, z0, t_final, solver, **options)
 
     def relax(self, z0: Sequence[float] | np.ndarray, **options: Any) -> Equilibrium:
         return stability.relax(self, z0, **options)  # see dynamics.stability.relax
@@ -384,14 +384,15 @@ class MetriplecticSystem:
 
     def codegen(self, out_dir: Any, *, target: str = "host", precision: str | None = None,
                 bake: bool | None = None, force: bool = False,
-                newton_iterations: int = 4) -> list[Any]:
+                newton_iterations: int = 4, allow_indefinite: bool = False) -> list[Any]:
         """Write ``<name>.c``, ``<name>.h``, ``manifest.json`` for ``target``.
 
         See :func:`rpgeom.dynamics.export.export_system` (targets, baking) and
         :func:`rpgeom.compile.codegen.export_c` (the C calling convention).
         """
         return export.export_system(self, out_dir, target=target, precision=precision,
-                                    bake=bake, force=force, newton_iterations=newton_iterations)
+                                    bake=bake, force=force, newton_iterations=newton_iterations,
+                                    allow_indefinite=allow_indefinite)
 
 
 def _from_fields(declared: dict[str, Any]) -> MetriplecticSystem:

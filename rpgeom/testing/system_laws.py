@@ -7,7 +7,8 @@ and :math:`\nabla C\cdot\dot z = 0` for every invariant the system reports as co
 recomputed here from :math:`J`, :math:`H`, the bracket matrix :math:`M`, the scale :math:`s`
 and :math:`S`. Sampled (floats, at states satisfying the state constraints): the entropy
 production :math:`\nabla S\cdot(sM\nabla S) \ge 0` and the CasADi right-hand side against
-the sympy equations.
+the sympy equations. First of all the gate's rule (:mod:`rpgeom.dynamics.gate`): the
+admissibility verdict is not ``violated`` (unless ``allow_indefinite``).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import sympy
 
 from rpgeom.core.checks import CheckResult
 from rpgeom.core.exact import is_zero
+from rpgeom.dynamics.admissibility import VIOLATED
 from rpgeom.dynamics.system import MetriplecticSystem
 from rpgeom.testing.report import LawReport
 
@@ -120,9 +122,21 @@ def _sampled_laws(system: MetriplecticSystem, states: np.ndarray, p: np.ndarray,
     ]
 
 
+def _admissible(system: MetriplecticSystem, allow_indefinite: bool) -> list[CheckResult]:
+    """The gate's rule (:mod:`rpgeom.dynamics.gate`) as a law: not ``violated``, unless allowed."""
+    verdict = system.admissibility
+    witness = verdict.witness
+    bad = {} if verdict.verdict != VIOLATED or allow_indefinite else {
+        ("witness",): witness.value if witness is not None else verdict.reason}
+    return [CheckResult("dissipation not proven indefinite", bad,
+                        "(F,F) = (F,H;F,H) at the exact witness of the admissibility verdict "
+                        "(rpgeom.dynamics.admissibility)")]
+
+
 def check_system(system: MetriplecticSystem, samples: int | Any = 8,
                  parameters: Mapping[str, float] | None = None, seed: int = 0,
-                 tolerance: float = 1e-10, exact: bool = True) -> LawReport:
+                 tolerance: float = 1e-10, exact: bool = True,
+                 allow_indefinite: bool = False) -> LawReport:
     r"""Every law a metriplectic system must satisfy (module docstring).
 
     Parameters
@@ -143,11 +157,15 @@ def check_system(system: MetriplecticSystem, samples: int | Any = 8,
         for cancellation without hiding a wrong term.
     exact : bool
         Run the exact sympy laws (seconds for a 6-dimensional system with a log entropy).
+    allow_indefinite : bool
+        Accept a dissipation proven indefinite (the gate's opt-in, :mod:`rpgeom.dynamics.gate`);
+        by default the verdict ``violated`` is a failed law, as every other door refuses it.
     """
     values = dict(system.parameters)
     values.update(dict(parameters or {}))
     p = np.array([float(values[k]) for k in system.parameter_names])
     states = (sample_states(system, samples, p, seed) if isinstance(samples, int)
               else np.atleast_2d(np.asarray(samples, dtype=float)))
-    results = (_exact_laws(system) if exact else []) + _sampled_laws(system, states, p, tolerance)
+    results = (_admissible(system, allow_indefinite) + (_exact_laws(system) if exact else [])
+               + _sampled_laws(system, states, p, tolerance))
     return LawReport(f"system {system.name}", tuple(results))

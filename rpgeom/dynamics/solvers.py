@@ -1,0 +1,263 @@
+r"""Solvers as objects: each owns its options and means one algorithm at every door.
+
+``simulate`` (one trajectory), ``simulate_batch`` (many, compiled) and the stability maps
+take a solver object; :data:`SOLVERS` is the one table of them, keyed by the name that the
+command line's ``--method`` and the keyword spelling ``method="erk"`` use
+(:func:`as_solver` turns that spelling into the object).
+
+:class:`Cvodes` (simulate)
+    SUNDIALS CVODES, Adams–Moulton, adaptive to ``rtol``/``atol``.
+:class:`Erk` (simulate, batch)
+    CasADi's adaptive explicit Runge–Kutta 5(4) (``erk``), generated as C for the whole
+    integration loop and compiled, adaptive to ``rtol``/``atol``.
+:class:`RK4` (simulate, batch)
+    Classical Runge–Kutta 4 with fixed steps of at most ``dt``.
+:class:`Midpoint` (simulate)
+    Implicit midpoint rule :math:`z_1 = z_0 + h f(\tfrac{z_0+z_1}{2})` with step ``dt``,
+    each step solved by Newton to ``newton_tol``.
+:class:`UnrolledMidpoint` (simulate, batch)
+    The same rule with a fixed number ``iterations`` of unrolled Newton iterations per step
+    (no convergence test: bounded time, exportable to C).
+
+Both midpoint solvers conserve every quadratic invariant of the flow (for the heavy top
+:math:`H` and :math:`|\Gamma|^2`) as far as their Newton solve has converged.
+A fixed step ``dt = None`` means a tenth of the output interval in ``simulate`` and
+:data:`BATCH_DT` in batches (shortened so each check interval holds whole steps).
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import asdict, dataclass, fields
+from typing import TYPE_CHECKING, Any, ClassVar, final
+
+import numpy as np
+
+from rpgeom.dynamics import runners
+
+if TYPE_CHECKING:
+    from rpgeom.dynamics.model import NumericModel
+
+__all__ = ["Solver", "Cvodes", "Erk", "RK4", "Midpoint", "UnrolledMidpoint", "SOLVERS",
+           "BATCH_DT", "as_solver", "Run"]
+
+#: Default fixed step of the batch solvers (see benchmarks/bench_batch.py for the accuracy of
+#: RK4 on the heavy top at this and other steps).
+BATCH_DT = 0.01
+
+#: What every solver returns: ``(ts, zs, status, message, stats, invariants or None)``.
+Run = tuple[Any, Any, str, str, dict[str, Any], Any]
+
+
+def _positive(name: str, value: Any, allow_none: bool = False) -> None:
+    if value is None and allow_none:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+
+
+def _count(name: str, value: Any) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+
+
+class Solver(ABC):
+    """An integration method with its options (frozen; see the module docstring).
+
+    Subclasses define :meth:`integrate` (one trajectory over a grid) and the class
+    attributes ``name``, ``meaning`` and ``batch``; everything else is derived.
+    """
+
+    name: ClassVar[str]
+    meaning: ClassVar[str]
+    #: whether ``simulate_batch`` (and the maps) offer it
+    batch: ClassVar[bool] = False
+
+    @abstractmethod
+    def integrate(self, model: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+                  max_norm: float, segments: int) -> Run:
+        """Integrate ``model`` from ``z0`` over ``grid`` (see :mod:`rpgeom.dynamics.runners`)."""
+
+    @property
+    def options(self) -> dict[str, Any]:
+        """The solver's options (its fields)."""
+        return asdict(self)  # type: ignore[call-overload]
+
+    def describe(self) -> str:
+        """``name(option=value, ...)``, e.g. ``rk4(dt=0.01)``."""
+        opts = ", ".join(f"{k}={v}" for k, v in self.options.items())
+        return f"{self.name}({opts})"
+
+    def require_batch(self) -> None:
+        """Refuse a solver that batches do not offer, naming those they do."""
+        if not self.batch:
+            offered = ", ".join(n for n, c in SOLVERS.items() if c.batch)
+            raise ValueError(f"solver {self.name!r} is available in simulate only "
+                             f"(batch solvers: {offered})")
+
+    def batch_options(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`rpgeom.batch.function.batch_function`."""
+        self.require_batch()
+        opts = self.options
+        return {"method": self.name, "dt": opts.get("dt"),
+                "rtol": opts.get("rtol", 1e-10), "atol": opts.get("atol", 1e-12),
+                "newton_iterations": opts.get("iterations", 4),
+                "max_num_steps": opts.get("max_num_steps", 100_000)}
+
+
+def _step(dt: float | None, grid: np.ndarray) -> float:
+    return float(dt) if dt is not None else float(grid[1] - grid[0]) / 10
+
+
+@final
+@dataclass(frozen=True)
+class Cvodes(Solver):
+    """SUNDIALS CVODES, Adams–Moulton (the heavy top is not stiff: BDF is slower there).
+
+    ``max_num_steps`` bounds the steps per output interval.
+    """
+
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    max_num_steps: int = 100_000
+    name: ClassVar[str] = "cvodes"
+    meaning: ClassVar[str] = "SUNDIALS CVODES (Adams-Moulton), adaptive to rtol/atol"
+
+    def __post_init__(self) -> None:
+        _positive("rtol", self.rtol)
+        _positive("atol", self.atol)
+        _count("max_num_steps", self.max_num_steps)
+
+    def integrate(self, model: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+                  max_norm: float, segments: int) -> Run:
+        return runners.run_cvodes(model, z0, p, grid, self.rtol, self.atol, self.max_num_steps,
+                                  segments, max_norm)
+
+
+@final
+@dataclass(frozen=True)
+class Erk(Solver):
+    """CasADi's adaptive explicit Runge–Kutta 5(4), compiled (``max_num_steps`` in batches)."""
+
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    max_num_steps: int = 100_000
+    name: ClassVar[str] = "erk"
+    meaning: ClassVar[str] = ("adaptive Runge-Kutta 5(4) (CasADi erk, compiled), adaptive to "
+                              "rtol/atol")
+    batch: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        _positive("rtol", self.rtol)
+        _positive("atol", self.atol)
+        _count("max_num_steps", self.max_num_steps)
+
+    def integrate(self, model: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+                  max_norm: float, segments: int) -> Run:
+        return runners.run_compiled(model, z0, p, grid, "erk", self.rtol, self.atol, None,
+                                    segments, max_norm)
+
+
+@final
+@dataclass(frozen=True)
+class RK4(Solver):
+    """Classical Runge–Kutta 4 with fixed steps of at most ``dt``."""
+
+    dt: float | None = None
+    name: ClassVar[str] = "rk4"
+    meaning: ClassVar[str] = "classical Runge-Kutta 4 with fixed steps of at most dt"
+    batch: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        _positive("dt", self.dt, allow_none=True)
+
+    def integrate(self, model: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+                  max_norm: float, segments: int) -> Run:
+        return runners.run_compiled(model, z0, p, grid, "rk4", 1e-10, 1e-12,
+                                    _step(self.dt, grid), segments, max_norm)
+
+
+@final
+@dataclass(frozen=True)
+class Midpoint(Solver):
+    """Implicit midpoint rule with step ``dt``, Newton solved to ``newton_tol``."""
+
+    dt: float | None = None
+    newton_tol: float = 1e-15
+    name: ClassVar[str] = "midpoint"
+    meaning: ClassVar[str] = "implicit midpoint rule with step dt, Newton solved to newton_tol"
+
+    def __post_init__(self) -> None:
+        _positive("dt", self.dt, allow_none=True)
+        _positive("newton_tol", self.newton_tol)
+
+    def integrate(self, model: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+                  max_norm: float, segments: int) -> Run:
+        return runners.run_midpoint_compiled(model, z0, p, grid, _step(self.dt, grid),
+                                             self.newton_tol, max_norm)
+
+
+@final
+@dataclass(frozen=True)
+class UnrolledMidpoint(Solver):
+    """Implicit midpoint rule with step ``dt`` and ``iterations`` unrolled Newton iterations."""
+
+    dt: float | None = None
+    iterations: int = 4
+    name: ClassVar[str] = "midpoint_unrolled"
+    meaning: ClassVar[str] = ("implicit midpoint rule with step dt, newton_iterations unrolled "
+                              "Newton iterations per step (bounded time, exportable to C)")
+    batch: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        _positive("dt", self.dt, allow_none=True)
+        _count("iterations", self.iterations)
+
+    def integrate(self, model: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+                  max_norm: float, segments: int) -> Run:
+        return runners.run_unrolled(model, z0, p, grid, _step(self.dt, grid), self.iterations,
+                                    max_norm)
+
+
+#: The one table of solvers, by name (``simulate`` offers all; batches those with ``batch``).
+SOLVERS: dict[str, type[Solver]] = {c.name: c for c in (Cvodes, Erk, RK4, Midpoint,
+                                                         UnrolledMidpoint)}
+
+# the keyword spelling of the options: ``newton_iterations`` is UnrolledMidpoint's ``iterations``
+_KEYWORDS = {"rtol": "rtol", "atol": "atol", "dt": "dt", "newton_tol": "newton_tol",
+             "newton_iterations": "iterations", "max_num_steps": "max_num_steps"}
+
+
+def as_solver(solver: Solver | str | None = None, default: str = "cvodes",
+              **options: Any) -> Solver:
+    """The solver object for ``solver`` (an object, a name of :data:`SOLVERS`, or None).
+
+    ``options`` are the keyword spelling (``rtol``, ``atol``, ``dt``, ``newton_tol``,
+    ``newton_iterations``, ``max_num_steps``); each goes to the field of that meaning, and
+    options the chosen solver does not have are ignored (one set of keywords serves every
+    method, as on the command line). ``None`` values mean "the solver's default".
+
+    Raises
+    ------
+    ValueError
+        An unknown solver name (naming the solvers and their meaning), an unknown option,
+        options given beside a solver object, or an invalid option value.
+    """
+    unknown = sorted(set(options) - set(_KEYWORDS))
+    if unknown:
+        raise TypeError(f"unknown solver option {unknown[0]!r} (options: {', '.join(_KEYWORDS)})")
+    given = {k: v for k, v in options.items() if v is not None}
+    if isinstance(solver, Solver):
+        if given:
+            raise ValueError(f"options {sorted(given)} given beside the solver object "
+                             f"{solver.describe()}: set them on the object")
+        return solver
+    name = default if solver is None else solver
+    cls = SOLVERS.get(name) if isinstance(name, str) else None
+    if cls is None:
+        listing = "; ".join(f"{n}: {c.meaning}" for n, c in SOLVERS.items())
+        raise ValueError(f"unknown method {name!r} (methods: {listing})")
+    own = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+    return cls(**{_KEYWORDS[k]: v for k, v in given.items() if _KEYWORDS[k] in own})
