@@ -34,7 +34,7 @@ def main() -> None:
         alg = algebras.get("so", n=n)
         dim = alg.dim
         conn = ContravariantLeviCivita(LiePoisson(alg), EuclideanMetric(dim))
-        lc = conn.operator_curvature()
+        lc = conn.curvature("operator")
         z = rng.normal(size=dim)
         dh, ds = z / rng.uniform(1, 2, size=dim), z
         t_c, v_c = best(lambda lc=lc, dh=dh, ds=ds: lc.metriplectic_field(dh, ds))

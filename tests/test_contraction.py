@@ -40,7 +40,7 @@ def test_gamma_curvature_and_field_match_exact_tensors(name, kind):
     n = algebras.get(name).dim
     g = None if kind == "euclidean" else _metric(n, kind == "indefinite")
     conn, curv = _exact(name, g)
-    lc = conn.operator_curvature()
+    lc = conn.curvature("operator")
     assert conn.backend.sparse
     gam = np.array(conn.christoffel_array(), dtype=float)
     endo = _dense(curv.endomorphism_components(), n, 4)
@@ -76,7 +76,7 @@ def test_vector_field_equals_registered_systems(system_name):
     s = systems.get(system_name)
     alg = s.poisson.algebra
     lc = ContravariantLeviCivita(LiePoisson(alg, sign=s.poisson.sign),
-                                 EuclideanMetric(alg.dim)).operator_curvature()
+                                 EuclideanMetric(alg.dim)).curvature("operator")
     z, p = s.sx_symbols[0], s.sx_symbols[1]
     grads = ca.Function("g", [z, p], [ca.gradient(s.invariants(z, p)[0], z),
                                       ca.gradient(s.invariants(z, p)[1], z)])
@@ -93,7 +93,7 @@ def test_vector_field_equals_registered_systems(system_name):
 def test_large_so_n_field_keeps_energy_and_is_fast_enough_to_use():
     # so(30), dim 435: H = 1/2 sum z_i^2 / I_i; (F, H) = 0 means dH . field = 0
     alg = algebras.get("so", n=30)
-    lc = ContravariantLeviCivita(LiePoisson(alg), EuclideanMetric(alg.dim)).operator_curvature()
+    lc = ContravariantLeviCivita(LiePoisson(alg), EuclideanMetric(alg.dim)).curvature("operator")
     rng = np.random.default_rng(9)
     z = rng.normal(size=lc.dim)
     inertia = rng.uniform(1, 2, size=lc.dim)
@@ -114,7 +114,7 @@ def test_exact_metriplectic_matrix_and_sectional_curvature():
     assert sympy.Matrix(m.tolist()) == expected
     assert curv.sectional_curvature([1, 0, 0], [0, 1, 0]) == sympy.Rational(1, 4)
     assert curv.sectional_curvature([1, 1, 0], [0, 1, 2]) == sympy.Rational(1, 4)
-    op = conn.operator_curvature()
+    op = conn.curvature("operator")
     np.testing.assert_allclose(op.metriplectic_matrix(np.array([1.0, 2.0, 3.0])),
                                np.array(expected, dtype=float), atol=1e-14)
 
@@ -126,7 +126,7 @@ def test_milnor_metric_has_a_negative_sectional_curvature():
     values = [conn.curvature().sectional_curvature(a, b)
               for a, b in (([1, 0, 0], [0, 1, 0]), ([1, 0, 0], [0, 0, 1]), ([0, 1, 0], [0, 0, 1]))]
     assert min(values) < 0
-    op = conn.operator_curvature()
+    op = conn.curvature("operator")
     for (a, b), v in zip((([1.0, 0, 0], [0, 1.0, 0]), ([1.0, 0, 0], [0, 0, 1.0]),
                           ([0, 1.0, 0], [0, 0, 1.0])), values, strict=True):
         assert abs(op.sectional_curvature(np.array(a), np.array(b)) - float(v)) < 1e-12
@@ -142,4 +142,4 @@ def test_milnor_metric_has_a_negative_sectional_curvature():
 ])
 def test_bad_input(make, fragment):
     with pytest.raises(ValueError, match=fragment):
-        make().operator_curvature()
+        make().curvature("operator")

@@ -99,7 +99,7 @@ def test_operator_curvature_laws_in_floats(name, params):
     """The matrix-free curvature (floats): the same laws to 1e-12 absolute — the components are
     sums of a few products of O(1) rationals, so rounding stays near 1e-15."""
     conn = levi_civita(ra.get(name, **params))
-    report = check_curvature(conn.operator_curvature(), tolerance=1e-12)
+    report = check_curvature(conn.curvature("operator"), tolerance=1e-12)
     assert all(r.tolerance == 1e-12 for r in report)
     assert_report(report)
 

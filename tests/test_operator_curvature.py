@@ -106,7 +106,7 @@ def _exact_case(name: str, params: dict, kind: str):
     metric = (EuclideanMetric(n) if kind == "euclidean" and rep is None
               else ConstantMetric(sympy.Matrix(g.tolist())))
     conn = ContravariantLeviCivita(LiePoisson(alg), metric)
-    backends = [conn.operator_curvature()]
+    backends = [conn.curvature("operator")]
     if rep is not None:
         op = TraceForm() if kind == "euclidean" else CoordinateMetric(rep, g)
         backends.append(OperatorCurvature.for_matrices(rep, op))
@@ -262,10 +262,10 @@ def test_dissipation_verdicts():
     equal = OperatorCurvature.for_matrices(so, BasisWeight(so, np.full(so.dim, 3.0)))
     assert equal.dissipation_verdict().verdict == "certified"
     milnor = ContravariantLeviCivita(LiePoisson(algebras.get("so3")),
-                                     ConstantMetric(sympy.diag(1, 1, 5))).operator_curvature()
+                                     ConstantMetric(sympy.diag(1, 1, 5))).curvature("operator")
     assert milnor.dissipation_verdict().verdict == "undecided"
     round_ = ContravariantLeviCivita(LiePoisson(algebras.get("so3")),
-                                     EuclideanMetric(3)).operator_curvature()
+                                     EuclideanMetric(3)).curvature("operator")
     assert round_.dissipation_verdict().verdict == "certified"
     user = OperatorMetric(lambda x: 2 * x, lambda x: x / 2, bi_invariant=True, positive=True,
                           name="twice the trace form")
@@ -316,7 +316,7 @@ def test_type_errors_and_budgets():
     with pytest.raises(TypeError, match="callable"):
         OperatorMetric(1, lambda x: x)  # type: ignore[arg-type]
     sc = ContravariantLeviCivita(LiePoisson(algebras.get("so3")),
-                                 EuclideanMetric(3)).operator_curvature()
+                                 EuclideanMetric(3)).curvature("operator")
     with pytest.raises(TypeError, match="matrix backend"):
         sc.christoffel_matrix(np.eye(3), np.eye(3))
     big = OperatorCurvature.for_matrices(algebras.get("so", n=20).representation)

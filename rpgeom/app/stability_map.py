@@ -1,12 +1,12 @@
 r"""Stability maps: where trajectories of a two-parameter family of initial states end.
 
 :func:`stability_map` integrates every cell of a grid ``grid_a x grid_b`` of initial
-states of one of the system's families (:attr:`MetriplecticSystem.families
-<rpgeom.dynamics.system.MetriplecticSystem.families>`, a
+states of one of the system's families (:attr:`NumericModel.families
+<rpgeom.dynamics.system.NumericModel.families>`, a
 :class:`~rpgeom.dynamics.families.Family`) with :func:`rpgeom.simulate_batch`, classifies the
 end state, computes the linear stability (:func:`rpgeom.dynamics.stability.linear_classification`,
 the rule of :func:`~rpgeom.dynamics.stability.linearize`) and evaluates the system's printed
-criteria (:attr:`~rpgeom.dynamics.system.MetriplecticSystem.criteria`) beside it. The map
+criteria (:attr:`~rpgeom.dynamics.system.NumericModel.criteria`) beside it. The map
 knows nothing about any particular system; the heavy top's families and criteria are
 described in its plug-in (``rpgeom_systems.heavy_top``).
 
@@ -42,7 +42,7 @@ from rpgeom.dynamics.stability import MARGINAL, STABLE, UNSTABLE, linear_classif
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.families import Family
-    from rpgeom.dynamics.system import MetriplecticSystem
+    from rpgeom.dynamics.model import NumericModel
 
 __all__ = ["StabilityMap", "stability_map", "printed_criteria", "family_of", "NOT_CONV",
            "INVALID", "NOT_AVAILABLE", "LINEAR_SHORT"]
@@ -55,7 +55,7 @@ LINEAR_SHORT = {STABLE: "stable", UNSTABLE: "unstable", MARGINAL: "marginal",
                 NOT_AVAILABLE: NOT_AVAILABLE}
 
 
-def printed_criteria(system: MetriplecticSystem, z: np.ndarray, p: np.ndarray | None = None
+def printed_criteria(system: NumericModel, z: np.ndarray, p: np.ndarray | None = None
                      ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """The system's printed linear-stability criteria at the equilibria ``z`` (``(N, n)``).
 
@@ -65,20 +65,22 @@ def printed_criteria(system: MetriplecticSystem, z: np.ndarray, p: np.ndarray | 
     z = np.atleast_2d(np.asarray(z, dtype=float))
     if p is None:
         p = np.tile(system.parameter_vector, (z.shape[0], 1))
-    if system.criteria is None:
+    criteria = getattr(system, "criteria", None)  # optional in the model protocol
+    if criteria is None:
         return {}
-    return system.criteria(system, z, np.atleast_2d(np.asarray(p, dtype=float)))
+    return criteria(system, z, np.atleast_2d(np.asarray(p, dtype=float)))
 
 
-def family_of(system: MetriplecticSystem, name: str) -> Family:
+def family_of(system: NumericModel, name: str) -> Family:
     """The system's family ``name`` (a clear error if it has none or another name)."""
-    if not system.families:
+    families = getattr(system, "families", {})  # optional in the model protocol
+    if not families:
         raise ValueError(f"system {system.name!r} defines no state families for stability "
-                         "maps (MetriplecticSystem.families)")
-    if name not in system.families:
+                         "maps (its families)")
+    if name not in families:
         raise ValueError(f"unknown family {name!r} (families of {system.name}: "
-                         f"{', '.join(system.families)})")
-    return system.families[name]
+                         f"{', '.join(families)})")
+    return families[name]
 
 
 @final
@@ -259,7 +261,7 @@ class StabilityMap:
         return s.getvalue()
 
 
-def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[float] | np.ndarray,
+def stability_map(system: NumericModel, family: str, grid_a: Sequence[float] | np.ndarray,
                   grid_b: Sequence[float] | np.ndarray, t_final: float,
                   solver: Solver | str | None = None, *, method: str | None = None,
                   dt: float | None = None, allow_indefinite: bool = False,
@@ -271,7 +273,7 @@ def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[floa
 
     Parameters
     ----------
-    system : MetriplecticSystem
+    system : NumericModel
         Must define ``family`` in its ``families``.
     family : str
         A key of ``system.families`` (the heavy top: ``"tilt_spin"``, ``"equilibrium"``).
@@ -354,7 +356,7 @@ def stability_map(system: MetriplecticSystem, family: str, grid_a: Sequence[floa
         max_real=grid(max_real),
         criteria={k: grid(np.where(use, v, False)) for k, (v, _) in printed.items()},
         criteria_applies={k: grid(use & a) for k, (_, a) in printed.items()},
-        parameters=dict(system.parameters), entropy=str(system.entropy or ""),
+        parameters=dict(system.parameters), entropy=str(getattr(system, "entropy", None) or ""),
         options={"method": run_with.name, "dt": res.dt, "field_tol": field_tol,
                  "align_tol": align_tol, "linear_tol": linear_tol, **opts},
         timing={k: res.timing[k] for k in ("build_s", "compile_s", "run_s",

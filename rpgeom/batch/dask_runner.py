@@ -21,12 +21,12 @@ import numpy as np
 from rpgeom.batch.function import batch_function
 
 if TYPE_CHECKING:
-    from rpgeom.dynamics.system import MetriplecticSystem
+    from rpgeom.dynamics.model import NumericModel
 
 __all__ = ["run_on_dask", "worker_chunk"]
 
 
-def worker_chunk(system: MetriplecticSystem, options: dict[str, Any], z: np.ndarray,
+def worker_chunk(system: NumericModel, options: dict[str, Any], z: np.ndarray,
                  p: np.ndarray, chunk: int, threads: int) -> dict[str, np.ndarray]:
     """Run on a dask worker: fetch the compiled function of ``system`` and run one chunk.
 
@@ -58,7 +58,7 @@ def _client(dask: Any) -> tuple[Any, Callable[[], None]]:
     return client, close
 
 
-def run_on_dask(dask: Any, system: MetriplecticSystem, options: dict[str, Any], z: np.ndarray,
+def run_on_dask(dask: Any, system: NumericModel, options: dict[str, Any], z: np.ndarray,
                 p: np.ndarray, starts: Sequence[int], chunk: int, threads: int,
                 on_chunk: Callable[[int, dict[str, np.ndarray]], None]) -> None:
     """Run the chunks starting at ``starts`` on dask; ``on_chunk(start, result)`` as each ends.
@@ -66,7 +66,7 @@ def run_on_dask(dask: Any, system: MetriplecticSystem, options: dict[str, Any], 
     Parameters
     ----------
     dask : ``distributed.Client``, scheduler address, or ``"local"``
-    system : MetriplecticSystem
+    system : NumericModel
     options : dict
         Keyword arguments of :func:`~rpgeom.batch.function.batch_function`.
     z, p : (N, n), (N, n_p) arrays

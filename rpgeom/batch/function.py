@@ -45,7 +45,7 @@ from rpgeom.dynamics.status import StopCode
 from rpgeom.dynamics.steps import midpoint_unrolled_step, rk4_step
 
 if TYPE_CHECKING:
-    from rpgeom.dynamics.system import MetriplecticSystem
+    from rpgeom.dynamics.model import NumericModel
 
 __all__ = ["BatchFunction", "batch_function"]
 
@@ -122,12 +122,12 @@ class BatchFunction:
             return None
 
 
-def _conserved_indices(system: MetriplecticSystem) -> list[int]:
+def _conserved_indices(system: NumericModel) -> list[int]:
     names = system.invariant_names
     return [names.index(k) for k in system.conserved if k in names]
 
 
-def _monitor(system: MetriplecticSystem, n_p: int, max_norm: float, dt_check: float,
+def _monitor(system: NumericModel, n_p: int, max_norm: float, dt_check: float,
              has_cmin: bool) -> ca.Function:
     """``monitor(acc, z1, cmin) -> acc`` at one check time (SX).
 
@@ -188,7 +188,7 @@ def _monitor(system: MetriplecticSystem, n_p: int, max_norm: float, dt_check: fl
     return ca.Function("batch_monitor", [acc, z1, cmin], [out])
 
 
-def _cmin_expr(system: MetriplecticSystem, z: Any, p: Any) -> Any:
+def _cmin_expr(system: NumericModel, z: Any, p: Any) -> Any:
     cons = [f(z, p) for f in system.constraint_functions]
     if not cons:
         return None
@@ -198,7 +198,7 @@ def _cmin_expr(system: MetriplecticSystem, z: Any, p: Any) -> Any:
     return c
 
 
-def _fixed_step_block(system: MetriplecticSystem, method: str, h: float, m: int,
+def _fixed_step_block(system: NumericModel, method: str, h: float, m: int,
                       newton_iterations: int) -> tuple[ca.Function, ca.Function, int]:
     """``m`` fixed steps of size ``h`` folded into one function of ``x = [z; q; cmin]``.
 
@@ -241,7 +241,7 @@ def _fixed_step_block(system: MetriplecticSystem, method: str, h: float, m: int,
     return one.fold(m // u), qfun, x.size1()
 
 
-def _fixed_step_run(system: MetriplecticSystem, method: str, dt: float, dt_check: float,
+def _fixed_step_run(system: NumericModel, method: str, dt: float, dt_check: float,
                     n_checks: int, with_samples: bool, max_norm: float,
                     newton_iterations: int, z0: ca.MX, p: ca.MX, acc0: ca.MX
                     ) -> tuple[Any, Any, float]:
@@ -264,7 +264,7 @@ def _fixed_step_run(system: MetriplecticSystem, method: str, dt: float, dt_check
     return body.fold(n_checks)(start)[nx:], None, h
 
 
-def _erk_run(system: MetriplecticSystem, dt_check: float, n_checks: int, with_samples: bool,
+def _erk_run(system: NumericModel, dt_check: float, n_checks: int, with_samples: bool,
              max_norm: float, rtol: float, atol: float, max_num_steps: int, z0: ca.MX,
              p: ca.MX, acc0: ca.MX) -> tuple[Any, Any]:
     """The final monitor accumulator and the samples (or None) of the adaptive method."""
@@ -281,7 +281,7 @@ def _erk_run(system: MetriplecticSystem, dt_check: float, n_checks: int, with_sa
     return body.fold(n_checks)(acc0, zk), None
 
 
-def _graph(system: MetriplecticSystem, t_final: float, method: str, dt: float | None,
+def _graph(system: NumericModel, t_final: float, method: str, dt: float | None,
            n_checks: int, with_samples: bool, max_norm: float, rtol: float, atol: float,
            newton_iterations: int, max_num_steps: int) -> tuple[ca.Function, float | None]:
     """The single-trajectory function ``rpgeom_batch`` (uncompiled) and the effective step."""
@@ -323,7 +323,7 @@ def _graph(system: MetriplecticSystem, t_final: float, method: str, dt: float | 
 _MEMO: dict[tuple, BatchFunction] = {}
 
 
-def batch_function(system: MetriplecticSystem, t_final: float, *, method: str = "rk4",
+def batch_function(system: NumericModel, t_final: float, *, method: str = "rk4",
                    dt: float | None = None, n_checks: int = 20, with_samples: bool = False,
                    max_norm: float = 1e8, rtol: float = 1e-10, atol: float = 1e-12,
                    newton_iterations: int = 4, max_num_steps: int = 100_000,

@@ -9,12 +9,12 @@ import numpy as np
 import sympy
 
 if TYPE_CHECKING:
-    from rpgeom.dynamics.system import MetriplecticSystem
+    from rpgeom.dynamics.model import NumericModel
 
 __all__ = ["initial_states", "parameter_rows", "in_domain"]
 
 
-def initial_states(system: MetriplecticSystem, z0s: Any) -> np.ndarray:
+def initial_states(system: NumericModel, z0s: Any) -> np.ndarray:
     """Initial states as a finite ``(N, n)`` array (a single ``(n,)`` state is accepted)."""
     z = np.asarray(z0s, dtype=float)
     if z.ndim == 1:
@@ -30,7 +30,7 @@ def initial_states(system: MetriplecticSystem, z0s: Any) -> np.ndarray:
     return z
 
 
-def parameter_rows(system: MetriplecticSystem, params: Any, n_traj: int) -> np.ndarray:
+def parameter_rows(system: NumericModel, params: Any, n_traj: int) -> np.ndarray:
     """Parameter rows ``(N, n_p)`` from None, a vector, an array or a name -> value(s) mapping.
 
     Rows must be finite and satisfy the system's parameter constraints.
@@ -63,18 +63,18 @@ def parameter_rows(system: MetriplecticSystem, params: Any, n_traj: int) -> np.n
     bad = np.flatnonzero(~np.all(np.isfinite(p), axis=1))
     if bad.size:
         raise ValueError(f"parameter row {bad[0]} is not finite: {p[bad[0]]}")
-    if system.parameter_constraints:
-        for c in system.parameter_constraints:
-            fn = sympy.lambdify(system.parameter_symbols, c.expression, "numpy")
-            val = np.broadcast_to(np.asarray(fn(*p.T), dtype=float), (n_traj,))
-            bad = np.flatnonzero(~(val > 0))
-            if bad.size:
-                raise ValueError(f"invalid parameters in row {bad[0]}: {c.description} "
-                                 f"(got {c.expression} = {val[bad[0]]:g})")
+    # parameter constraints are optional in the model protocol (rpgeom.dynamics.model)
+    for c in getattr(system, "parameter_constraints", ()):
+        fn = sympy.lambdify(system.parameter_symbols, c.expression, "numpy")  # type: ignore[attr-defined]
+        val = np.broadcast_to(np.asarray(fn(*p.T), dtype=float), (n_traj,))
+        bad = np.flatnonzero(~(val > 0))
+        if bad.size:
+            raise ValueError(f"invalid parameters in row {bad[0]}: {c.description} "
+                             f"(got {c.expression} = {val[bad[0]]:g})")
     return np.ascontiguousarray(p)
 
 
-def in_domain(system: MetriplecticSystem, z: np.ndarray, p: np.ndarray) -> np.ndarray:
+def in_domain(system: NumericModel, z: np.ndarray, p: np.ndarray) -> np.ndarray:
     """``(N,)`` mask of the states inside every state constraint."""
     ok = np.ones(z.shape[0], dtype=bool)
     for f in system.constraint_functions:

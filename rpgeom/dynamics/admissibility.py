@@ -44,6 +44,7 @@ import numpy as np
 import sympy
 
 from rpgeom.core.exact import is_zero
+from rpgeom.core.verdict import CERTIFIED, UNDECIDED, VIOLATED, Verdict
 from rpgeom.dynamics.status import COMPLETED, ENTROPY_DECREASED
 from rpgeom.geometry.brackets import KulkarniNomizuBracket
 
@@ -51,13 +52,11 @@ if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
     from rpgeom.dynamics.trajectory import Trajectory
 
-__all__ = ["Admissibility", "Witness", "CERTIFIED", "VIOLATED", "UNDECIDED", "decide", "admit",
-           "entropy_production", "check_scale", "check_entropy", "monitor_entropy",
+__all__ = ["Admissibility", "Witness", "Verdict", "CERTIFIED", "VIOLATED", "UNDECIDED", "decide",
+           "admit", "entropy_production", "check_scale", "check_entropy", "monitor_entropy",
            "ENTROPY_TOL", "non_casimir_entropy_terms", "ldl_positive_semidefinite"]
 
-CERTIFIED = "certified"
-VIOLATED = "violated"
-UNDECIDED = "undecided"
+# the vocabulary is defined once, in rpgeom.core.verdict
 
 _CACHE: dict[tuple[Any, ...], Admissibility] = {}
 _SAMPLES = 48
@@ -95,7 +94,7 @@ class Witness:
 class Admissibility:
     """The verdict on a system (see the module docstring)."""
 
-    verdict: str
+    verdict: Verdict
     reason: str
     entropy_is_casimir: bool = True
     witness: Witness | None = None

@@ -28,7 +28,7 @@ from rpgeom.dynamics.sample_checks import check_rows, classify_stop, first_line
 from rpgeom.dynamics.status import COMPLETED
 
 if TYPE_CHECKING:
-    from rpgeom.dynamics.system import MetriplecticSystem
+    from rpgeom.dynamics.model import NumericModel
 
 __all__ = ["NEWTON_ITERATIONS", "NEWTON_TARGET", "compiled_midpoint", "midpoint_solver",
            "run_midpoint"]
@@ -80,7 +80,7 @@ def _lu_solve(t: list[list[Any]], inv: list[Any], b: ca.SX) -> ca.SX:
     return ca.vertcat(*y)
 
 
-def _newton_pieces(system: MetriplecticSystem
+def _newton_pieces(system: NumericModel
                    ) -> tuple[ca.Function, ca.Function, ca.Function]:
     r"""``guess(x, p, h, tol) -> (x1, res, r, r > tol)``, ``first(x, p, h, x1, res) -> (x1, r,
     lu)`` and ``more(x, p, h, x1, lu, r) -> (x1, r)``, on states :math:`x = (z_0, d_-)` (the
@@ -98,8 +98,8 @@ def _newton_pieces(system: MetriplecticSystem
     with the same factors, and its residual.  (Halving is a product by 0.5: exact, like
     the division, and cheaper.)
     """
-    z0, p, _ = system.sx_symbols
     n = system.dim
+    z0, p = ca.SX.sym("z", n), ca.SX.sym("p", len(system.parameter_names))
     h, tol = ca.SX.sym("h"), ca.SX.sym("tol")
     dm, x1 = ca.SX.sym("dprev", n), ca.SX.sym("x1", 2 * n)
     x, d = ca.vertcat(z0, dm), x1[n:]
@@ -131,7 +131,7 @@ def _newton_pieces(system: MetriplecticSystem
     return guess, first, more
 
 
-def _step(system: MetriplecticSystem, iterations: int) -> ca.Function:
+def _step(system: NumericModel, iterations: int) -> ca.Function:
     """``step(x, p, h, tol) -> (x1, residual)``: one midpoint step on the states of
     :func:`_newton_pieces`, simplified Newton.
 
@@ -161,7 +161,7 @@ def _step(system: MetriplecticSystem, iterations: int) -> ca.Function:
                        solve.call([again0, x, p, h, tol, y0, r0, s0]))
 
 
-def _interval(system: MetriplecticSystem, sub: int, iterations: int) -> ca.Function:
+def _interval(system: NumericModel, sub: int, iterations: int) -> ca.Function:
     """``(x, p, h, tol) -> (x_sub, r)``: ``sub`` steps on the states of :func:`_newton_pieces`
     and their largest residual (a loop of step calls: unrolling the steps into one graph
     measured slower)."""
@@ -172,7 +172,7 @@ def _interval(system: MetriplecticSystem, sub: int, iterations: int) -> ca.Funct
     return ca.Function("interval", [x, p, h, tol], [xs[:, -1], ca.mmax(rs)])
 
 
-def _grid_function(system: MetriplecticSystem, sub: int, n: int, iterations: int
+def _grid_function(system: NumericModel, sub: int, n: int, iterations: int
                    ) -> ca.Function:
     """``(z0, p, h, tol) -> (Z, R, H, S, ...)``: ``n`` output intervals of ``sub`` steps each;
     column ``k`` of ``Z`` is the state after interval ``k``, ``R[k]`` its largest step
@@ -191,7 +191,7 @@ def _grid_function(system: MetriplecticSystem, sub: int, n: int, iterations: int
                        ["z_out", "res", *(f"inv_{k}" for k in range(len(inv)))])
 
 
-def compiled_midpoint(system: MetriplecticSystem, sub: int, n: int, iterations: int
+def compiled_midpoint(system: NumericModel, sub: int, n: int, iterations: int
                       ) -> BufferedCall | None:
     """The compiled :func:`_grid_function` of ``system`` as a :class:`BufferedCall` of
     ``(z, p, dt, tol) -> (z_out, res, invariants...)`` (``tol``: a step keeps its predictor,
@@ -216,7 +216,7 @@ def compiled_midpoint(system: MetriplecticSystem, sub: int, n: int, iterations: 
     return call
 
 
-def midpoint_solver(system: MetriplecticSystem, newton_tol: float = 1e-15) -> ca.Function:
+def midpoint_solver(system: NumericModel, newton_tol: float = 1e-15) -> ca.Function:
     """``step(z0, p, h) -> z1`` of the implicit midpoint rule via CasADi's Newton rootfinder.
 
     The Newton iteration solves for the increment :math:`d = z_1 - z_0` until
@@ -239,7 +239,7 @@ def midpoint_solver(system: MetriplecticSystem, newton_tol: float = 1e-15) -> ca
                        ["z", "p", "dt"], ["z_next"])
 
 
-def run_midpoint(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+def run_midpoint(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
                   h: float, step: ca.Function, stats: dict[str, Any], max_norm: float
                   ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
     """A fixed-step midpoint run: ``step(z, p, dt) -> z_next`` (either midpoint method)."""

@@ -45,8 +45,11 @@ __all__ = ["NumericModel", "state_shape"]
 class NumericModel(Protocol):
     """The attributes the integrators, batches, maps and export use (see the module docstring)."""
 
-    name: str
-    parameters: Mapping[str, float]
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def parameters(self) -> Mapping[str, float]: ...
 
     @property
     def dim(self) -> int: ...

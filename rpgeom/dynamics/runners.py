@@ -29,7 +29,7 @@ from rpgeom.dynamics.status import COMPLETED
 from rpgeom.dynamics.steps import midpoint_unrolled_step
 
 if TYPE_CHECKING:
-    from rpgeom.dynamics.model import NumericModel as MetriplecticSystem
+    from rpgeom.dynamics.model import NumericModel as NumericModel
 
 __all__ = ["run_cvodes", "run_compiled", "run_midpoint_compiled", "run_unrolled"]
 
@@ -52,7 +52,7 @@ def _advance_until_failure(make_one: Any, z: np.ndarray, p: np.ndarray, t: float
     return t + done, z_cur
 
 
-def _run_whole(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+def _run_whole(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
                segments: int, max_norm: float, make: Any, stats: dict[str, Any],
                make_fine: Any = None
                ) -> tuple[Any, Any, str, str, dict[str, Any]]:
@@ -71,7 +71,7 @@ def _run_whole(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: 
     return grid[:bad + 1].copy(), samples[:bad + 1], status, msg, stats
 
 
-def _run_segments(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+def _run_segments(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
                   segments: int, max_norm: float, make: Any, stats: dict[str, Any],
                   make_fine: Any = None
                   ) -> tuple[list[float], list[np.ndarray], str, str, dict[str, Any]]:
@@ -132,7 +132,7 @@ def _run_segments(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, gri
     return ts, zs, COMPLETED, "", stats
 
 
-def run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+def run_cvodes(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
                rtol: float, atol: float, max_num_steps: int, segments: int, max_norm: float
                ) -> tuple[Any, Any, str, str, dict[str, Any], None]:
     """SUNDIALS CVODES (Adams–Moulton) over the whole grid, segments on failure.
@@ -175,7 +175,7 @@ def run_cvodes(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: 
                         lambda local: make(local, fine)), None)
 
 
-def run_compiled(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+def run_compiled(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
                  method: str, rtol: float, atol: float, step_size: float | None,
                  segments: int, max_norm: float
                   ) -> tuple[Any, Any, str, str, dict[str, Any], np.ndarray | None]:
@@ -215,7 +215,7 @@ def run_compiled(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid
     return grid[:bad + 1].copy(), samples[:bad + 1], status, msg, stats, inv[:, :bad + 1]
 
 
-def _compiled_whole(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray,
+def _compiled_whole(system: NumericModel, z0: np.ndarray, p: np.ndarray,
                     grid: np.ndarray, method: str, rtol: float, atol: float,
                     step_size: float | None, stats: dict[str, Any]
                     ) -> tuple[np.ndarray, np.ndarray] | None:
@@ -234,7 +234,7 @@ def _compiled_whole(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray,
     return samples, inv
 
 
-def run_midpoint_compiled(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray,
+def run_midpoint_compiled(system: NumericModel, z0: np.ndarray, p: np.ndarray,
                           grid: np.ndarray, h: float, newton_tol: float, max_norm: float
                           ) -> tuple[Any, Any, str, str, dict[str, Any], Any]:
     """``"midpoint"``: the whole grid and the invariants at every sample in one compiled call,
@@ -266,7 +266,7 @@ def run_midpoint_compiled(system: MetriplecticSystem, z0: np.ndarray, p: np.ndar
     return (*run_midpoint(system, z0, p, grid, h, solver, stats, max_norm), None)
 
 
-def run_unrolled(system: MetriplecticSystem, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+def run_unrolled(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
                  h: float, iterations: int, max_norm: float
                  ) -> tuple[Any, Any, str, str, dict[str, Any], None]:
     """``"midpoint_unrolled"``: ``iterations`` unrolled Newton iterations per step of ``h``."""

@@ -31,7 +31,7 @@ from rpgeom.dynamics.integrate import simulate
 from rpgeom.dynamics.solvers import Solver, as_solver
 
 if TYPE_CHECKING:
-    from rpgeom.dynamics.system import MetriplecticSystem
+    from rpgeom.dynamics.model import NumericModel
 
 __all__ = ["Equilibrium", "Linearization", "relax", "linearize", "linear_classification",
            "classify_spectrum", "expected_zeros", "STABLE", "UNSTABLE", "MARGINAL"]
@@ -89,7 +89,7 @@ class Linearization:
         return display.html_table(caption, ["", "Re λ", "Im λ"], rows)
 
 
-def relax(system: MetriplecticSystem, z0: Sequence[float] | np.ndarray, *, t_max: float = 5000.0,
+def relax(system: NumericModel, z0: Sequence[float] | np.ndarray, *, t_max: float = 5000.0,
           chunk: float = 50.0, field_tol: float = 1e-6, polish_tol: float = 1e-11,
           solver: Solver | str | None = None, allow_indefinite: bool = False,
           rtol: float | None = None, atol: float | None = None) -> Equilibrium:
@@ -201,13 +201,13 @@ def classify_spectrum(eigenvalues: np.ndarray, expected: np.ndarray, tol: float 
     return classes, thr
 
 
-def linear_classification(system: MetriplecticSystem, z: np.ndarray, p: np.ndarray | None = None,
+def linear_classification(system: NumericModel, z: np.ndarray, p: np.ndarray | None = None,
                           *, tol: float = 1e-8) -> tuple[np.ndarray, np.ndarray]:
     """Classify many equilibria at once, with the rule of :func:`linearize`.
 
     Parameters
     ----------
-    system : MetriplecticSystem
+    system : NumericModel
     z : (N, n) array
         Equilibria.
     p : (N, n_p) array, optional
@@ -241,7 +241,7 @@ def linear_classification(system: MetriplecticSystem, z: np.ndarray, p: np.ndarr
     return classes, max_real
 
 
-def linearize(system: MetriplecticSystem, z_eq: Sequence[float] | np.ndarray, *, tol: float = 1e-8,
+def linearize(system: NumericModel, z_eq: Sequence[float] | np.ndarray, *, tol: float = 1e-8,
               require_equilibrium: bool = True, allow_indefinite: bool = False) -> Linearization:
     """Jacobian of the vector field at ``z_eq``, its eigenvalues and a classification.
 

@@ -28,7 +28,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, final
+from typing import Any, Literal, final, overload
 
 import numpy as np
 import sympy
@@ -172,9 +172,29 @@ class ContravariantConnection(ABC):
         """Whether this is the contravariant Levi-Civita connection of its poisson and metric."""
         return False
 
-    def curvature(self) -> TensorCurvature:
-        """The exact curvature tensors of this connection (:class:`TensorCurvature`)."""
-        return TensorCurvature(self)
+    @overload
+    def curvature(self, kind: Literal["tensor"] = "tensor") -> TensorCurvature: ...
+
+    @overload
+    def curvature(self, kind: Literal["operator"]) -> OperatorCurvature: ...
+
+    def curvature(self, kind: str = "tensor") -> TensorCurvature | OperatorCurvature:
+        r"""The curvature of this connection: the one entry point.
+
+        Parameters
+        ----------
+        kind : {"tensor", "operator"}
+            ``"tensor"`` (default): the exact curvature tensors (:class:`TensorCurvature`:
+            sympy/rational components, identity checks). ``"operator"``: the matrix-free
+            :class:`OperatorCurvature` (floats, :math:`O(\mathrm{nnz}\,C)` per evaluation,
+            no Γ or R arrays); it needs the Levi-Civita connection of a Lie–Poisson structure
+            with rational structure constants and a constant metric.
+        """
+        if kind == "tensor":
+            return TensorCurvature(self)
+        if kind == "operator":
+            return OperatorCurvature.from_connection(self)
+        raise ValueError(f"unknown curvature kind {kind!r} (kinds: 'tensor', 'operator')")
 
     def _repr_latex_(self) -> str:
         r"""The nonzero Christoffel symbols :math:`\Gamma^{ij}_k` (1-based indices)."""
@@ -237,14 +257,6 @@ class ContravariantLeviCivita(ContravariantConnection):
     def allows_sparse_backend(self) -> bool:
         return self.fast
 
-    def operator_curvature(self) -> OperatorCurvature:
-        """The matrix-free curvature (:class:`OperatorCurvature`, structure-constant backend):
-        R(α, β)γ and the metriplectic field in floats at O(nnz C) per evaluation, without Γ or
-        R arrays.
-
-        Needs a Lie–Poisson structure with rational structure constants and a constant metric.
-        """
-        return OperatorCurvature.from_connection(self)
 
     def christoffel_in(self, backend: TensorBackend) -> Any:
         return tf.koszul_christoffel(backend)

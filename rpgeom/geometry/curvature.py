@@ -103,35 +103,44 @@ class Curvature(ABC):
     arrays of sympy expressions) or floats (results are float arrays).
 
     The derived methods use only :meth:`action`, :attr:`dim` and :meth:`sharp` (and, for the
-    exact Ricci and scalar curvature, :attr:`metric`). Their defaults read ``connection``
-    (its ``dim`` and ``metric``), which is what
-    :class:`~rpgeom.geometry.tensor_curvature.TensorCurvature` holds; an implementation
-    without a connection (the matrix backend of
+    exact Ricci and scalar curvature, :attr:`metric`). Their defaults read ``connection``,
+    the connection the curvature was built from (its ``dim`` and ``metric``), which
+    :class:`~rpgeom.geometry.tensor_curvature.TensorCurvature` always holds; an
+    implementation that may hold none (``connection = None``: the matrix backend of
     :class:`~rpgeom.geometry.operator_curvature.OperatorCurvature`) overrides ``dim``,
     ``sharp`` and ``metric``. Optional hook: :meth:`metriplectic_field` (one action
-    instead of ``n``).
+    instead of ``n``). Get a curvature from a connection with
+    :meth:`ContravariantConnection.curvature
+    <rpgeom.geometry.connection.ContravariantConnection.curvature>` (``kind="tensor"`` or
+    ``"operator"``).
     """
 
-    connection: ContravariantConnection
+    #: The connection this curvature was built from, or None (matrix backends).
+    connection: ContravariantConnection | None
 
     @abstractmethod
     def action(self, alpha: Any, beta: Any, gamma: Any) -> np.ndarray:
         r""":math:`R(\alpha,\beta)\gamma`, shape ``(n,)``, for covectors of shape ``(n,)``."""
 
     # -- derived -----------------------------------------------------------------------
+    def _source(self) -> ContravariantConnection:
+        if self.connection is None:
+            raise ValueError(f"this {type(self).__name__} was built without a connection")
+        return self.connection
+
     @property
     def dim(self) -> int:
         """The dimension n (default: the connection's)."""
-        return self.connection.dim
+        return self._source().dim
 
     @property
     def coords(self) -> tuple[sympy.Symbol, ...]:
-        return self.connection.poisson.coords
+        return self._source().poisson.coords
 
     @property
     def metric(self) -> Metric:
         """The exact metric (default: the connection's)."""
-        metric = self.connection.metric
+        metric = self._source().metric
         if metric is None:
             raise ValueError("this curvature's connection has no metric")
         return metric

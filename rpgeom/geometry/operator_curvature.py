@@ -56,6 +56,7 @@ import numpy as np
 import sympy
 
 from rpgeom.algebras.lie_algebra import LieAlgebra
+from rpgeom.core.verdict import CERTIFIED, UNDECIDED, Verdict
 from rpgeom.geometry.curvature import Curvature
 from rpgeom.geometry.lie_operations import (
     LieOperations,
@@ -80,11 +81,12 @@ EXACT_BUDGET = 120
 class DissipationVerdict:
     """Whether the metriplectic form is positive semi-definite for every H.
 
-    ``verdict`` is ``"certified"`` or ``"undecided"`` (the vocabulary of
-    :mod:`rpgeom.dynamics.admissibility`); ``reason`` says why.
+    ``verdict`` is :data:`~rpgeom.core.verdict.CERTIFIED` or
+    :data:`~rpgeom.core.verdict.UNDECIDED` (the one vocabulary, :mod:`rpgeom.core.verdict`);
+    ``reason`` says why.
     """
 
-    verdict: str
+    verdict: Verdict
     reason: str
 
 
@@ -93,21 +95,23 @@ class DissipationVerdict:
 class OperatorCurvature(Curvature):
     """Matrix-free curvature of the contravariant Levi-Civita connection (Lie–Poisson, constant g).
 
-    Build it with :meth:`from_connection` (what
-    :meth:`ContravariantLeviCivita.operator_curvature` does), :meth:`for_algebra` or
-    :meth:`for_matrices`.
+    Build it from a connection with ``connection.curvature("operator")`` (which calls
+    :meth:`from_connection`), or without an exact connection, for algebras too large for
+    one, with :meth:`for_algebra` (structure constants) or :meth:`for_matrices` (a matrix
+    representation).
 
     Parameters
     ----------
     operations : LieOperations
         The backend evaluating the algebra primitives.
-    source : ContravariantConnection, optional
-        The exact connection this curvature was built from (``None`` for the matrix
-        backend; see :attr:`connection`).
+    connection : ContravariantConnection, optional
+        The exact connection this curvature was built from; ``None`` when built by
+        :meth:`for_algebra` or :meth:`for_matrices` (``ContravariantLeviCivita(curv.poisson,
+        curv.metric)`` then builds the exact one, for dimensions up to :data:`EXACT_BUDGET`).
     """
 
     operations: LieOperations
-    source: ContravariantConnection | None = None
+    connection: ContravariantConnection | None = None
 
     # -- construction --------------------------------------------------------------------
     @classmethod
@@ -288,13 +292,13 @@ class OperatorCurvature(Curvature):
         ops = self.operations
         positive = ops.metric_is_positive()
         if ops.metric_is_bi_invariant() and positive:
-            return DissipationVerdict("certified", (
+            return DissipationVerdict(CERTIFIED, (
                 f"the metric is bi-invariant ({ops.bi_invariance_reason()}) and positive-"
                 "definite: R(a,b)c = -1/4 [[a,b],c], so K(a,b) = 1/4 |[a,b]|^2 / area >= 0 and "
                 "the metriplectic form (F,H;F,H) = 1/4 |[dF,dH]|^2 is positive semi-definite"))
         why = ("the metric is not bi-invariant" if positive else
                "the metric is not known to be positive-definite")
-        return DissipationVerdict("undecided", (
+        return DissipationVerdict(UNDECIDED, (
             f"{why}; the sign of the sectional curvature is not decided here: for a small "
             "algebra the exact LDL^T certificate of rpgeom.dynamics.admissibility decides it"))
 
@@ -307,8 +311,8 @@ class OperatorCurvature(Curvature):
     @cached_property
     def poisson(self) -> LiePoisson:
         """The exact Lie–Poisson structure (``source``'s, else built; small dims only)."""
-        if self.source is not None and isinstance(self.source.poisson, LiePoisson):
-            return self.source.poisson
+        if self.connection is not None and isinstance(self.connection.poisson, LiePoisson):
+            return self.connection.poisson
         self._budget("Lie–Poisson structure")
         ops = self.operations
         if isinstance(ops, StructureConstantOperations):
@@ -325,8 +329,8 @@ class OperatorCurvature(Curvature):
 
     @property
     def metric(self) -> Metric:
-        if self.source is not None and self.source.metric is not None:
-            return self.source.metric
+        if self.connection is not None and self.connection.metric is not None:
+            return self.connection.metric
         return self._exact_metric
 
     @cached_property
@@ -344,17 +348,3 @@ class OperatorCurvature(Curvature):
     def coords(self) -> tuple[sympy.Symbol, ...]:
         return tuple(self.poisson.coords)
 
-    @property
-    def connection(self) -> ContravariantConnection:  # type: ignore[override]
-        """The exact connection this was built from.
-
-        The matrix backend holds none: ``rpgeom.geometry.connection`` imports this module,
-        so it cannot build one here; use
-        ``ContravariantLeviCivita(curv.poisson, curv.metric)`` (small dimensions).
-        """
-        if self.source is None:
-            self._budget("connection")
-            raise ValueError("this operator curvature was not built from a connection; "
-                             "ContravariantLeviCivita(curv.poisson, curv.metric) builds the exact "
-                             f"one (dimension <= EXACT_BUDGET = {EXACT_BUDGET})")
-        return self.source

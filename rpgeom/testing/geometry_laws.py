@@ -146,7 +146,7 @@ def _components(curvature: Curvature, exact: bool) -> tuple[np.ndarray, np.ndarr
     for i, j, k in itertools.product(range(n), repeat=3):
         endo[i, j, k, :] = np.asarray(curvature.action(basis[i], basis[j], basis[k]))
     kind: Any = object if exact else float
-    metric = cast(Metric, curvature.connection.metric)
+    metric = cast(Metric, curvature.metric)
     g = np.array(metric.matrix().tolist(), dtype=kind)
     tensor = np.einsum("ijla,ak->ijkl", endo, g)  # R^{ijkl} = R^{ijl}_a g^{ak}
     return endo, tensor

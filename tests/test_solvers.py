@@ -1,0 +1,90 @@
+"""Solver objects: one object per algorithm, the same at every door, the keyword spelling a
+second name for the same object."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rpgeom import BatchSettings, simulate_batch, systems
+from rpgeom.dynamics.integrate import simulate
+from rpgeom.dynamics.solvers import (
+    RK4,
+    SOLVERS,
+    Cvodes,
+    Erk,
+    Midpoint,
+    UnrolledMidpoint,
+    as_solver,
+)
+
+Z0 = [1.0, 0.0, 4.2, 1.0, 0.0, 2.8]
+
+
+@pytest.fixture(scope="module")
+def top():
+    return systems.get("heavy_top", entropy="linear", I1=1, I3=2, xi=1, lam=0.1)
+
+
+@pytest.mark.parametrize("spelling, obj", [
+    (("cvodes", {"rtol": 1e-8}), Cvodes(rtol=1e-8)),
+    (("erk", {"atol": 1e-9, "dt": 0.3}), Erk(atol=1e-9)),  # dt is not Erk's: ignored
+    (("rk4", {"dt": 0.01, "rtol": 1e-3}), RK4(dt=0.01)),
+    (("midpoint", {"newton_tol": 1e-13}), Midpoint(newton_tol=1e-13)),
+    (("midpoint_unrolled", {"newton_iterations": 3}), UnrolledMidpoint(iterations=3)),
+])
+def test_the_keyword_spelling_names_the_object(spelling, obj):
+    name, options = spelling
+    assert as_solver(name, **options) == obj
+    assert as_solver(obj) is obj
+    assert SOLVERS[name] is type(obj)
+
+
+def test_default_solver_and_bad_options_are_refused_by_name():
+    assert as_solver() == Cvodes()
+    assert as_solver(None, default="rk4") == RK4()
+    with pytest.raises(ValueError, match="rtol must be a positive finite number"):
+        Cvodes(rtol=-1.0)
+    with pytest.raises(ValueError, match="dt must be a positive finite number"):
+        RK4(dt=float("nan"))
+    with pytest.raises(ValueError, match="iterations must be an integer >= 1"):
+        UnrolledMidpoint(iterations=0)
+    with pytest.raises(ValueError, match="set them on the object"):
+        as_solver(RK4(dt=0.1), dt=0.2)
+    with pytest.raises(TypeError, match="unknown solver option 'tol'"):
+        as_solver("rk4", tol=1.0)
+
+
+@pytest.mark.parametrize("obj", [RK4(dt=0.01), UnrolledMidpoint(dt=0.02, iterations=3),
+                                 Cvodes(rtol=1e-9)])
+def test_simulate_with_the_object_equals_the_keyword_spelling(top, obj):
+    spelled = {_key(k): v for k, v in obj.options.items() if k != "max_num_steps"}
+    a = simulate(top, Z0, 2.0, obj, n_out=40)
+    b = top.simulate(Z0, 2.0, method=obj.name, n_out=40, **spelled)
+    assert a.status == b.status == "completed"
+    np.testing.assert_array_equal(a.z, b.z)  # the same algorithm: the same numbers, bit for bit
+    assert a.stats["solver"] == obj.describe()
+
+
+def _key(field: str) -> str:
+    return "newton_iterations" if field == "iterations" else field
+
+
+def test_batches_take_the_same_objects(top):
+    z0 = np.array([Z0, [0.5, 0.0, 5.2, 0.3, 0.0, 3.0]])
+    a = simulate_batch(top, z0, 2.0, RK4(dt=0.02), n_checks=4)
+    b = simulate_batch(top, z0, 2.0, method="rk4", dt=0.02, n_checks=4)
+    c = simulate_batch(top, z0, 2.0, settings=BatchSettings(solver=RK4(dt=0.02), n_checks=4))
+    np.testing.assert_array_equal(a.z_final, b.z_final)
+    np.testing.assert_array_equal(a.z_final, c.z_final)
+    assert a.method == "rk4" and a.dt == pytest.approx(0.02)
+    # one fixed step of the batch equals the single-trajectory RK4 of the same object:
+    # both are the SX step of rpgeom.dynamics.steps, so they agree to rounding
+    one = simulate(top, Z0, 2.0, RK4(dt=0.02), n_out=4)
+    np.testing.assert_allclose(a.z_final[0], one.final, rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="simulate only.*batch solvers: erk, rk4"):
+        simulate_batch(top, z0, 2.0, Midpoint())
+    # a settings object spelled anew follows its new spelling
+    s = BatchSettings(solver=RK4(dt=0.02))
+    from dataclasses import replace
+    assert replace(s, solver=None, method="erk").solver == Erk()
