@@ -120,7 +120,9 @@ def relax(system: NumericModel, z0: Sequence[float] | np.ndarray, *, t_max: floa
         if t >= t_max:
             return Equilibrium(z, False, t, f_norm, float("nan"),
                                f"no equilibrium reached by t = {t:g} (|f| = {f_norm:.3g})")
-        traj = simulate(system, z, chunk, run_with, n_out=10, allow_indefinite=True)
+        # samples every chunk/500: a stop (leaving the domain) is located as finely as a
+        # default simulate locates it, not at the end of a coarse output interval
+        traj = simulate(system, z, chunk, run_with, n_out=500, allow_indefinite=True)
         if not traj.ok:
             return Equilibrium(traj.final, False, t + float(traj.t[-1]), float("nan"),
                                float("nan"), f"trajectory stopped: {traj.message}")
