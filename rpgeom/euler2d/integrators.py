@@ -34,9 +34,10 @@ Isospectral midpoint (``"isospectral"``, :math:`s = 0` only; Viviani, Modin–Vi
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import final
+from typing import ClassVar, final
 
 import numpy as np
 import scipy.linalg
@@ -44,7 +45,8 @@ import scipy.linalg
 from rpgeom.euler2d.zeitlin import ZeitlinModel
 
 __all__ = ["RelaxationError", "EntropyDecreaseError", "SolverError", "NonFiniteStateError",
-           "StepInfo", "midpoint_step", "isospectral_step", "METHODS", "SOLVER_TOL",
+           "StepInfo", "midpoint_step", "isospectral_step", "FieldSolver", "FixedPointMidpoint",
+           "Isospectral", "FIELD_SOLVERS", "as_field_solver", "SOLVER_TOL",
            "MAX_ITERATIONS"]
 
 #: Relative tolerance of the nonlinear solves (change of the iterate, Frobenius norm).
@@ -256,6 +258,69 @@ def isospectral_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = 
     return new, StepInfo(iterations, change, model.entropy(new) - model.entropy(w))
 
 
-#: Method name -> step function ``(model, W, h) -> (W_next, StepInfo)``.
-METHODS: dict[str, Callable[..., tuple[np.ndarray, StepInfo]]] = {
-    "midpoint": midpoint_step, "isospectral": isospectral_step}
+class FieldSolver(ABC):
+    """A time step of a matrix-state field model, with its options (frozen).
+
+    The field models' counterpart of :class:`rpgeom.dynamics.solvers.Solver`: the state is a
+    matrix :math:`W` and the step works with matrix products (BLAS), not a CasADi graph.
+    Subclasses give ``name``, ``meaning`` and :meth:`step`.
+    """
+
+    name: ClassVar[str]
+    meaning: ClassVar[str]
+
+    @abstractmethod
+    def step(self, model: ZeitlinModel, w: np.ndarray, h: float,
+             previous: np.ndarray | None = None) -> tuple[np.ndarray, StepInfo]:
+        r"""One step :math:`W_n \mapsto W_{n+1}` of size ``h`` (``previous``: :math:`W_{n-1}`)."""
+
+
+@final
+@dataclass(frozen=True)
+class FixedPointMidpoint(FieldSolver):
+    """The implicit midpoint rule (the rule of :class:`rpgeom.dynamics.solvers.Midpoint`),
+    each step solved by Anderson-accelerated fixed-point iteration to ``tol`` instead of
+    Newton: no Jacobian of an :math:`N^2`-dimensional field is formed. See
+    :func:`midpoint_step`."""
+
+    tol: float = SOLVER_TOL
+    entropy_tol: float | None = None
+    name: ClassVar[str] = "midpoint"
+    meaning: ClassVar[str] = ("implicit midpoint rule, each step solved by Anderson fixed-point "
+                              "iteration (any scale s >= 0)")
+
+    def step(self, model: ZeitlinModel, w: np.ndarray, h: float,
+             previous: np.ndarray | None = None) -> tuple[np.ndarray, StepInfo]:
+        return midpoint_step(model, w, h, self.tol, self.entropy_tol, previous)
+
+
+@final
+@dataclass(frozen=True)
+class Isospectral(FieldSolver):
+    """The isospectral midpoint (Casimirs to rounding; scale 0 only). See
+    :func:`isospectral_step`."""
+
+    tol: float = SOLVER_TOL
+    name: ClassVar[str] = "isospectral"
+    meaning: ClassVar[str] = ("isospectral midpoint: W -> C W C^H with a Cayley transform C "
+                              "(Casimirs kept to rounding; pure Euler, s = 0)")
+
+    def step(self, model: ZeitlinModel, w: np.ndarray, h: float,
+             previous: np.ndarray | None = None) -> tuple[np.ndarray, StepInfo]:
+        return isospectral_step(model, w, h, self.tol, None, previous)
+
+
+#: The field solvers by name (the ``--method`` of ``rpgeom euler2d``).
+FIELD_SOLVERS: dict[str, type[FieldSolver]] = {c.name: c for c in (FixedPointMidpoint,
+                                                                    Isospectral)}
+
+
+def as_field_solver(method: FieldSolver | str) -> FieldSolver:
+    """The field solver object for ``method`` (an object or a name of :data:`FIELD_SOLVERS`)."""
+    if isinstance(method, FieldSolver):
+        return method
+    cls = FIELD_SOLVERS.get(method) if isinstance(method, str) else None
+    if cls is None:
+        listing = "; ".join(f"{n}: {c.meaning}" for n, c in FIELD_SOLVERS.items())
+        raise ValueError(f"unknown method {method!r} (methods: {listing})")
+    return cls()

@@ -19,7 +19,7 @@ from typing import Any, final
 import numpy as np
 
 from rpgeom.euler2d.initial import check_vorticity
-from rpgeom.euler2d.integrators import METHODS, NonFiniteStateError
+from rpgeom.euler2d.integrators import FieldSolver, NonFiniteStateError, as_field_solver
 from rpgeom.euler2d.zeitlin import ZeitlinModel
 
 __all__ = ["Relaxation", "relax", "MAX_STEPS", "Progress"]
@@ -117,7 +117,7 @@ def _check_times(t_final: float, dt: float) -> int:
 
 
 def relax(model: ZeitlinModel, w0: np.ndarray, t_final: float, dt: float,
-          method: str = "midpoint", steady_tol: float | None = None,
+          method: FieldSolver | str = "midpoint", steady_tol: float | None = None,
           progress: Progress | None = None) -> Relaxation:
     """Step from ``w0`` to ``t_final`` (the last step shortened to land on it) or to steadiness.
 
@@ -128,7 +128,9 @@ def relax(model: ZeitlinModel, w0: np.ndarray, t_final: float, dt: float,
         Initial vorticity (checked: skew-Hermitian, traceless, finite).
     t_final, dt : float
         Final time and step, both > 0.
-    method : {"midpoint", "isospectral"}
+    method : FieldSolver or {"midpoint", "isospectral"}
+        A field solver of :mod:`rpgeom.euler2d.integrators` (``FixedPointMidpoint(tol)``,
+        ``Isospectral(tol)``) or its name.
     steady_tol : float, optional
         Stop once :math:`\\|[P, W]\\|/(\\|P\\|\\|W\\|)` < ``steady_tol``.
     progress : callable, optional
@@ -139,12 +141,11 @@ def relax(model: ZeitlinModel, w0: np.ndarray, t_final: float, dt: float,
     NonFiniteStateError, EntropyDecreaseError, SolverError
         From the steps (see :mod:`rpgeom.euler2d.integrators`).
     """
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; choose from {sorted(METHODS)}")
+    solver = as_field_solver(method)
     if steady_tol is not None and not (math.isfinite(steady_tol) and steady_tol > 0):
         raise ValueError(f"steady_tol must be a finite number > 0, got {steady_tol}")
     n_steps = _check_times(t_final, dt)
-    step = METHODS[method]
+    step = solver.step
     w = check_vorticity(w0, "initial vorticity")
     if w.shape[0] != model.n:
         raise ValueError(f"initial vorticity is {w.shape[0]} x {w.shape[0]}, the model has "
@@ -172,7 +173,7 @@ def relax(model: ZeitlinModel, w0: np.ndarray, t_final: float, dt: float,
     data = np.array(rows)
     return Relaxation(t=data[:, 0], energy=data[:, 1], entropy=data[:, 2],
                       casimirs=data[:, 3:-1], steadiness=data[:, -1], initial=np.array(w0),
-                      final=w, converged=converged, steady_tol=steady_tol, method=method,
+                      final=w, converged=converged, steady_tol=steady_tol, method=solver.name,
                       iterations=iterations, min_entropy_change=float(min_ds))
 
 
