@@ -12,23 +12,17 @@ answered with one of three words, by the exact decision of
 
 from __future__ import annotations
 
-from enum import Enum
+from rpgeom.core.words import Word
 
 __all__ = ["Verdict", "CERTIFIED", "VIOLATED", "UNDECIDED"]
 
 
-class Verdict(str, Enum):
+class Verdict(Word):
     """One admissibility verdict; a member equals, prints and serialises as its word."""
 
     CERTIFIED = "certified"
     VIOLATED = "violated"
     UNDECIDED = "undecided"
-
-    def __str__(self) -> str:
-        return str(self.value)
-
-    def __format__(self, spec: str) -> str:
-        return format(str(self.value), spec)
 
 
 CERTIFIED = Verdict.CERTIFIED

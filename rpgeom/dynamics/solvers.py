@@ -58,6 +58,13 @@ def _positive(name: str, value: Any, allow_none: bool = False) -> None:
         raise ValueError(f"{name} must be a positive finite number, got {value!r}")
 
 
+def _tolerances(solver: Any) -> None:
+    """The checks of an adaptive solver's options (``rtol``, ``atol``, ``max_num_steps``)."""
+    _positive("rtol", solver.rtol)
+    _positive("atol", solver.atol)
+    _count("max_num_steps", solver.max_num_steps)
+
+
 def _count(name: str, value: Any) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
         raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
@@ -126,9 +133,7 @@ class Cvodes(Solver):
     meaning: ClassVar[str] = "SUNDIALS CVODES (Adams-Moulton), adaptive to rtol/atol"
 
     def __post_init__(self) -> None:
-        _positive("rtol", self.rtol)
-        _positive("atol", self.atol)
-        _count("max_num_steps", self.max_num_steps)
+        _tolerances(self)
 
     def integrate(self, model: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
                   max_norm: float, segments: int) -> Run:
@@ -150,9 +155,7 @@ class Erk(Solver):
     batch: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
-        _positive("rtol", self.rtol)
-        _positive("atol", self.atol)
-        _count("max_num_steps", self.max_num_steps)
+        _tolerances(self)
 
     def integrate(self, model: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
                   max_norm: float, segments: int) -> Run:

@@ -35,14 +35,16 @@ turns it into a status.
 
 from __future__ import annotations
 
-from enum import Enum, IntEnum
+from enum import IntEnum
+
+from rpgeom.core.words import Word
 
 __all__ = ["Status", "COMPLETED", "CONVERGED", "NOT_CONVERGED", "LEFT_DOMAIN", "DIVERGED",
            "FAILED", "INTERRUPTED", "ENTROPY_DECREASED", "TRAJECTORY_STATUSES", "BATCH_STATUSES",
            "StopCode", "STATUS_OF_CODE"]
 
 
-class Status(str, Enum):
+class Status(Word):
     """The one status enum (see the table above). A member equals its word
     (``Status.COMPLETED == "completed"``), prints as it and is written as it to JSON, so
     files and the command line show the words."""
@@ -55,12 +57,6 @@ class Status(str, Enum):
     ENTROPY_DECREASED = "entropy_decreased"
     FAILED = "failed"
     INTERRUPTED = "interrupted"
-
-    def __str__(self) -> str:
-        return str(self.value)
-
-    def __format__(self, spec: str) -> str:
-        return format(str(self.value), spec)
 
 
 COMPLETED = Status.COMPLETED
