@@ -183,10 +183,17 @@ def test_model_rates():
     assert np.allclose(m.dissipative_field(w), 0.5 * bracket(p, bracket(p, w)))
     c = m.casimirs(w)
     assert np.isclose(c[0], -2 * m.entropy(w))
+    # the second method: the bi-invariant closed forms (the trace form's double bracket)
+    assert np.isclose(m.entropy_rate(w), 0.25 * 2.0 * np.linalg.norm(bracket(p, w)) ** 2,
+                      rtol=1e-10)
     for k in (3, 4):
-        direct = pairing(m.casimir_gradient(w, k), m.dissipative_field(w))
-        assert np.isclose(m.casimir_rate(w, k), direct, rtol=1e-9)
+        closed = 0.25 * 2.0 * pairing(bracket(m.casimir_gradient(w, k), -p), bracket(-w, -p))
+        assert np.isclose(m.casimir_rate(w, k), closed, rtol=1e-9)
     assert abs(m.casimir_rate(w, 3)) > 1e-8  # not a conserved quantity of the dissipation
+    # the rates follow the injected field, not the closed form: twice the field, twice the rate
+    twice = ZeitlinModel(n, lambda dh, ds: 2.0 * double_bracket(dh, ds), scale=2.0)
+    assert np.isclose(twice.entropy_rate(w), 2.0 * m.entropy_rate(w), rtol=1e-12)
+    assert np.isclose(twice.casimir_rate(w, 3), 2.0 * m.casimir_rate(w, 3), rtol=1e-12)
     with pytest.raises(ValueError, match="scale"):
         ZeitlinModel(n, double_bracket, scale=-1.0)
 

@@ -122,22 +122,26 @@ class ZeitlinModel:
         return out
 
     def entropy_rate(self, w: np.ndarray) -> float:
-        r"""The predicted :math:`\dot S = s\,(S, S) = \tfrac s4\|[P, W]\|^2 \ge 0`."""
-        return 0.25 * self.scale * float(np.linalg.norm(self.hamiltonian_field(w)) ** 2)
+        r"""The predicted :math:`\dot S = \langle D_S, \dot W\rangle = s\,(S, S)`, from the
+        model's own metriplectic field (S is a Casimir: the Hamiltonian part does not
+        contribute). For the bi-invariant trace form it is :math:`\tfrac s4\|[P, W]\|^2 \ge 0`
+        (the tests compare the two)."""
+        return pairing(-w, self.dissipative_field(w))
 
     def casimir_gradient(self, w: np.ndarray, k: int) -> np.ndarray:
         r""":math:`D_{c_k} = ik(-iW)^{k-1}` (so that :math:`dc_k = \langle D_{c_k}, dW\rangle`)."""
         return 1j * k * np.linalg.matrix_power(-1j * w, k - 1)
 
     def casimir_rate(self, w: np.ndarray, k: int) -> float:
-        r"""The predicted :math:`\dot c_k = \tfrac s4\langle[D_{c_k}, D_H], [D_S, D_H]\rangle`.
+        r"""The predicted :math:`\dot c_k = \langle D_{c_k}, \dot W\rangle = s\,(c_k, S)`,
+        from the model's own metriplectic field.
 
-        Zero for :math:`k = 2` up to sign (:math:`c_2 = -2S`); generally nonzero for
-        :math:`k \ge 3`: the double bracket does not preserve the spectrum.
+        For the bi-invariant trace form it is
+        :math:`\tfrac s4\langle[D_{c_k}, D_H], [D_S, D_H]\rangle`: zero for :math:`k = 2`
+        (:math:`c_2 = -2S`), generally nonzero for :math:`k \ge 3` (the double bracket does
+        not preserve the spectrum).
         """
-        p = self.stream(w)
-        dc = self.casimir_gradient(w, k)
-        return 0.25 * self.scale * pairing(_bracket(dc, -p), _bracket(-w, -p))
+        return pairing(self.casimir_gradient(w, k), self.dissipative_field(w))
 
     def steadiness(self, w: np.ndarray) -> float:
         r""":math:`\|[P, W]\| / (\|P\|\,\|W\|)`: 0 exactly at a steady Euler flow."""
