@@ -189,7 +189,9 @@ class CFunction:
 
 # -- the test ----------------------------------------------------------------------------------
 def _export_and_compile(system, out_dir, precision):
-    paths = system.codegen(out_dir, precision=precision, newton_iterations=NEWTON)
+    # random systems may be violated: the export's numerics are tested here, not the gate
+    paths = system.codegen(out_dir, precision=precision, newton_iterations=NEWTON,
+                           allow_indefinite=True)
     return compile_shared(paths, out_dir, flags=STRICT,
                           casadi_int="long long" if precision == "double" else None)
 
