@@ -268,3 +268,30 @@ def test_json_is_strict_with_a_non_finite_flag(capsys):
     out = capsys.readouterr().out
     data = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-strict JSON: {c}"))
     assert data["non_finite"] and all(p.startswith("/") for p in data["non_finite"])
+
+
+@pytest.mark.parametrize("error", [TypeError("unsupported operand"), AttributeError("no .x")])
+def test_a_library_bug_is_an_internal_error_not_a_refused_input(error, capsys, monkeypatch):
+    from rpgeom.app import system_commands
+    from rpgeom.app.cli import EXIT_INTERNAL
+
+    def broken(args):  # a TypeError from library code is a bug, whatever the input
+        raise error
+
+    monkeypatch.setattr(system_commands, "cmd_systems", broken)
+    assert main(["systems"]) == EXIT_INTERNAL == 70
+    err = capsys.readouterr().err
+    assert err.startswith("rpgeom: internal error (a bug in rpgeom, not a problem with your "
+                          "input); please report it")
+    assert "Traceback (most recent call last)" in err and str(error) in err
+    assert "rpgeom: error:" not in err
+
+
+def test_unknown_factory_parameters_are_refused_before_the_factory(capsys):
+    # the registry's TypeError for an unknown keyword would be an internal error: the
+    # command checks the names at its boundary (one line, exit 2)
+    for flag in ("--set", "--option"):
+        assert main(["bracket", "rigid_body", flag, "colour=1"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err == ("rpgeom: error: system 'rigid_body' has no parameter 'colour' "
+                       "(parameters: I1, I2, I3, lam)")

@@ -256,7 +256,7 @@ def test_module_source_has_no_eval_exec_or_sympify():
             assert token not in source, token
         imports = set(re.findall(r"^(?:from|import) ([\w.]+)", source, flags=re.M))
         assert imports <= {"__future__", "ast", "keyword", "os", "re", "collections.abc",
-                           "sympy", "rpgeom.io.expression_limits"}
+                           "sympy", "rpgeom.io.expression_limits", "rpgeom.core.limits"}
 
 
 def test_expansion_and_call_budgets_refuse_before_expanding():

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 import sympy
 
-from rpgeom.algebras import constant_tables, entries, get, matrix_family, parse_spec
+from rpgeom.algebras import entries, get, matrix_family, parse_spec
 from rpgeom.algebras.lie_algebra import LieAlgebra, LieAlgebraError
 from rpgeom.algebras.matrix_family import MatrixRepresentation, representation
+from rpgeom.core.limits import scoped_limits
 
 SMALL = ([("so", n) for n in range(3, 7)] + [("su", n) for n in range(2, 6)]
          + [("sl", n) for n in range(2, 5)] + [("sp", n) for n in range(1, 4)]
@@ -211,8 +212,8 @@ def test_chunked_constants_equal_unchunked(monkeypatch: pytest.MonkeyPatch) -> N
     ("su", True, "needs an integer n, got True"),
     ("su", 3.0, "needs an integer n, got 3.0"),
     ("su", "3", "needs an integer n"),
-    ("su", 10**9, "above the limit MAX_MATRIX_SIZE = 256 .env RPGEOM_MAX_MATRIX_SIZE"),
-    ("su", 10**100, "MAX_MATRIX_SIZE"),
+    ("su", 10**9, "above the limit max_matrix_size = 256 .env RPGEOM_MAX_MATRIX_SIZE"),
+    ("su", 10**100, "max_matrix_size"),
     ("sp", 129, "258x258"),
 ])
 def test_bad_input(family: str, n: object, match: str) -> None:
@@ -220,11 +221,12 @@ def test_bad_input(family: str, n: object, match: str) -> None:
         representation(family, n)  # type: ignore[arg-type]
 
 
-def test_budget_is_read_at_call_time(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(matrix_family, "MAX_MATRIX_SIZE", 4)
-    assert representation("su", 4).dim == 15
-    with pytest.raises(ValueError, match="MAX_MATRIX_SIZE = 4"):
-        representation("su", 5)
+def test_budget_is_read_at_call_time() -> None:
+    with scoped_limits(max_matrix_size=4):
+        assert representation("su", 4).dim == 15
+        with pytest.raises(ValueError, match="max_matrix_size = 4"):
+            representation("su", 5)
+    assert representation("su", 5).dim == 24
 
 
 def test_bad_shapes() -> None:
@@ -270,15 +272,15 @@ def test_replace_keeps_working() -> None:
         dataclasses.replace(alg, basis=("a", "b"))
 
 
-def test_materialising_above_the_budget_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(constant_tables, "MAX_ALGEBRA_DIM", 10)
-    alg = get("su", n=4)  # dimension 15: building is fine
-    assert alg.dim == 15 and alg.representation is not None
-    with pytest.raises(ValueError, match=r"MAX_ALGEBRA_DIM = 10 \(env RPGEOM_MAX_ALGEBRA_DIM\)"
-                                         ".*representation"):
-        alg.constants[(0, 1, 2)]
-    assert "matrix algebra" in alg._repr_latex_()
-    assert get("su", n=3).constants  # dimension 8 is below
+def test_materialising_above_the_budget_is_refused() -> None:
+    with scoped_limits(max_algebra_dim=10):
+        alg = get("su", n=4)  # dimension 15: building is fine
+        assert alg.dim == 15 and alg.representation is not None
+        with pytest.raises(ValueError, match=r"max_algebra_dim = 10 \(env RPGEOM_MAX_ALGEBRA_DIM\)"
+                                             ".*representation"):
+            alg.constants[(0, 1, 2)]
+        assert "matrix algebra" in alg._repr_latex_()
+        assert get("su", n=3).constants  # dimension 8 is below
 
 
 @pytest.mark.parametrize("n", [2, 3, 4, 5, 6])
@@ -303,6 +305,6 @@ def test_registry_defaults_and_errors() -> None:
         "su": {"n": 2}, "sl": {"n": 2}, "sp": {"n": 1}, "u": {"n": 2}}
     with pytest.raises(ValueError, match="needs n >= 2"):
         parse_spec("su:n=1")
-    with pytest.raises(ValueError, match="MAX_MATRIX_SIZE"):
+    with pytest.raises(ValueError, match="max_matrix_size"):
         get("so", n=10**6)
     assert get("su2").basis == ("s1", "s2", "s3") and get("sl2").basis == ("H", "E", "F")

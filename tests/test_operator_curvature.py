@@ -320,7 +320,7 @@ def test_type_errors_and_budgets():
     with pytest.raises(TypeError, match="matrix backend"):
         sc.christoffel_matrix(np.eye(3), np.eye(3))
     big = OperatorCurvature.for_matrices(algebras.get("so", n=20).representation)
-    with pytest.raises(ValueError, match="EXACT_BUDGET"):
+    with pytest.raises(ValueError, match="max_exact_curvature_dim = 120"):
         _ = big.poisson
 
 

@@ -5,8 +5,9 @@ r"""The registry of built-in Lie algebras.
 and Jacobi) when built, except the matrix families (``so``, ``su``, ``sl``, ``sp``, ``u``):
 they are commutator algebras of a :class:`~rpgeom.algebras.matrix_family.MatrixRepresentation`
 (bases in :mod:`rpgeom.algebras.matrix_bases`), Jacobi holds by construction, their size is
-limited by ``MAX_MATRIX_SIZE`` (``RPGEOM_MAX_MATRIX_SIZE``, default 256) and their exact
-sympy table is materialised on first access only up to ``MAX_ALGEBRA_DIM``.
+limited by ``max_matrix_size`` (``RPGEOM_MAX_MATRIX_SIZE``, default 256) and their exact
+sympy table is materialised on first access only up to ``max_algebra_dim``
+(:mod:`rpgeom.core.limits`).
 
 =================  =========================================================================
 name               brackets (zero-based storage, one-based names)
@@ -42,20 +43,19 @@ IX :math:`[e_i,e_j]=\epsilon_{ijk}e_k` (so(3)).
 
 from __future__ import annotations
 
-import os
 import re
 from collections.abc import Callable
 from typing import Any
 
 import sympy
 
-from rpgeom.algebras import constant_tables, matrix_family
+from rpgeom.algebras import matrix_family
 from rpgeom.algebras.lie_algebra import LieAlgebra
 from rpgeom.core.exact import to_exact
+from rpgeom.core.limits import limits
 from rpgeom.core.registry import Registry
 
-__all__ = ["get", "names", "register", "entries", "REGISTRY", "parse_spec", "check_number_text",
-           "MAX_ALGEBRA_DIM", "MAX_MATRIX_SIZE", "MAX_NUMBER_TEXT", "MAX_DECIMAL_EXPONENT"]
+__all__ = ["get", "names", "register", "entries", "REGISTRY", "parse_spec", "check_number_text"]
 
 REGISTRY: Registry[LieAlgebra] = Registry("algebra", entry_point_group="rpgeom.algebras")
 
@@ -83,8 +83,8 @@ def entries() -> list[Any]:
 def parse_spec(spec: str) -> LieAlgebra:
     """Build an algebra from ``"NAME"`` or ``"NAME:key=value,..."`` (e.g. ``"so:n=10"``).
 
-    A key given twice, an empty field and a value longer than :data:`MAX_NUMBER_TEXT`
-    characters (or with a decimal exponent above :data:`MAX_DECIMAL_EXPONENT`) are refused
+    A key given twice, an empty field and a value longer than ``max_number_text``
+    characters (or with a decimal exponent above ``max_decimal_exponent``) are refused
     before any exact number is built.
     """
     name, colon, rest = spec.partition(":")
@@ -100,48 +100,39 @@ def parse_spec(spec: str) -> LieAlgebra:
     return get(name.strip(), **params)
 
 
-#: Longest number accepted in an algebra spec or a metric (``RPGEOM_MAX_NUMBER_TEXT``).
-MAX_NUMBER_TEXT = int(os.environ.get("RPGEOM_MAX_NUMBER_TEXT", "100"))
-#: Largest decimal exponent of such a number (``1e99`` yes, ``1e999999999`` no).
-MAX_DECIMAL_EXPONENT = 100
-#: Largest dimension of an exact table (``RPGEOM_MAX_ALGEBRA_DIM``): checked before a table
-#: family (``heisenberg:m``) is built, and when a matrix family's table is materialised.
-#: Defined (and read at call time) in :mod:`rpgeom.algebras.constant_tables`.
-MAX_ALGEBRA_DIM = constant_tables.MAX_ALGEBRA_DIM
-#: Largest matrix size of a matrix family (``RPGEOM_MAX_MATRIX_SIZE``), from
-#: :mod:`rpgeom.algebras.matrix_family`.
-MAX_MATRIX_SIZE = matrix_family.MAX_MATRIX_SIZE
 _EXPONENT = re.compile(r"[eE]([+-]?\d+)\s*\Z")
 
 
-def check_number_text(text: str, what: str,
-                      max_exponent: int | None = MAX_DECIMAL_EXPONENT) -> str:
+def check_number_text(text: str, what: str, exact: bool = True) -> str:
     """Refuse number text that would be costly to make exact; returns it stripped.
 
-    ``max_exponent=None`` skips the exponent check (a float read as a float, not made
-    exact, may have any exponent a double has).
+    The limits are ``max_number_text`` and ``max_decimal_exponent`` of
+    :func:`rpgeom.core.limits.limits`. ``exact=False`` skips the exponent check (a float
+    read as a float, not made exact, may have any exponent a double has).
 
     Raises
     ------
     ValueError
-        If it is empty, longer than :data:`MAX_NUMBER_TEXT` characters or has a decimal
-        exponent larger than :data:`MAX_DECIMAL_EXPONENT` in size.
+        If it is empty, longer than ``max_number_text`` characters or (``exact``) has a
+        decimal exponent larger than ``max_decimal_exponent`` in size.
     """
+    lim = limits()
     t = text.strip()
     if not t:
         raise ValueError(f"{what}: empty value")
-    if len(t) > MAX_NUMBER_TEXT:
-        raise ValueError(f"{what}: a number of {len(t)} characters (limit {MAX_NUMBER_TEXT}, "
-                         "RPGEOM_MAX_NUMBER_TEXT)")
+    if len(t) > lim.max_number_text:
+        raise ValueError(f"{what}: a number of {len(t)} characters (limit "
+                         f"{lim.max_number_text}, RPGEOM_MAX_NUMBER_TEXT)")
     m = _EXPONENT.search(t)
-    if max_exponent is not None and m and abs(int(m.group(1))) > max_exponent:
+    max_exponent = lim.max_decimal_exponent
+    if exact and m and abs(int(m.group(1))) > max_exponent:
         raise ValueError(f"{what}: exponent {m.group(1)} of {t[:30]!r} is too large (limit "
-                         f"{max_exponent})")
+                         f"{max_exponent}, RPGEOM_MAX_DECIMAL_EXPONENT)")
     return t
 
 
 def _check_dim(dim: int, what: str) -> None:
-    limit = constant_tables.MAX_ALGEBRA_DIM
+    limit = limits().max_algebra_dim  # checked before the table family is built
     if dim > limit:
         raise ValueError(f"{what} has dimension {dim}, above the limit {limit} "
                          "(RPGEOM_MAX_ALGEBRA_DIM)")

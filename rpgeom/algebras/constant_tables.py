@@ -5,12 +5,11 @@ A :class:`~rpgeom.algebras.lie_algebra.LieAlgebra` stores :math:`C^{ij}_k` as a 
 the user, :func:`normalize_table` builds that mapping. For an algebra built from a
 :class:`~rpgeom.algebras.matrix_family.MatrixRepresentation`, :class:`RepresentationConstants`
 is the same mapping, materialised with sympy numbers only on first access, and only below the
-exact budget :data:`MAX_ALGEBRA_DIM`.
+exact budget ``limits().max_algebra_dim`` (:mod:`rpgeom.core.limits`).
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterable, Iterator, Mapping
 from typing import Any, final
 
@@ -18,16 +17,11 @@ import sympy
 
 from rpgeom.algebras.matrix_family import MatrixRepresentation
 from rpgeom.core.exact import to_exact
+from rpgeom.core.limits import limits
 
-__all__ = ["normalize_table", "disjoint_names", "RepresentationConstants", "MAX_ALGEBRA_DIM",
-           "LieAlgebraError"]
+__all__ = ["normalize_table", "disjoint_names", "RepresentationConstants", "LieAlgebraError"]
 
 Index3 = tuple[int, int, int]
-
-#: Largest dimension whose exact table is built: a registered table family (``so``,
-#: ``heisenberg``) before building, a matrix family when its table is materialised
-#: (``RPGEOM_MAX_ALGEBRA_DIM``).
-MAX_ALGEBRA_DIM = int(os.environ.get("RPGEOM_MAX_ALGEBRA_DIM", "500"))
 
 
 class LieAlgebraError(ValueError):
@@ -87,7 +81,7 @@ class RepresentationConstants(Mapping[Index3, sympy.Expr]):
     Raises
     ------
     ValueError
-        On first access when the dimension exceeds :data:`MAX_ALGEBRA_DIM`: large matrix
+        On first access when the dimension exceeds ``limits().max_algebra_dim``: large matrix
         algebras are meant to be used through their matrix representation (commutators,
         ``representation.structure_constants()``) and the operator curvature.
     """
@@ -105,10 +99,11 @@ class RepresentationConstants(Mapping[Index3, sympy.Expr]):
     def _get(self) -> dict[Index3, sympy.Expr]:
         if self._table is None:
             rep = self.representation
-            if rep.dim > MAX_ALGEBRA_DIM:
+            most = limits().max_algebra_dim
+            if rep.dim > most:
                 raise ValueError(
                     f"the exact structure-constant table of {rep.family}({rep.n}) (dimension "
-                    f"{rep.dim}) is above the limit MAX_ALGEBRA_DIM = {MAX_ALGEBRA_DIM} "
+                    f"{rep.dim}) is above the limit max_algebra_dim = {most} "
                     "(env RPGEOM_MAX_ALGEBRA_DIM); use algebra.representation (matrix "
                     "commutators, representation.structure_constants() as int64 arrays) or the "
                     "operator curvature instead")

@@ -119,8 +119,9 @@ class LieAlgebra:
         Basis :math:`E_k` and names from ``rep``; ``constants`` is a read-only mapping
         materialised (as sympy ``Integer``/``Rational``) from
         :meth:`MatrixRepresentation.structure_constants` on first access, and refused with a
-        ``ValueError`` above the exact budget ``MAX_ALGEBRA_DIM``. ``dim``, ``basis``, ``name``
-        and ``representation`` are available at once. Default name: ``family(N)``.
+        ``ValueError`` above the exact budget ``max_algebra_dim`` (:mod:`rpgeom.core.limits`).
+        ``dim``, ``basis``, ``name`` and ``representation`` are available at once. Default
+        name: ``family(N)``.
         """
         return LieAlgebra(RepresentationConstants(rep), basis=rep.basis_names,
                           name=name or f"{rep.family}({rep.n})", dim=rep.dim,

@@ -29,20 +29,16 @@ Gaussian integers. Two kinds of coordinates are used:
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple, final
 
 import numpy as np
 
 from rpgeom.algebras.matrix_bases import FAMILY_MINIMUM, SparseBasis, build_basis
+from rpgeom.core.limits import limits
 
-__all__ = ["MatrixRepresentation", "StructureConstants", "representation", "MAX_MATRIX_SIZE",
-           "FAMILIES"]
+__all__ = ["MatrixRepresentation", "StructureConstants", "representation", "FAMILIES"]
 
-#: Largest matrix size N of a matrix family (``RPGEOM_MAX_MATRIX_SIZE``), checked before
-#: any basis is built.
-MAX_MATRIX_SIZE = int(os.environ.get("RPGEOM_MAX_MATRIX_SIZE", "256"))
 #: The known families and the smallest registry parameter ``n`` of each.
 FAMILIES = dict(FAMILY_MINIMUM)
 #: Target number of entry pairs formed at once by :meth:`structure_constants` (bounds memory).
@@ -330,9 +326,10 @@ def _check_n(family: str, n: Any) -> int:
     if n < low:
         raise ValueError(f"{family}(n) needs n >= {low}, got {n}")
     size = 2 * n if family == "sp" else n
-    if size > MAX_MATRIX_SIZE:
+    most = limits().max_matrix_size  # checked before any basis is built
+    if size > most:
         raise ValueError(f"{family}(n={n}) needs {size}x{size} matrices, above the limit "
-                         f"MAX_MATRIX_SIZE = {MAX_MATRIX_SIZE} (env RPGEOM_MAX_MATRIX_SIZE)")
+                         f"max_matrix_size = {most} (env RPGEOM_MAX_MATRIX_SIZE)")
     return n
 
 
@@ -350,7 +347,7 @@ def representation(family: str, n: int) -> MatrixRepresentation:
     ValueError
         For an unknown family (the message lists the known ones), an ``n`` that is not an
         integer (bools and floats included), below the family minimum, or whose matrix size
-        exceeds :data:`MAX_MATRIX_SIZE` (``RPGEOM_MAX_MATRIX_SIZE``).
+        exceeds ``limits().max_matrix_size`` (``RPGEOM_MAX_MATRIX_SIZE``).
     """
     n = _check_n(family, n)
     basis = build_basis(family, n)

@@ -3,9 +3,10 @@
 Every subcommand prints human-readable text by default and stable, strict JSON with
 ``--json``. Exit status: 0 success; 1 a result that is not a success (a simulation that
 did not complete, a relaxation that did not converge); 2 a refused input, in exactly one
-line on stderr naming the problem (never a traceback); 130 interrupted (Ctrl-C), after
-writing whatever is finished, marked as partial. The subcommands live in
-:mod:`rpgeom.app.geometry_commands` (``algebras``, ``curvature``) and
+line on stderr naming the problem (never a traceback); 70 an internal error (a bug in
+rpgeom, e.g. a ``TypeError`` from library code: a short request for a bug report, then the
+traceback); 130 interrupted (Ctrl-C), after writing whatever is finished, marked as partial.
+The subcommands live in :mod:`rpgeom.app.geometry_commands` (``algebras``, ``curvature``) and
 :mod:`rpgeom.app.system_commands` (the rest); the shared helpers in
 :mod:`rpgeom.app.cli_support`.
 """
@@ -15,6 +16,7 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+import traceback
 from collections.abc import Sequence
 from typing import NoReturn
 
@@ -29,11 +31,17 @@ from rpgeom.app.cli_support import (
 )
 from rpgeom.app.euler2d_command import add_euler2d_command
 from rpgeom.compile.target import TARGETS
+from rpgeom.core.limits import LimitsError, limits
 from rpgeom.dynamics.methods import SIMULATE_METHODS
 
-__all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "EXIT_INTERRUPTED"]
+__all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "EXIT_INTERNAL",
+           "EXIT_INTERRUPTED"]
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+#: An internal error: an exception no input check raises (a ``TypeError`` from library code,
+#: an ``AttributeError``, ...) is a bug in rpgeom, not a refused input. 70 is sysexits.h's
+#: EX_SOFTWARE, distinct from 1 (a result that is not a success) and 2 (refused input).
+EXIT_INTERNAL = 70
 
 #: Options whose value is a number or a comma-separated list of numbers: a value that
 #: starts with ``-`` (``--z0 -1,0,4.2``, ``--a -inf,1,3``) is taken as the value.
@@ -182,7 +190,8 @@ def build_parser() -> argparse.ArgumentParser:
     """The parser of the ``rpgeom`` command and its subcommands."""
     ap = _Parser(prog="rpgeom", description="Riemann–Poisson geometry and metriplectic "
                  "dynamics. Exit status: 0 success, 1 a result that is not a success, 2 a "
-                 "refused input (one line on stderr), 130 interrupted.")
+                 "refused input (one line on stderr), 70 an internal error (a bug: please "
+                 "report it), 130 interrupted.")
     ap.add_argument("--version", action="version", version=_version(),
                     help="print the version and exit")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -219,6 +228,11 @@ def _one_line(err: BaseException) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    try:
+        limits()  # the environment's limits, read once: a bad RPGEOM_* variable stops here
+    except LimitsError as err:
+        print(f"rpgeom: error: {_one_line(err)}", file=sys.stderr)
+        return EXIT_USAGE
     parser = build_parser()
     args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
     try:
@@ -229,7 +243,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as err:
         print(f"rpgeom: error: {_one_line(err)}", file=sys.stderr)
         return EXIT_USAGE
-    except (ValueError, KeyError, TypeError, OSError, ArithmeticError) as err:
+    except (ValueError, KeyError, OSError, ArithmeticError) as err:
         print(f"rpgeom: error: {_one_line(err)}", file=sys.stderr)
         return EXIT_USAGE
     except RecursionError:
@@ -239,7 +253,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("rpgeom: error: out of memory (the input exceeds what this machine can hold; "
               "see the budgets in docs/validation.rst)", file=sys.stderr)
         return EXIT_USAGE
+    except Exception:  # every input check raises one of the above: anything else is a bug
+        _report_internal_error()
+        return EXIT_INTERNAL
     return EXIT_OK
+
+
+def _report_internal_error() -> None:
+    # a TypeError (or any exception no input check raises) from library code is a bug; saying
+    # "error: <message>" with exit 2 would blame the input and hide it
+    print("rpgeom: internal error (a bug in rpgeom, not a problem with your input); please "
+          "report it with the command line and the traceback below", file=sys.stderr)
+    traceback.print_exc(file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -4,25 +4,23 @@ printing text or JSON, and :class:`UsageError` (one line, exit status 2)."""
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import os
 from collections.abc import Sequence
 from typing import Any
 
-from rpgeom.algebras.catalogue import MAX_NUMBER_TEXT, check_number_text
+from rpgeom.algebras.catalogue import check_number_text
+from rpgeom.core.limits import limits
 
 __all__ = ["UsageError", "parse_floats", "parse_number", "parse_range", "parameter_values",
            "system_options", "system_from_args", "emit", "strict_json", "add_system_arguments",
            "output_file", "output_dir", "plain_stem", "check_map_budget", "sample_count",
-           "MAX_STEPS", "MAX_SAMPLES", "EXIT_INTERRUPTED",
-           "add_json_argument", "MAX_NUMBER_TEXT", "MAX_GRID_CELLS"]
+           "EXIT_INTERRUPTED", "add_json_argument"]
 
 #: Exit status of an interrupted run (Ctrl-C), after writing what is finished, marked partial.
 EXIT_INTERRUPTED = 130
-
-#: Most cells of a ``map`` grid (``RPGEOM_MAX_GRID_CELLS``), checked before any allocation.
-MAX_GRID_CELLS = int(os.environ.get("RPGEOM_MAX_GRID_CELLS", "1000000"))
 
 
 class UsageError(Exception):
@@ -30,13 +28,13 @@ class UsageError(Exception):
 
 
 def parse_number(text: str, what: str, listed: bool = False) -> float:
-    """One finite number; refused: empty, longer than :data:`MAX_NUMBER_TEXT`, not finite.
+    """One finite number; refused: empty, longer than ``max_number_text``, not finite.
 
     ``listed``: the number is a field of a comma-separated list (the message says so).
     """
     try:
         # the one length budget for number text; a float may have any double's exponent
-        t = check_number_text(text, what, max_exponent=None)
+        t = check_number_text(text, what, exact=False)
     except ValueError as err:
         raise UsageError(str(err)) from None
     try:
@@ -70,9 +68,10 @@ def parse_range(text: str, what: str) -> Any:
     if len(vals) != 3 or vals[2] < 1 or vals[2] != int(vals[2]) or not vals[1] > vals[0]:
         raise UsageError(f"{what} must be LO,HI,N with LO < HI and an integer N >= 1, got "
                          f"{_short(text)}")
-    if vals[2] > MAX_GRID_CELLS:
+    most = limits().max_grid_cells  # checked before any allocation
+    if vals[2] > most:
         raise UsageError(f"{what}: N = {int(vals[2])} exceeds the grid budget "
-                         f"({MAX_GRID_CELLS} cells, RPGEOM_MAX_GRID_CELLS)")
+                         f"({most} cells, RPGEOM_MAX_GRID_CELLS)")
     return np.linspace(vals[0], vals[1], int(vals[2]))
 
 
@@ -115,9 +114,9 @@ def system_options(args: argparse.Namespace) -> dict[str, Any]:
     for name, value in _pairs(getattr(args, "option", None), "--option"):
         if name in opts:
             raise UsageError(f"--option {name} given twice")
-        if len(value) > MAX_NUMBER_TEXT:
+        if len(value) > limits().max_number_text:
             raise UsageError(f"--option {name}: value of {len(value)} characters (limit "
-                             f"{MAX_NUMBER_TEXT})")
+                             f"{limits().max_number_text}, RPGEOM_MAX_NUMBER_TEXT)")
         opts[name] = _option_value(value)
     if getattr(args, "entropy", None):
         if "entropy" in opts and opts["entropy"] != args.entropy:
@@ -139,9 +138,22 @@ def system_from_args(args: argparse.Namespace) -> Any:
         return load_system(args.file).with_parameters(**parameter_values(args.set))
     if not args.system:
         raise UsageError("give a system name (see 'rpgeom systems') or --file")
-    if args.system not in systems.names():
-        systems.REGISTRY.entry(args.system)  # raises the "did you mean" KeyError
-    return systems.get(args.system, **opts, **parameter_values(args.set))
+    entry = systems.REGISTRY.entry(args.system)  # an unknown name: the "did you mean" KeyError
+    params = parameter_values(args.set)
+    _check_factory_names(entry, [*opts, *params])
+    return systems.get(args.system, **opts, **params)
+
+
+def _check_factory_names(entry: Any, names: Sequence[str]) -> None:
+    # refused here, at the input boundary: the registry's TypeError for an unknown keyword
+    # is a programming error in library code, and the command reports those as bugs
+    if any(p.kind == p.VAR_KEYWORD for p in inspect.signature(entry.factory).parameters.values()):
+        return
+    accepted = entry.parameters
+    for name in names:
+        if name not in accepted:
+            raise UsageError(f"system {entry.name!r} has no parameter {name!r} "
+                             f"(parameters: {', '.join(accepted) or 'none'})")
 
 
 def strict_json(data: Any) -> tuple[Any, list[str]]:
@@ -241,38 +253,33 @@ def plain_stem(stem: str, flag: str = "--stem") -> str:
     return stem
 
 
-#: Most fixed steps per trajectory of ``map`` (``RPGEOM_MAX_STEPS``), checked before any
-#: allocation.
-MAX_STEPS = int(os.environ.get("RPGEOM_MAX_STEPS", "1000000"))
-#: Most output samples of ``simulate --n-out`` (``RPGEOM_MAX_SAMPLES``).
-MAX_SAMPLES = int(os.environ.get("RPGEOM_MAX_SAMPLES", "1000000"))
-
-
 def check_map_budget(cells_a: int, cells_b: int, t_final: float, dt: float) -> None:
-    """Refuse a map whose grid (``cells_a x cells_b`` > :data:`MAX_GRID_CELLS`) or step count
-    (``t_final / dt`` > :data:`MAX_STEPS`) exceeds its budget, before anything is allocated."""
+    """Refuse a map whose grid (``cells_a x cells_b`` > ``max_grid_cells``) or step count
+    (``t_final / dt`` > ``max_steps``) exceeds its budget, before anything is allocated."""
+    lim = limits()
     if not (math.isfinite(t_final) and t_final > 0):
         raise UsageError(f"--t-final must be a finite number > 0, got {t_final}")
     if not (math.isfinite(dt) and dt > 0):
         raise UsageError(f"--dt must be a finite number > 0, got {dt}")
-    if cells_a * cells_b > MAX_GRID_CELLS:
+    if cells_a * cells_b > lim.max_grid_cells:
         raise UsageError(f"a grid of {cells_a} x {cells_b} cells exceeds the budget of "
-                         f"{MAX_GRID_CELLS} cells (RPGEOM_MAX_GRID_CELLS)")
+                         f"{lim.max_grid_cells} cells (RPGEOM_MAX_GRID_CELLS)")
     steps = t_final / dt
-    if steps > MAX_STEPS:
+    if steps > lim.max_steps:
         raise UsageError(f"--t-final / --dt = {steps:.3g} steps per cell exceeds the budget of "
-                         f"{MAX_STEPS} (RPGEOM_MAX_STEPS)")
+                         f"{lim.max_steps} (RPGEOM_MAX_STEPS)")
 
 
 def sample_count(text: str) -> int:
-    """``--n-out``: an integer from 2 to :data:`MAX_SAMPLES` (an argparse ``type``)."""
-    if len(text.strip()) > MAX_NUMBER_TEXT:
+    """``--n-out``: an integer from 2 to ``max_samples`` (an argparse ``type``)."""
+    lim = limits()
+    if len(text.strip()) > lim.max_number_text:
         raise argparse.ArgumentTypeError(f"a number of {len(text.strip())} characters")
     try:
         n = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{_short(text)} is not an integer") from None
-    if not 2 <= n <= MAX_SAMPLES:
-        raise argparse.ArgumentTypeError(f"{n} is not between 2 and {MAX_SAMPLES} "
+    if not 2 <= n <= lim.max_samples:
+        raise argparse.ArgumentTypeError(f"{n} is not between 2 and {lim.max_samples} "
                                          "(RPGEOM_MAX_SAMPLES)")
     return n

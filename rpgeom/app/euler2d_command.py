@@ -5,7 +5,9 @@ rpgeom's operator curvature), run :func:`rpgeom.euler2d.relaxation.relax`, write
 the series, the final state and the summary together through
 :func:`rpgeom.core.files.atomic_write_all`, and print the summary (text, or JSON with
 ``--json``). Exit status: 0 success; 1 the relaxation did not reach the steadiness criterion
-or a step failed (entropy decrease, solver, non-finite state); 2 a refused input.
+or a step failed (entropy decrease, solver, non-finite state); 2 a refused input. The
+budgets (``max_euler2d_n``, ``max_steps``, ``max_euler2d_work``) and the BLAS threads of the
+run (``blas_threads``) are fields of :class:`rpgeom.core.limits.Limits`.
 """
 
 from __future__ import annotations
@@ -21,14 +23,9 @@ from typing import Any
 import numpy as np
 
 from rpgeom.app.cli_support import UsageError, add_json_argument, emit, output_dir, strict_json
+from rpgeom.core.limits import limits
 
-__all__ = ["add_euler2d_command", "cmd_euler2d", "MAX_N_CLI"]
-
-#: Largest N the command accepts (dense N x N states, O(N^3) per field evaluation).
-MAX_N_CLI = 256
-#: Largest steps x N^3 the command starts (about 45 min of midpoint steps at N = 64 on one
-#: core; measured: 5,820 steps at N = 64 took 124 s). ``RPGEOM_MAX_EULER2D_WORK`` raises it.
-MAX_WORK = int(os.environ.get("RPGEOM_MAX_EULER2D_WORK", str(2**35)))
+__all__ = ["add_euler2d_command", "cmd_euler2d"]
 
 
 def add_euler2d_command(sub: argparse._SubParsersAction) -> None:
@@ -36,8 +33,8 @@ def add_euler2d_command(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("euler2d", help="metriplectic relaxation of 2-D Euler on the sphere "
                        "(Zeitlin's su(N) truncation)")
     p.add_argument("--n", type=int, default=32, metavar="N",
-                   help=f"truncation: N x N vorticity matrices, 2..{MAX_N_CLI} "
-                        "(default: %(default)s)")
+                   help="truncation: N x N vorticity matrices, 2 to max_euler2d_n "
+                        "(RPGEOM_MAX_EULER2D_N, 256 unless set) (default: %(default)s)")
     p.add_argument("--seed", type=int, default=None,
                    help="seed of the random initial vorticity (default: 0)")
     p.add_argument("--modes", type=int, default=None, metavar="L",
@@ -69,9 +66,10 @@ def add_euler2d_command(sub: argparse._SubParsersAction) -> None:
 
 
 def _check_args(args: argparse.Namespace) -> None:
-    n = args.n
-    if not 2 <= n <= MAX_N_CLI:
-        raise UsageError(f"--n must be between 2 and {MAX_N_CLI}, got {n}")
+    n, lim = args.n, limits()
+    if not 2 <= n <= lim.max_euler2d_n:
+        raise UsageError(f"--n must be between 2 and {lim.max_euler2d_n} "
+                         f"(RPGEOM_MAX_EULER2D_N), got {n}")
     if args.initial is not None and (args.seed is not None or args.modes is not None):
         raise UsageError("--initial gives the initial vorticity; do not combine it with "
                          "--seed or --modes")
@@ -80,16 +78,15 @@ def _check_args(args: argparse.Namespace) -> None:
     for flag, value in (("--t-final", args.t_final), ("--dt", args.dt)):
         if not (np.isfinite(value) and value > 0):
             raise UsageError(f"{flag} must be a finite number > 0, got {value}")
-    from rpgeom.euler2d.relaxation import MAX_STEPS
-
-    if args.t_final / args.dt > MAX_STEPS:
+    if args.t_final / args.dt > lim.max_steps:
         raise UsageError(f"--t-final / --dt = {args.t_final / args.dt:.3g} steps exceeds the "
-                         f"budget of {MAX_STEPS}")
+                         f"budget of {lim.max_steps} (RPGEOM_MAX_STEPS)")
+    # measured: 5,820 midpoint steps at N = 64 took 124 s on one core
     work = np.ceil(args.t_final / args.dt) * float(n) ** 3
-    if work > MAX_WORK:
+    if work > lim.max_euler2d_work:
         raise UsageError(f"--t-final / --dt steps x N^3 = {work:.3g} exceeds the work budget "
-                         f"{MAX_WORK:.3g} (env RPGEOM_MAX_EULER2D_WORK); use fewer steps or "
-                         "a smaller N")
+                         f"{lim.max_euler2d_work:.3g} (env RPGEOM_MAX_EULER2D_WORK); use fewer "
+                         "steps or a smaller N")
     if not (np.isfinite(args.scale) and args.scale >= 0):
         raise UsageError(f"--scale must be a finite number >= 0, got {args.scale}")
     if args.method == "isospectral" and args.scale != 0:
@@ -112,7 +109,7 @@ def _initial(args: argparse.Namespace) -> np.ndarray:
         if not os.path.isfile(args.initial):
             raise UsageError(f"--initial {args.initial}: not a regular file")
         try:
-            w = load_vorticity(args.initial, max_n=MAX_N_CLI)
+            w = load_vorticity(args.initial, max_n=limits().max_euler2d_n)
         except ValueError as err:
             raise UsageError(f"--initial {err}") from None
         if w.shape[0] != args.n:

@@ -10,11 +10,12 @@ emits beside each function (:data:`CASADI_API`).
 
 from __future__ import annotations
 
-import os
 import re
 
+from rpgeom.core.limits import limits
+
 __all__ = ["c_identifier", "check_suffixes", "check_name", "check_system_names", "CASADI_API",
-           "CASADI_NAME", "MAX_NAME_LENGTH", "RESERVED_INVARIANTS"]
+           "CASADI_NAME", "RESERVED_INVARIANTS"]
 
 _C_KEYWORDS = frozenset(
     """auto break case char const continue default do double else enum extern float for
@@ -108,9 +109,6 @@ def check_suffixes(suffixes: list[str]) -> None:
                     )
 
 
-#: Longest name (of a system, state, parameter, Casimir, control or block) accepted, in
-#: characters; adjustable with ``RPGEOM_MAX_NAME_LENGTH``.
-MAX_NAME_LENGTH = int(os.environ.get("RPGEOM_MAX_NAME_LENGTH", "64"))
 #: Output names CasADi gives the invariants function besides the Casimirs.
 RESERVED_INVARIANTS = ("H", "S")
 # Casimir names of the Python API may also use ``^`` and ``.`` (``Gamma^2``, ``Gamma.L``):
@@ -134,7 +132,7 @@ def check_name(name: object, what: str, *, display: bool = False) -> str:
     Raises
     ------
     ValueError
-        If the name is not a string, is empty, longer than :data:`MAX_NAME_LENGTH`,
+        If the name is not a string, is empty, longer than ``limits().max_name_length``,
         not ASCII (no Unicode folding is done: ``"Ｌ1"`` is not ``"L1"``), not a C
         identifier (``[A-Za-z_][A-Za-z0-9_]*``), or a C keyword.
     """
@@ -143,9 +141,10 @@ def check_name(name: object, what: str, *, display: bool = False) -> str:
     shown = repr(name) if len(name) <= 40 else repr(name[:37] + "...")
     if not name:
         raise ValueError(f"{what} name is empty")
-    if len(name) > MAX_NAME_LENGTH:
+    most = limits().max_name_length
+    if len(name) > most:
         raise ValueError(f"{what} name {shown} has {len(name)} characters (limit "
-                         f"{MAX_NAME_LENGTH}, RPGEOM_MAX_NAME_LENGTH)")
+                         f"{most}, RPGEOM_MAX_NAME_LENGTH)")
     if not name.isascii():
         raise ValueError(f"{what} name {shown} is not ASCII (names reach generated C; "
                          "look-alike characters are not folded)")
@@ -171,9 +170,10 @@ def check_system_names(system_name: str, states: list[str], parameters: list[str
     ValueError
         Naming the first offending name and what it names.
     """
-    if len(system_name) > MAX_NAME_LENGTH:
+    most = limits().max_name_length
+    if len(system_name) > most:
         raise ValueError(f"system name {system_name[:37] + '...'!r} has {len(system_name)} "
-                         f"characters (limit {MAX_NAME_LENGTH}, RPGEOM_MAX_NAME_LENGTH)")
+                         f"characters (limit {most}, RPGEOM_MAX_NAME_LENGTH)")
     c_identifier(system_name)
     kinds = (("state", states, False), ("parameter", parameters, False),
              ("Casimir", casimirs, True), ("state block", blocks, False),

@@ -6,26 +6,27 @@ r"""Run the Zeitlin model to a final time or to a steady state, recording the in
 :math:`\|[P, W]\|/(\|P\|\|W\|)`. It stops at ``t_final`` or, with ``steady_tol``, as soon as
 the steadiness is below it (a steady Euler flow: :math:`[P, W] = 0`, the relaxed state of
 selective decay). A non-finite state is an error (:class:`NonFiniteStateError`), never a
-result.
+result. The step budget is ``max_steps`` and the steps run with ``blas_threads`` BLAS
+threads (:class:`rpgeom.core.limits.Limits`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, final
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
+from rpgeom.core.limits import limits
 from rpgeom.euler2d.initial import check_vorticity
 from rpgeom.euler2d.integrators import METHODS, NonFiniteStateError
 from rpgeom.euler2d.zeitlin import ZeitlinModel
 
-__all__ = ["Relaxation", "relax", "MAX_STEPS", "Progress"]
-
-#: Most steps of one run (checked before anything is allocated).
-MAX_STEPS = 1_000_000
+__all__ = ["Relaxation", "relax", "Progress", "blas_thread_limit"]
 
 #: ``progress(step, n_steps, t, steadiness)`` called after every step.
 Progress = Callable[[int, int, float, float], None]
@@ -105,14 +106,27 @@ def _rel(x: np.ndarray) -> float:
     return float((x[-1] - x[0]) / abs(x[0])) if x[0] != 0 else float(x[-1] - x[0])
 
 
+def blas_thread_limit() -> contextlib.AbstractContextManager[Any]:
+    """A ``with`` block in which BLAS uses ``limits().blas_threads`` threads (0: unchanged).
+
+    The products of a relaxation are small (N x N, N <= 256): more BLAS threads contend
+    more than they help, on a shared machine several times over (see docs/limits.rst for
+    the measured ratio).
+    """
+    n = limits().blas_threads
+    return threadpool_limits(limits=n, user_api="blas") if n > 0 else contextlib.nullcontext()
+
+
 def _check_times(t_final: float, dt: float) -> int:
     if not (math.isfinite(t_final) and t_final > 0):
         raise ValueError(f"t_final must be a finite number > 0, got {t_final}")
     if not (math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a finite number > 0, got {dt}")
     steps = math.ceil(t_final / dt - 1e-9)
-    if steps > MAX_STEPS:
-        raise ValueError(f"t_final / dt = {steps} steps exceeds the budget of {MAX_STEPS}")
+    most = limits().max_steps  # checked before anything is allocated
+    if steps > most:
+        raise ValueError(f"t_final / dt = {steps} steps exceeds the budget of {most} "
+                         "(RPGEOM_MAX_STEPS)")
     return max(steps, 1)
 
 
@@ -149,26 +163,27 @@ def relax(model: ZeitlinModel, w0: np.ndarray, t_final: float, dt: float,
     if w.shape[0] != model.n:
         raise ValueError(f"initial vorticity is {w.shape[0]} x {w.shape[0]}, the model has "
                          f"N = {model.n}")
-    rows = [_record(model, w, 0.0)]
     iterations, min_ds, t, converged = 0, math.inf, 0.0, False
     previous: np.ndarray | None = None
-    for k in range(1, n_steps + 1):
-        h = min(dt, t_final - t) if k == n_steps else dt
-        # the extrapolated starting guess assumes equal steps (the last one may be shorter)
-        new, info = step(model, w, h, previous=previous if h == dt else None)
-        previous, w = w, new
-        if not np.all(np.isfinite(w)):
-            raise NonFiniteStateError(f"step {k} (t = {t + h:.6g}): the state has non-finite "
-                                      "entries")
-        t = t_final if k == n_steps else k * dt
-        iterations += info.iterations
-        min_ds = min(min_ds, info.entropy_change)
-        rows.append(_record(model, w, t))
-        if progress is not None:
-            progress(k, n_steps, t, rows[-1][-1])
-        if steady_tol is not None and rows[-1][-1] < steady_tol:
-            converged = True
-            break
+    with blas_thread_limit():
+        rows = [_record(model, w, 0.0)]
+        for k in range(1, n_steps + 1):
+            h = min(dt, t_final - t) if k == n_steps else dt
+            # the extrapolated starting guess assumes equal steps (the last one may be shorter)
+            new, info = step(model, w, h, previous=previous if h == dt else None)
+            previous, w = w, new
+            if not np.all(np.isfinite(w)):
+                raise NonFiniteStateError(f"step {k} (t = {t + h:.6g}): the state has "
+                                          "non-finite entries")
+            t = t_final if k == n_steps else k * dt
+            iterations += info.iterations
+            min_ds = min(min_ds, info.entropy_change)
+            rows.append(_record(model, w, t))
+            if progress is not None:
+                progress(k, n_steps, t, rows[-1][-1])
+            if steady_tol is not None and rows[-1][-1] < steady_tol:
+                converged = True
+                break
     data = np.array(rows)
     return Relaxation(t=data[:, 0], energy=data[:, 1], entropy=data[:, 2],
                       casimirs=data[:, 3:-1], steadiness=data[:, -1], initial=np.array(w0),

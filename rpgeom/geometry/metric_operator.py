@@ -29,11 +29,11 @@ from typing import Any, final
 
 import numpy as np
 
-__all__ = ["MetricOperator", "TraceForm", "BasisWeight", "CoordinateMetric", "OperatorMetric",
-           "COMETRIC_BUDGET", "as_float_matrix"]
+from rpgeom.core.limits import limits
 
-#: Largest dimension for which a coordinate matrix g^{ij} (dim^2 numbers) is formed.
-COMETRIC_BUDGET = 2048
+__all__ = ["MetricOperator", "TraceForm", "BasisWeight", "CoordinateMetric", "OperatorMetric",
+           "as_float_matrix"]
+
 _SEED = 4711  # fixed: the validation probes are reproducible
 
 
@@ -87,19 +87,20 @@ class MetricOperator(ABC):
     def cometric(self, rep: Any) -> np.ndarray:
         r""":math:`g^{ij} = \langle E_i, \mathcal G E_j\rangle_F`, a float ``(n, n)`` array.
 
-        Costs ``dim`` applications; refused above :data:`COMETRIC_BUDGET`.
+        Costs ``dim`` applications; refused above ``limits().max_cometric_dim``.
         """
         n = int(rep.dim)
-        if n > COMETRIC_BUDGET:
+        most = limits().max_cometric_dim  # dim^2 numbers
+        if n > most:
             raise ValueError(f"the coordinate matrix of a metric of dimension {n} is above the "
-                             f"budget COMETRIC_BUDGET = {COMETRIC_BUDGET}")
+                             f"budget max_cometric_dim = {most} (RPGEOM_MAX_COMETRIC_DIM)")
         cols = [np.asarray(rep.dual_from_matrix(self.apply(rep.to_matrix(e))), dtype=float)
                 for e in np.eye(n)]
         return np.array(cols).T
 
     def is_positive(self, rep: Any) -> bool | None:
         """Whether the metric is positive-definite (``None`` above the cometric budget)."""
-        if int(rep.dim) > COMETRIC_BUDGET:
+        if int(rep.dim) > limits().max_cometric_dim:
             return None
         return bool(np.linalg.eigvalsh(self.cometric(rep)).min() > 0)
 
@@ -221,7 +222,7 @@ class BasisWeight(MetricOperator):
         if rep is not self.representation and int(rep.dim) != int(self.representation.dim):
             raise ValueError("BasisWeight was built for another representation")
         gram = np.asarray(getattr(rep, "gram", np.zeros((0, 0))))
-        if gram.ndim != 1 and int(rep.dim) <= COMETRIC_BUDGET:  # a diagonal Gram: orthogonal
+        if gram.ndim != 1 and int(rep.dim) <= limits().max_cometric_dim:  # diagonal: orthogonal
             as_float_matrix(self.cometric(rep), int(rep.dim), "the BasisWeight cometric "
                             "(needs a Frobenius-orthogonal basis)")
         super().check(rep)
@@ -246,9 +247,11 @@ class CoordinateMetric(MetricOperator):
 
     def __post_init__(self) -> None:
         n = int(self.representation.dim)
-        if n > COMETRIC_BUDGET:
+        most = limits().max_cometric_dim
+        if n > most:
             raise ValueError(f"a coordinate metric of dimension {n} is above the budget "
-                             f"COMETRIC_BUDGET = {COMETRIC_BUDGET}: use an operator metric")
+                             f"max_cometric_dim = {most} (RPGEOM_MAX_COMETRIC_DIM): use an "
+                             "operator metric")
         g = as_float_matrix(self.g, n, "CoordinateMetric g")
         object.__setattr__(self, "g", g)
         object.__setattr__(self, "_inverse", np.linalg.inv(g))

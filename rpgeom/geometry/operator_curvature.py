@@ -56,6 +56,7 @@ import numpy as np
 import sympy
 
 from rpgeom.algebras.lie_algebra import LieAlgebra
+from rpgeom.core.limits import limits
 from rpgeom.geometry.curvature import Curvature
 from rpgeom.geometry.lie_operations import (
     LieOperations,
@@ -69,10 +70,7 @@ from rpgeom.geometry.poisson import LiePoisson
 if TYPE_CHECKING:
     from rpgeom.geometry.connection import ContravariantConnection
 
-__all__ = ["OperatorCurvature", "DissipationVerdict", "EXACT_BUDGET"]
-
-#: Largest dimension for which the exact Lie–Poisson structure and metric are built.
-EXACT_BUDGET = 120
+__all__ = ["OperatorCurvature", "DissipationVerdict"]
 
 
 @final
@@ -300,9 +298,12 @@ class OperatorCurvature(Curvature):
 
     # -- the exact side (small dimensions) ------------------------------------------------
     def _budget(self, what: str) -> None:
-        if self.dim > EXACT_BUDGET:
+        # the largest dimension for which the exact Lie-Poisson structure and metric are built
+        most = limits().max_exact_curvature_dim
+        if self.dim > most:
             raise ValueError(f"the exact {what} of a dimension-{self.dim} algebra is not built: "
-                             f"above the budget EXACT_BUDGET = {EXACT_BUDGET}")
+                             f"above the budget max_exact_curvature_dim = {most} "
+                             "(RPGEOM_MAX_EXACT_CURVATURE_DIM)")
 
     @cached_property
     def poisson(self) -> LiePoisson:
@@ -356,5 +357,6 @@ class OperatorCurvature(Curvature):
             self._budget("connection")
             raise ValueError("this operator curvature was not built from a connection; "
                              "ContravariantLeviCivita(curv.poisson, curv.metric) builds the exact "
-                             f"one (dimension <= EXACT_BUDGET = {EXACT_BUDGET})")
+                             "one (dimension <= max_exact_curvature_dim = "
+                             f"{limits().max_exact_curvature_dim})")
         return self.source

@@ -1,30 +1,15 @@
 """Resource limits of the expression parser (:mod:`rpgeom.io.expressions`) and its error.
 
-Every limit is a module constant; the expansion and call budgets can be set with the
-environment variables named beside them (read at import). See docs/validation.rst.
+The limits themselves are the ``max_expression_*``, ``max_expanded_terms`` and
+``max_function_calls`` fields of :class:`rpgeom.core.limits.Limits` (docs/limits.rst);
+this module has the error and the expansion estimate.
 """
 
 from __future__ import annotations
 
-import os
-
 import sympy
 
-__all__ = ["MAX_DEPTH", "MAX_DIGITS", "MAX_EXPANDED_TERMS", "MAX_EXPONENT",
-           "MAX_FUNCTION_CALLS", "MAX_LENGTH", "MAX_NODES", "MAX_NUMBER_BITS",
-           "ExpressionError", "expanded_terms", "shorten"]
-
-MAX_LENGTH = 10_000
-MAX_NODES = 5_000
-MAX_DEPTH = 100
-MAX_DIGITS = 100
-MAX_EXPONENT = 1_000
-MAX_NUMBER_BITS = 10_000  # about 3000 decimal digits (printable: Python limits str(int) to 4300)
-#: Most monomials the expression may have once expanded (``(a+b+c+1)**1000`` or a product of
-#: 400 sums is refused); adjustable with ``RPGEOM_MAX_EXPANDED_TERMS``.
-MAX_EXPANDED_TERMS = int(os.environ.get("RPGEOM_MAX_EXPANDED_TERMS", "100000"))
-#: Most calls of non-polynomial functions (``sqrt``, ``exp``, ...) in one expression.
-MAX_FUNCTION_CALLS = int(os.environ.get("RPGEOM_MAX_FUNCTION_CALLS", "100"))
+__all__ = ["ExpressionError", "expanded_terms", "shorten"]
 
 
 

@@ -48,19 +48,20 @@ exactly ``1/10`` (not the binary double nearest to 0.1) and ``1e-3`` is
 
 Resource limits
 ---------------
-Parsing is cheap and bounded: at most :data:`MAX_LENGTH` characters,
-:data:`MAX_NODES` expression nodes and a nesting depth of
-:data:`MAX_DEPTH` (chains of ``+ -`` and of ``* /`` count as one level, so
-long sums are fine).  A literal has at most :data:`MAX_DIGITS` digits and a
-float literal a decimal exponent of at most :data:`MAX_DIGITS` in size.  A
-numeric exponent must satisfy ``|k| <= MAX_EXPONENT``, and a power of a
-number is refused *before* sympy computes it when its result would exceed
-:data:`MAX_NUMBER_BITS` bits; so is any numeric intermediate larger than
-that.  ``9**9**9**9`` is therefore refused at once.  Results containing
+The limits are fields of :class:`rpgeom.core.limits.Limits`, read when an
+expression is parsed.  Parsing is cheap and bounded: at most
+``max_expression_length`` characters, ``max_expression_nodes`` expression nodes and
+a nesting depth of ``max_expression_depth`` (chains of ``+ -`` and of ``* /`` count
+as one level, so long sums are fine).  A literal has at most
+``max_expression_digits`` digits and a float literal a decimal exponent of at most
+that size.  A numeric exponent must satisfy ``|k| <= max_expression_exponent``, and
+a power of a number is refused *before* sympy computes it when its result would
+exceed ``max_expression_number_bits`` bits; so is any numeric intermediate larger
+than that.  ``9**9**9**9`` is therefore refused at once.  Results containing
 ``zoo``, ``nan`` or infinities (``1/0``, ``log(0)``) are refused too.  The
 expanded size is bounded before anything is expanded: at most
-:data:`MAX_EXPANDED_TERMS` monomials (estimated by :func:`expanded_terms`) and
-:data:`MAX_FUNCTION_CALLS` function calls.  Complex values (``sqrt(-1)``,
+``max_expanded_terms`` monomials (estimated by :func:`expanded_terms`) and
+``max_function_calls`` function calls.  Complex values (``sqrt(-1)``,
 ``acos(2)``, ``I``) are refused: every quantity is real.
 
 Examples
@@ -80,31 +81,12 @@ from collections.abc import Mapping
 
 import sympy
 
-from rpgeom.io.expression_limits import (
-    MAX_DEPTH,
-    MAX_DIGITS,
-    MAX_EXPANDED_TERMS,
-    MAX_EXPONENT,
-    MAX_FUNCTION_CALLS,
-    MAX_LENGTH,
-    MAX_NODES,
-    MAX_NUMBER_BITS,
-    ExpressionError,
-    expanded_terms,
-    shorten,
-)
+from rpgeom.core.limits import limits
+from rpgeom.io.expression_limits import ExpressionError, expanded_terms, shorten
 
 __all__ = [
     "CONSTANTS",
     "FUNCTIONS",
-    "MAX_DEPTH",
-    "MAX_DIGITS",
-    "MAX_EXPANDED_TERMS",
-    "MAX_FUNCTION_CALLS",
-    "MAX_EXPONENT",
-    "MAX_LENGTH",
-    "MAX_NODES",
-    "MAX_NUMBER_BITS",
     "ExpressionError",
     "parse_expression",
     "expanded_terms",
@@ -155,6 +137,7 @@ _UNDEFINED = (sympy.zoo, sympy.nan, sympy.oo, -sympy.oo)
 class _Converter:
     def __init__(self, text, names, source, line):
         self.text, self.names, self.source, self.line = text, names, source, line
+        self.limits = limits()  # one set of limits for the whole parse
         self.stripped = text.strip()
         prefix = text[: len(text) - len(text.lstrip())]
         self.line_shift = prefix.count("\n")
@@ -181,9 +164,11 @@ class _Converter:
 
     # -- driver -----------------------------------------------------------
     def parse(self):
-        if len(self.text) > MAX_LENGTH:
+        lim = self.limits
+        if len(self.text) > lim.max_expression_length:
             size = len(self.text)
-            raise self.error(f"expression is too long ({size} characters, limit {MAX_LENGTH})")
+            raise self.error(f"expression is too long ({size} characters, limit "
+                             f"{lim.max_expression_length})")
         if not self.stripped:
             raise self.error("empty expression")
         try:
@@ -196,16 +181,17 @@ class _Converter:
         except ValueError as exc:
             raise self.error(f"syntax error ({exc})") from None
         count = sum(isinstance(node, ast.expr) for node in ast.walk(tree))
-        if count > MAX_NODES:
-            raise self.error(f"expression is too large ({count} nodes, limit {MAX_NODES})")
+        if count > lim.max_expression_nodes:
+            raise self.error(f"expression is too large ({count} nodes, limit "
+                             f"{lim.max_expression_nodes})")
         calls = sum(isinstance(node, ast.Call) for node in ast.walk(tree))
-        if calls > MAX_FUNCTION_CALLS:
+        if calls > lim.max_function_calls:
             raise self.error(f"expression has {calls} function calls (limit "
-                             f"{MAX_FUNCTION_CALLS}, RPGEOM_MAX_FUNCTION_CALLS)")
+                             f"{lim.max_function_calls}, RPGEOM_MAX_FUNCTION_CALLS)")
         result = self.convert(tree.body, 0)
-        terms = expanded_terms(result, MAX_EXPANDED_TERMS)
-        if terms > MAX_EXPANDED_TERMS:
-            raise self.error(f"expression would expand to more than {MAX_EXPANDED_TERMS} terms "
+        terms = expanded_terms(result, lim.max_expanded_terms)
+        if terms > lim.max_expanded_terms:
+            raise self.error(f"expression would expand to more than {lim.max_expanded_terms} terms "
                              "(RPGEOM_MAX_EXPANDED_TERMS)")
         if result.has(*_UNDEFINED):
             raise self.error("expression is undefined (division by zero or similar)")
@@ -228,8 +214,9 @@ class _Converter:
 
     # -- tree walk --------------------------------------------------------
     def convert(self, node, depth):
-        if depth > MAX_DEPTH:
-            raise self.node_error(node, f"expression is nested too deeply (limit {MAX_DEPTH})")
+        if depth > self.limits.max_expression_depth:
+            raise self.node_error(node, "expression is nested too deeply (limit "
+                                        f"{self.limits.max_expression_depth})")
         if isinstance(node, ast.Constant):
             return self.constant(node)
         if isinstance(node, ast.Name):
@@ -253,8 +240,9 @@ class _Converter:
         if isinstance(value, bool):
             raise self.node_error(node, f"boolean literal {value} is not allowed")
         if isinstance(value, int):
-            if abs(value) >= 10**MAX_DIGITS:
-                raise self.node_error(node, f"number has more than {MAX_DIGITS} digits")
+            most = self.limits.max_expression_digits
+            if abs(value) >= 10**most:
+                raise self.node_error(node, f"number has more than {most} digits")
             return sympy.Integer(value)
         if isinstance(value, float):
             literal = (ast.get_source_segment(self.stripped, node) or "").replace("_", "")
@@ -263,9 +251,10 @@ class _Converter:
                 raise self.node_error(node, f"unsupported number {literal!r}")
             digits = sum(c.isdigit() for c in match["mant"])
             exp = (match["exp"] or "0").lstrip("+-").lstrip("0") or "0"
-            if digits > MAX_DIGITS or len(exp) > 3 or int(exp) > MAX_DIGITS:
+            most = self.limits.max_expression_digits
+            if digits > most or len(exp) > 3 or int(exp) > most:
                 raise self.node_error(node, f"number {shorten(literal, 30)} is too long or too "
-                                            f"large (limit {MAX_DIGITS} digits and exponent)")
+                                            f"large (limit {most} digits and exponent)")
             return sympy.Rational(literal)
         kind = {complex: "complex numbers", str: "strings", bytes: "bytes"}.get(type(value))
         if kind is None:
@@ -309,19 +298,21 @@ class _Converter:
 
     def power(self, node, base, exponent):
         if exponent.is_Number:
-            if abs(exponent) > MAX_EXPONENT:
+            if abs(exponent) > self.limits.max_expression_exponent:
                 raise self.node_error(node, f"exponent {shorten(str(exponent), 30)} is too large "
-                                            f"(limit {MAX_EXPONENT})")
+                                            f"(limit {self.limits.max_expression_exponent})")
             if base.is_Rational:
                 bits = max(abs(base.p).bit_length(), base.q.bit_length())
-                if bits * abs(float(exponent)) > MAX_NUMBER_BITS:
+                most = self.limits.max_expression_number_bits
+                if bits * abs(float(exponent)) > most:
                     raise self.node_error(node, "power of a number is too large "
-                                                f"(limit {MAX_NUMBER_BITS} bits)")
+                                                f"(limit {most} bits)")
         return self.check_size(node, sympy.Pow(base, exponent))
 
     def check_size(self, node, value):
-        if value.is_Rational and max(abs(value.p), value.q).bit_length() > MAX_NUMBER_BITS:
-            raise self.node_error(node, f"number is too large (limit {MAX_NUMBER_BITS} bits)")
+        most = self.limits.max_expression_number_bits
+        if value.is_Rational and max(abs(value.p), value.q).bit_length() > most:
+            raise self.node_error(node, f"number is too large (limit {most} bits)")
         return value
 
     def call(self, node, depth):

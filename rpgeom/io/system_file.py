@@ -85,7 +85,6 @@ attributed.  The line is found by scanning the raw text for the offending key.
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 from typing import Any, final
 
@@ -94,6 +93,7 @@ import sympy
 from rpgeom import algebras
 from rpgeom.algebras.lie_algebra import LieAlgebra, LieAlgebraError
 from rpgeom.compile.identifiers import RESERVED_INVARIANTS, c_identifier, check_name
+from rpgeom.core.limits import limits
 from rpgeom.dynamics.system import MetriplecticSystem, parameter_symbols
 from rpgeom.geometry.metric import (
     ConstantMetric,
@@ -112,10 +112,7 @@ from rpgeom.io.toml_source import (
     read_toml,
 )
 
-__all__ = ["SystemFileError", "load_system", "TOP_LEVEL_KEYS", "MAX_CASIMIRS"]
-
-#: Most ``[casimirs]`` a system file may declare (``RPGEOM_MAX_CASIMIRS``).
-MAX_CASIMIRS = int(os.environ.get("RPGEOM_MAX_CASIMIRS", "64"))
+__all__ = ["SystemFileError", "load_system", "TOP_LEVEL_KEYS"]
 
 TOP_LEVEL_KEYS = ("name", "description", "algebra", "coordinates", "sign", "dissipation_scale",
                   "parameters", "expressions", "metric", "casimirs")
@@ -348,8 +345,8 @@ class _Reader:
         casimirs = None
         cas_table = self.src.table("casimirs", (), required=False)
         if cas_table is not None:
-            if len(cas_table) > MAX_CASIMIRS:
-                raise self.src.fail(f"{len(cas_table)} Casimirs (limit {MAX_CASIMIRS}, "
+            if len(cas_table) > limits().max_casimirs:
+                raise self.src.fail(f"{len(cas_table)} Casimirs (limit {limits().max_casimirs}, "
                                     "RPGEOM_MAX_CASIMIRS)", "casimirs")
             casimirs = {}
             for k, v in cas_table.items():

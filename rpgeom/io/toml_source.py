@@ -22,6 +22,7 @@ from typing import Any, final
 import sympy
 
 from rpgeom.compile.identifiers import check_name
+from rpgeom.core.limits import limits
 from rpgeom.io.expressions import FUNCTIONS, ExpressionError, parse_expression
 
 try:  # Python >= 3.11
@@ -33,10 +34,8 @@ except ImportError:  # pragma: no cover - Python 3.10
         _toml = None  # type: ignore[assignment]
 
 __all__ = ["SystemFileError", "TomlSource", "read_toml", "describe_type", "close_match",
-           "IDENTIFIER", "MAX_FILE_BYTES"]
+           "IDENTIFIER"]
 
-#: Largest system file read, in bytes (``RPGEOM_MAX_FILE_BYTES``).
-MAX_FILE_BYTES = int(os.environ.get("RPGEOM_MAX_FILE_BYTES", str(1 << 20)))
 #: A valid name: letters, digits and ``_``, not starting with a digit.
 IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _HEADER = re.compile(r"\s*\[\[?\s*([A-Za-z0-9_\-\"' ]+(?:\.\s*[A-Za-z0-9_\-\"' ]+)*)\s*\]\]?"
@@ -210,8 +209,9 @@ class TomlSource:
 
 
 def _read_regular(shown: str) -> bytes:
-    """The bytes of a regular file of at most :data:`MAX_FILE_BYTES` (never blocks on a FIFO
-    or a device: the type is checked on the descriptor opened with ``O_NONBLOCK``)."""
+    """The bytes of a regular file of at most ``limits().max_file_bytes`` (never blocks on a
+    FIFO or a device: the type is checked on the descriptor opened with ``O_NONBLOCK``)."""
+    most = limits().max_file_bytes
     if not shown:
         raise SystemFileError("''", "empty path")
     try:
@@ -229,17 +229,17 @@ def _read_regular(shown: str) -> bytes:
             raise SystemFileError(shown, "is a directory, not a system file")
         raise SystemFileError(shown, "is not a regular file (a FIFO, device or socket); "
                                      "system files must be regular files")
-    if st.st_size > MAX_FILE_BYTES:
+    if st.st_size > most:
         os.close(fd)
         raise SystemFileError(shown, f"file of {st.st_size} bytes is too large (limit "
-                                     f"{MAX_FILE_BYTES}, RPGEOM_MAX_FILE_BYTES)")
+                                     f"{most}, RPGEOM_MAX_FILE_BYTES)")
     with os.fdopen(fd, "rb") as fh:
         try:
-            raw = fh.read(MAX_FILE_BYTES + 1)
+            raw = fh.read(most + 1)
         except OSError as exc:
             raise SystemFileError(shown, f"cannot read: {exc.strerror or exc}") from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise SystemFileError(shown, f"file is too large (limit {MAX_FILE_BYTES} bytes)")
+    if len(raw) > most:
+        raise SystemFileError(shown, f"file is too large (limit {most} bytes)")
     return raw
 
 
