@@ -56,6 +56,7 @@ import numpy as np
 import sympy
 
 from rpgeom.algebras.lie_algebra import LieAlgebra
+from rpgeom.core.limits import limits
 from rpgeom.core.verdict import CERTIFIED, UNDECIDED, Verdict
 from rpgeom.geometry.curvature import Curvature
 from rpgeom.geometry.lie_operations import (
@@ -70,10 +71,7 @@ from rpgeom.geometry.poisson import LiePoisson
 if TYPE_CHECKING:
     from rpgeom.geometry.connection import ContravariantConnection
 
-__all__ = ["OperatorCurvature", "DissipationVerdict", "EXACT_BUDGET"]
-
-#: Largest dimension for which the exact Lie–Poisson structure and metric are built.
-EXACT_BUDGET = 120
+__all__ = ["OperatorCurvature", "DissipationVerdict"]
 
 
 @final
@@ -107,7 +105,8 @@ class OperatorCurvature(Curvature):
     connection : ContravariantConnection, optional
         The exact connection this curvature was built from; ``None`` when built by
         :meth:`for_algebra` or :meth:`for_matrices` (``ContravariantLeviCivita(curv.poisson,
-        curv.metric)`` then builds the exact one, for dimensions up to :data:`EXACT_BUDGET`).
+        curv.metric)`` then builds the exact one, for dimensions up to the limit
+        ``max_exact_curvature_dim`` of :mod:`rpgeom.core.limits`).
     """
 
     operations: LieOperations
@@ -304,9 +303,12 @@ class OperatorCurvature(Curvature):
 
     # -- the exact side (small dimensions) ------------------------------------------------
     def _budget(self, what: str) -> None:
-        if self.dim > EXACT_BUDGET:
+        # the largest dimension for which the exact Lie-Poisson structure and metric are built
+        most = limits().max_exact_curvature_dim
+        if self.dim > most:
             raise ValueError(f"the exact {what} of a dimension-{self.dim} algebra is not built: "
-                             f"above the budget EXACT_BUDGET = {EXACT_BUDGET}")
+                             f"above the budget max_exact_curvature_dim = {most} "
+                             "(RPGEOM_MAX_EXACT_CURVATURE_DIM)")
 
     @cached_property
     def poisson(self) -> LiePoisson:
