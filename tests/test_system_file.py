@@ -624,8 +624,9 @@ def test_line_found_for_dotted_and_inline_keys(tmp_path):
     ('"c\\n#include \\"/etc/passwd\\""', "not a C identifier"),
     ('""', "empty"),
     ('"int"', "C keyword"),
-    ('"H"', "clashes with the invariant H"),
-    ('"L1"', "clashes with the name L1"),
+    ('"H"', "reserved \\(the invariants H and S\\)"),
+    ('"z"', "reserved \\(an input or output name"),
+    ('"xf"', "reserved \\(an input or output name"),
     ('"Ｌ2"', "not ASCII"),
 ])
 def test_casimir_names_that_could_reach_c_are_refused_with_their_line(tmp_path, key, match):

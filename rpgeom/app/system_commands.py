@@ -183,7 +183,9 @@ def cmd_check(args: argparse.Namespace) -> None:
     data = {"system": s.name, "state": s.state_names, "parameters": s.parameters,
             "hamiltonian": str(s.hamiltonian), "entropy": str(s.entropy),
             "conserved": list(s.conserved), "driven": list(s.driven),
-            "admissibility": s.admissibility.as_dict()}
+            "domain": [c.description for c in s.state_constraints],
+            "parameter_domain": [c.description for c in s.parameter_constraints],
+            "families": list(s.families), "admissibility": s.admissibility.as_dict()}
     text = [f"{k}: {v}" for k, v in data.items() if k != "admissibility"]
     text += [s.admissibility.summary()] + [f"warning: {w}" for w in s.admissibility.warnings]
     emit(args, data, "\n".join(text))

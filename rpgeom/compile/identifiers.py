@@ -13,8 +13,9 @@ from __future__ import annotations
 import os
 import re
 
-__all__ = ["c_identifier", "check_suffixes", "check_name", "check_system_names", "CASADI_API",
-           "CASADI_NAME", "MAX_NAME_LENGTH", "RESERVED_INVARIANTS"]
+__all__ = ["c_identifier", "check_suffixes", "check_name", "check_casimir_name",
+           "check_system_names", "CASADI_API", "CASADI_NAME", "MAX_NAME_LENGTH",
+           "RESERVED_INVARIANTS", "INVARIANT_IO_NAMES"]
 
 _C_KEYWORDS = frozenset(
     """auto break case char const continue default do double else enum extern float for
@@ -113,6 +114,10 @@ def check_suffixes(suffixes: list[str]) -> None:
 MAX_NAME_LENGTH = int(os.environ.get("RPGEOM_MAX_NAME_LENGTH", "64"))
 #: Output names CasADi gives the invariants function besides the Casimirs.
 RESERVED_INVARIANTS = ("H", "S")
+#: The other input and output names of the CasADi functions whose outputs are named after
+#: the invariants (``invariants(z, p)``; the compiled integrators ``(x0, p) -> (xf, ...)``):
+#: CasADi refuses a function with two inputs or outputs of one name.
+INVARIANT_IO_NAMES = ("z", "p", "x0", "xf")
 # Casimir names of the Python API may also use ``^`` and ``.`` (``Gamma^2``, ``Gamma.L``):
 # neither can end a C comment or a C string literal.
 _DISPLAY_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_^.]*$")
@@ -159,12 +164,37 @@ def check_name(name: object, what: str, *, display: bool = False) -> str:
     return name
 
 
+def check_casimir_name(name: object) -> str:
+    """The one rule for Casimir names (Python API and system files); returns the name.
+
+    A Casimir name is a display name (:func:`check_name` with ``display=True``: a C
+    identifier that may also use ``^`` and ``.``, ASCII, at most :data:`MAX_NAME_LENGTH`
+    characters, not a C keyword), not ``H`` or ``S`` (:data:`RESERVED_INVARIANTS`) and not
+    ``z``, ``p``, ``x0``, ``xf`` (:data:`INVARIANT_IO_NAMES`). It may equal a state or
+    parameter name (``T = "T"`` for a central coordinate ``T``): the invariants are outputs,
+    the states and parameters inputs, of the functions that carry them.
+
+    Raises
+    ------
+    ValueError
+        Naming the Casimir and the rule it breaks.
+    """
+    checked = check_name(name, "Casimir", display=True)
+    if checked in RESERVED_INVARIANTS:
+        raise ValueError(f"Casimir name {checked!r} is reserved (the invariants H and S)")
+    if checked in INVARIANT_IO_NAMES:
+        raise ValueError(f"Casimir name {checked!r} is reserved (an input or output name of "
+                         "the CasADi functions that return the invariants: "
+                         f"{', '.join(INVARIANT_IO_NAMES)})")
+    return checked
+
+
 def check_system_names(system_name: str, states: list[str], parameters: list[str],
                        casimirs: list[str], blocks: list[str], controls: list[str]) -> None:
     """Every name of a system that reaches C, checked with :func:`check_name`, plus clashes.
 
-    Casimirs may not be called ``H`` or ``S`` (the other outputs of the invariants
-    function) and no two names of one kind may be equal.
+    Casimir names follow :func:`check_casimir_name`, and no two names of one kind may be
+    equal.
 
     Raises
     ------
@@ -186,5 +216,4 @@ def check_system_names(system_name: str, states: list[str], parameters: list[str
                 raise ValueError(f"{what} name {n!r} is given twice")
             seen.add(n)
     for n in casimirs:
-        if n in RESERVED_INVARIANTS:
-            raise ValueError(f"Casimir name {n!r} is reserved (the invariants H and S)")
+        check_casimir_name(n)

@@ -174,8 +174,9 @@ def check_scale(system: MetriplecticSystem) -> None:
     value = sympy.sympify(system.dissipation_scale).subs(_parameter_values(system))
     if value.free_symbols or not value.is_positive:
         raise ValueError(f"system {system.name!r}: the dissipation scale must be positive, "
-                         f"got {system.dissipation_scale} = {value} (a negative scale makes "
-                         "the entropy decrease)")
+                         f"got {system.dissipation_scale} = {value} (the convention is s > 0; "
+                         "the sign of the dissipation is the bracket's, and whether the entropy "
+                         "can decrease is what the admissibility verdict decides)")
 
 
 def non_casimir_entropy_terms(system: MetriplecticSystem) -> list[sympy.Expr]:

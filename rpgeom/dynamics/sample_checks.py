@@ -2,6 +2,8 @@ r"""Checks of computed samples, vectorised: finite, bounded, inside the state do
 
 :func:`check_rows` finds the first sample of a run that diverged or left the domain with
 numpy over the whole array and one mapped CasADi call per constraint;
+:func:`check_invariants` the first sample where an invariant (H, S, a Casimir) is not
+finite, which a :class:`~rpgeom.dynamics.trajectory.Trajectory` applies when it is built;
 :func:`mapped` keeps the mapped functions (and :func:`memo` any other object built from a
 CasADi function) in process, so a second trajectory of the same system builds nothing.
 """
@@ -9,7 +11,7 @@ CasADi function) in process, so a second trajectory of the same system builds no
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Hashable
+from collections.abc import Callable, Hashable, Mapping
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
@@ -23,7 +25,8 @@ from rpgeom.dynamics.status import COMPLETED, DIVERGED, FAILED, LEFT_DOMAIN
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["check_rows", "classify_stop", "evaluate_rows", "first_line", "mapped", "memo"]
+__all__ = ["check_rows", "check_invariants", "classify_stop", "evaluate_rows", "first_line",
+           "mapped", "memo"]
 
 #: In-process memo: key -> (the objects the key names by id, kept alive; the value).
 _MEMO: dict[Hashable, tuple[tuple[Any, ...], Any]] = {}
@@ -127,7 +130,68 @@ def check_rows(system: MetriplecticSystem, ts: np.ndarray, zs: np.ndarray, p: np
             first = int(np.argmax(outside))
             status, msg = LEFT_DOMAIN, (f"the trajectory left the domain ({c.description}) "
                                         f"at t = {ts[first]:.6g}")
+    if status == DIVERGED and first > 0 and system.state_constraints \
+            and not np.all(np.isfinite(zs[first])):
+        # a step across a boundary where the field is undefined (sqrt, log of a negative
+        # number) lands on NaN: the run left the domain, it did not blow up
+        hit = _boundary_ahead(system, zs[first - 1], p, float(ts[first] - ts[first - 1]))
+        if hit is not None:
+            status, msg = LEFT_DOMAIN, (f"the trajectory left the domain ({hit[0].description}) "
+                                        f"between t = {ts[first - 1]:.6g} and "
+                                        f"t = {ts[first]:.6g}, where the state is not finite")
     return first, status, msg
+
+
+def check_invariants(ts: np.ndarray, invariants: Mapping[str, np.ndarray]
+                     ) -> tuple[int, str, str]:
+    r"""Index of the first sample where an invariant is not finite (or the number of samples),
+    with the status and message of a run that stops there.
+
+    The states of a run are checked by :func:`check_rows`; an invariant can still be NaN
+    at a finite state outside the set where it is defined (:math:`\lambda\log(\Gamma\cdot L)`
+    at :math:`\Gamma\cdot L < 0`, a system without a declared domain) or infinite at its
+    boundary. A NaN makes the status ``left_domain`` (the state left the set where that
+    invariant is defined), an infinity ``diverged``; the message names the invariant,
+    its value and the time (``"the initial state"`` for index 0). The usual case costs
+    one sum per invariant.
+    """
+    n = len(ts)
+    first, name = n, ""
+    with np.errstate(over="ignore", invalid="ignore"):
+        for key, values in invariants.items():
+            v = np.asarray(values)
+            # a sum is finite only if every entry is (an overflow only sends it to the
+            # exact check)
+            if v.size == 0 or math.isfinite(v.sum()):
+                continue
+            bad = ~np.isfinite(v[:first])
+            if bad.any():
+                first, name = int(np.argmax(bad)), key
+    if first == n:
+        return n, COMPLETED, ""
+    value = float(np.asarray(invariants[name])[first])
+    when = "the initial state" if first == 0 else f"t = {float(ts[first]):.6g}"
+    if math.isnan(value):
+        return first, LEFT_DOMAIN, (f"the invariant {name} is not finite ({name} = nan) at "
+                                    f"{when}: the state is outside the set where {name} is "
+                                    "defined (declare the domain: state_constraints, or "
+                                    "[domain] in a system file)")
+    return first, DIVERGED, f"the invariant {name} diverged ({name} = {value}) at {when}"
+
+
+def _boundary_ahead(system: MetriplecticSystem, z: np.ndarray, p: np.ndarray, horizon: float
+                    ) -> tuple[Any, float, float] | None:
+    """``(constraint, value, rate)`` of the first state constraint that is not > 0 at ``z`` or
+    that the flow drives to zero within ``5 * horizon`` (``c / |dc/dt|``), else None."""
+    f_here = np.asarray(system.rhs(z, p)).reshape(-1)
+    zs, ps = system.sx_symbols[0], system.sx_symbols[1]
+    for c, f in zip(system.state_constraints, system.constraint_functions, strict=True):
+        v = float(f(z, p))
+        grad = np.asarray(ca.Function("g", [zs, ps], [ca.gradient(f(zs, ps), zs)])(z, p))
+        rate = float(grad.reshape(-1) @ f_here)
+        if not v > 0 or (rate < 0 and v / -rate < 5 * horizon):
+            return c, v, rate
+    return None
 
 
 def classify_stop(system: MetriplecticSystem, z0: np.ndarray, z: np.ndarray, p: np.ndarray,
@@ -138,17 +202,14 @@ def classify_stop(system: MetriplecticSystem, z0: np.ndarray, z: np.ndarray, p: 
     :math:`\\Gamma\\cdot L = 0` for :math:`C = \\lambda\\log x`): a constraint value ``c``
     that the flow drives to zero within a few time ``scale`` s (``c / |dc/dt|``) counts.
     """
-    f_here = np.asarray(system.rhs(z, p)).reshape(-1)
-    zs, ps = system.sx_symbols[0], system.sx_symbols[1]
-    for c, f in zip(system.state_constraints, system.constraint_functions, strict=True):
-        v0, v = float(f(z0, p)), float(f(z, p))
-        grad = np.asarray(ca.Function("g", [zs, ps], [ca.gradient(f(zs, ps), zs)])(z, p))
-        rate = float(grad.reshape(-1) @ f_here)
-        if v <= 0 or (rate < 0 and v / -rate < 5 * scale):
-            eta = "" if v <= 0 or rate >= 0 else f", reaching 0 at about t = {t + v / -rate:.6g}"
-            return LEFT_DOMAIN, (f"the trajectory runs into the boundary of the domain "
-                                   f"({c.description}; value {v:.3g}, initially {v0:.3g}, "
-                                   f"rate {rate:.3g}{eta}); stopped at t = {t:.6g}")
+    hit = _boundary_ahead(system, z, p, scale)
+    if hit is not None:
+        c, v, rate = hit
+        v0 = float(system.constraint_functions[system.state_constraints.index(c)](z0, p))
+        eta = "" if v <= 0 or rate >= 0 else f", reaching 0 at about t = {t + v / -rate:.6g}"
+        return LEFT_DOMAIN, (f"the trajectory runs into the boundary of the domain "
+                             f"({c.description}; value {v:.3g}, initially {v0:.3g}, "
+                             f"rate {rate:.3g}{eta}); stopped at t = {t:.6g}")
     n0, n = float(np.linalg.norm(z0)), float(np.linalg.norm(z))
     if n > 1e3 * max(1.0, n0):
         return DIVERGED, (f"the state blows up (|z| = {n:.3g} at t = {t:.6g}; the solution "

@@ -10,6 +10,7 @@ from typing import IO, Any, final
 import numpy as np
 
 from rpgeom.core.files import atomic_write
+from rpgeom.dynamics.sample_checks import check_invariants
 from rpgeom.dynamics.status import COMPLETED
 
 __all__ = ["Trajectory"]
@@ -31,6 +32,13 @@ class Trajectory:
         (reached ``t_final``), ``"left_domain"``, ``"diverged"`` or ``"failed"``
     message : str, what happened (and when) if not completed
     stats : dict, solver statistics
+
+    No trajectory with a non-finite invariant is ``completed``
+    (:func:`rpgeom.dynamics.sample_checks.check_invariants`, applied here): one ends before
+    the first sample where an invariant is NaN (status ``left_domain``) or infinite
+    (``diverged``), the message naming the invariant and the time. If that is the first
+    sample (a start outside the set where the invariant is defined), the trajectory is
+    that sample alone, its invariants as computed there.
     """
 
     t: np.ndarray
@@ -41,6 +49,17 @@ class Trajectory:
     status: str = COMPLETED
     message: str = ""
     stats: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        bad, status, message = check_invariants(self.t, self.invariants)
+        if bad == len(self.t):
+            return
+        keep = max(bad, 1)  # a trajectory has its start
+        object.__setattr__(self, "t", self.t[:keep])
+        object.__setattr__(self, "z", self.z[:keep])
+        object.__setattr__(self, "invariants", {k: v[:keep] for k, v in self.invariants.items()})
+        object.__setattr__(self, "status", status)
+        object.__setattr__(self, "message", message)
 
     @property
     def ok(self) -> bool:

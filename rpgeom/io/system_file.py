@@ -51,7 +51,12 @@ Top-level keys
     The Lie–Poisson sign, :math:`J^{ij} = \mathrm{sign}\,C^{ij}_k z^k` (see
     :class:`~rpgeom.geometry.poisson.LiePoisson`).
 ``dissipation_scale`` (optional; default 1)
-    A number or an expression string (in coordinates and parameters).
+    A number or an expression string (in coordinates and parameters); positive at the
+    parameter values (the convention :math:`s > 0`: the sign of the dissipation is the
+    bracket's, judged by the admissibility verdict).
+``allow_non_casimir_entropy`` (optional, true or false; default false)
+    Build the system although the entropy is not a Casimir (it is then reported as not
+    metriplectic); as ``MetriplecticSystem(allow_non_casimir_entropy=True)``.
 ``description`` (optional, str)
     A short description of the system.
 
@@ -69,9 +74,43 @@ Tables
     ``matrix = [[...]]`` of exact entries (as for structure constants); or ``"field"`` with
     ``matrix = [[...]]`` of expression strings (or integers) in the coordinates and
     parameters.  The matrix must be ``n x n``, symmetric and nonsingular.
+``[bracket]`` (optional; default: the curvature of the metric)
+    ``kind = "curvature"`` (the default, :math:`(F,K;G,N)` of the ``[metric]``), or
+    ``kind = "kulkarni_nomizu"`` with ``sigma = [[...]]`` and ``mu = [[...]]``: symmetric
+    ``n x n`` matrices of expression strings or numbers (in the coordinates and
+    parameters), the 4-bracket
+    :math:`T^{ijkl} = \sigma^{ik}\mu^{jl} - \sigma^{il}\mu^{jk} + \mu^{ik}\sigma^{jl}
+    - \mu^{il}\sigma^{jk}` (:class:`~rpgeom.geometry.brackets.KulkarniNomizuBracket`,
+    ``MetriplecticSystem(four_bracket=...)``); the metric then plays no part in the
+    dissipation.
 ``[casimirs]`` (optional)
     ``NAME = "expression"``: the Casimirs to monitor (default: a basis of the polynomial
-    Casimirs up to degree 2).
+    Casimirs up to degree 2).  A name follows the one rule of the Python API,
+    :func:`rpgeom.compile.identifiers.check_casimir_name`: a C identifier that may also
+    use ``^`` and ``.`` (quote such keys: ``"Gamma.L" = "..."``), ASCII, at most 64
+    characters, not a C keyword, not ``H`` or ``S`` and not ``z``, ``p``, ``x0``, ``xf``
+    (the other input and output names of the CasADi functions returning the
+    invariants).  It may equal a coordinate or parameter name (``T = "T"``).
+``[domain]`` (optional)
+    Named constraints, each an expression that must be :math:`> 0`:
+    ``NAME = "expression"`` or ``NAME = { expression = "...", message = "..." }``
+    (``message`` defaults to ``"<expression> > 0"``; a refusal shows
+    ``"NAME: message"``).  A constraint in the coordinates (and parameters) is a state
+    constraint (``state_constraints``): a start where it is not :math:`> 0` is refused
+    (:class:`ValueError`; ``rpgeom`` exits 2) and a run that leaves the domain ends
+    with status ``left_domain`` and the time.  A constraint in the parameters only is a
+    parameter constraint (``parameter_constraints``), checked for the file's values and
+    for every ``--set`` / ``with_parameters``.  At most 64 (``RPGEOM_MAX_CONSTRAINTS``).
+``[families.NAME]`` (optional)
+    State families for ``rpgeom map`` (:class:`rpgeom.dynamics.families.Family`):
+    ``start`` (required), an array of one expression per coordinate in the family
+    variables ``a`` and ``b`` and the ``options``; ``equilibrium`` (the same form; the
+    linear stability is taken there, else at the relaxed end states); ``side`` (an
+    expression in the coordinates, :math:`> 0` on the target side; default 1);
+    ``deviation`` (in the coordinates: an end state is aligned where it is below the
+    map's ``align_tol``; default 0); ``options`` (a table ``NAME = number`` of defaults);
+    ``a_label``, ``b_label``, ``description``, ``target`` (default ``"on_target"``) and
+    ``other`` (default ``"other"``), strings.
 
 Unknown keys and tables are refused (typo protection).
 
@@ -91,23 +130,16 @@ from typing import Any, final
 
 import sympy
 
-from rpgeom import algebras
-from rpgeom.algebras.lie_algebra import LieAlgebra, LieAlgebraError
-from rpgeom.compile.identifiers import RESERVED_INVARIANTS, c_identifier, check_name
+from rpgeom.compile.identifiers import c_identifier, check_casimir_name, check_name
 from rpgeom.dynamics.system import MetriplecticSystem, parameter_symbols
-from rpgeom.geometry.metric import (
-    ConstantMetric,
-    EuclideanMetric,
-    KillingMetric,
-    Metric,
-    MetricField,
-)
 from rpgeom.geometry.poisson import LiePoisson
+from rpgeom.io.domain_table import read_domain
+from rpgeom.io.family_table import read_families
+from rpgeom.io.geometry_tables import read_algebra, read_bracket, read_metric
 from rpgeom.io.toml_source import (
     IDENTIFIER,
     SystemFileError,
     TomlSource,
-    close_match,
     describe_type,
     read_toml,
 )
@@ -118,11 +150,9 @@ __all__ = ["SystemFileError", "load_system", "TOP_LEVEL_KEYS", "MAX_CASIMIRS"]
 MAX_CASIMIRS = int(os.environ.get("RPGEOM_MAX_CASIMIRS", "64"))
 
 TOP_LEVEL_KEYS = ("name", "description", "algebra", "coordinates", "sign", "dissipation_scale",
-                  "parameters", "expressions", "metric", "casimirs")
-_ALGEBRA_KEYS = ("structure_constants", "matrices", "basis", "name")
+                  "allow_non_casimir_entropy", "parameters", "expressions", "metric", "bracket",
+                  "casimirs", "domain", "families")
 _EXPRESSION_KEYS = ("hamiltonian", "entropy")
-_METRIC_KEYS = ("kind", "matrix")
-_METRIC_KINDS = ("euclidean", "killing", "constant", "field")
 
 
 @final
@@ -183,157 +213,42 @@ class _Reader:
             out[k] = float(v)
         return out
 
-    def algebra(self, dim: int) -> LieAlgebra:
-        if "algebra" not in self.src.data:
-            raise self.src.error("missing required key 'algebra' (a registered name such as "
-                             "\"so3\", or an [algebra] table)")
-        spec = self.src.data["algebra"]
-        if isinstance(spec, str):
-            try:
-                return algebras.parse_spec(spec)
-            except (KeyError, ValueError, TypeError) as exc:
-                msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
-                raise self.src.fail(f"algebra {spec!r}: {msg}", "algebra") from None
-        if not isinstance(spec, dict):
-            raise self.src.fail("'algebra' must be a string (registered name) or a table, got "
-                            f"{describe_type(spec)}", "algebra")
-        self.src.unknown(spec, _ALGEBRA_KEYS, "algebra")
-        sec = "algebra"
-        label = spec.get("name", "")
-        if not isinstance(label, str):
-            raise self.src.fail(f"algebra name must be a string, got {describe_type(label)}",
-                                "name", sec)
-        basis: tuple[str, ...] = ()
-        if "basis" in spec:
-            b = spec["basis"]
-            if not isinstance(b, list) or not all(isinstance(x, str) for x in b):
-                raise self.src.fail("algebra basis must be an array of strings", "basis", sec)
-            basis = tuple(b)
-            dim = len(basis)
-        has_sc, has_m = "structure_constants" in spec, "matrices" in spec
-        if has_sc == has_m:
-            raise self.src.fail("the [algebra] table needs exactly one of 'structure_constants' "
-                            "and 'matrices'", "algebra")
-        try:
-            if has_sc:
-                table = self.structure_constants(spec["structure_constants"], dim)
-                return LieAlgebra(table, basis=basis, name=label, dim=dim)
-            mats = self.matrices(spec["matrices"])
-            return LieAlgebra.from_matrices(mats, basis=basis or None, name=label)
-        except LieAlgebraError as exc:
-            key = "structure_constants" if has_sc else "matrices"
-            note = " (indices in this message are zero-based)"
-            raise self.src.fail(f"invalid algebra: {exc}{note}", key, sec) from None
-
-    def structure_constants(self, rows: Any, dim: int) -> dict[tuple[int, int, int], Any]:
-        key, sec = "structure_constants", "algebra"
-        if not isinstance(rows, list):
-            raise self.src.fail(f"structure_constants must be an array of [i, j, k, value] rows, "
-                            f"got {describe_type(rows)}", key, sec)
-        table: dict[tuple[int, int, int], Any] = {}
-        for r, row in enumerate(rows, 1):
-            if not isinstance(row, list) or len(row) != 4:
-                got = f"{len(row)} elements" if isinstance(row, list) else describe_type(row)
-                raise self.src.fail(f"structure_constants row {r} must be [i, j, k, value] "
-                                f"(4 elements), got {got}", key, sec)
-            idx = row[:3]
-            for i in idx:
-                if isinstance(i, bool) or not isinstance(i, int) or not 1 <= i <= dim:
-                    raise self.src.fail(f"structure_constants row {r}: index {i!r} is out of range "
-                                    f"(indices are 1-based integers 1..{dim})", key, sec)
-            i, j, k = (x - 1 for x in idx)
-            v = self.src.exact(row[3], f"structure_constants row {r} value", key, sec)
-            if i == j and v != 0:
-                raise self.src.fail(f"structure_constants row {r}: [e{i + 1}, e{i + 1}] must be 0 "
-                                "(antisymmetry)", key, sec)
-            for key3, val in (((i, j, k), v), ((j, i, k), -v)):
-                old = table.get(key3)
-                if old is not None and sympy.expand(old - val) != 0:
-                    a, b, c = (x + 1 for x in key3)
-                    raise self.src.fail(f"structure_constants row {r} contradicts an earlier row: "
-                                    f"C^{{{a}{b}}}_{c} is given as both {old} and {val}", key, sec)
-                if i != j:
-                    table[key3] = val
-        return {kk: vv for kk, vv in table.items() if vv != 0}
-
-    def matrices(self, mats: Any) -> list[sympy.Matrix]:
-        key, sec = "matrices", "algebra"
-        if not isinstance(mats, list) or not mats:
-            raise self.src.fail("matrices must be a non-empty array of square matrices", key, sec)
-        size = None
-        out = []
-        for m, rows in enumerate(mats, 1):
-            if not isinstance(rows, list) or not rows or not all(isinstance(r, list) for r in rows):
-                raise self.src.fail(f"matrix {m} must be an array of rows", key, sec)
-            size = len(rows) if size is None else size
-            self.src.matrix_shape(rows, size, f"matrix {m}", key, sec)
-            out.append(sympy.Matrix([[self.src.exact(v, f"matrix {m} entry", key, sec) for v in row]
-                                     for row in rows]))
+    def casimirs(self, names: dict[str, sympy.Expr]) -> dict[str, sympy.Expr] | None:
+        table = self.src.table("casimirs", (), required=False)
+        if table is None:
+            return None
+        if len(table) > MAX_CASIMIRS:
+            raise self.src.fail(f"{len(table)} Casimirs (limit {MAX_CASIMIRS}, "
+                                "RPGEOM_MAX_CASIMIRS)", "casimirs")
+        out = {}
+        for k, v in table.items():
+            try:  # the one rule of the Python API too (names like L^2, Gamma.L are fine)
+                check_casimir_name(k)
+            except ValueError as exc:
+                raise self.src.fail(str(exc), k, "casimirs") from None
+            out[k] = self.src.expression(v, names, k, "casimirs")
         return out
 
-    def metric(self, alg: LieAlgebra, dim: int, coords: dict[str, sympy.Expr],
-               names: dict[str, sympy.Expr], poisson: LiePoisson) -> Metric:
-        table = self.src.table("metric", _METRIC_KEYS, required=False)
-        if table is None:
-            return EuclideanMetric(dim)
-        sec = "metric"
-        kind = table.get("kind")
-        if kind is None:
-            raise self.src.fail(f"[metric] needs 'kind' (one of {', '.join(_METRIC_KINDS)})",
-                            "metric")
-        if kind not in _METRIC_KINDS:
-            hint = close_match(str(kind), _METRIC_KINDS)
-            raise self.src.fail(f"unknown metric kind {kind!r}{hint} "
-                                f"(one of {', '.join(_METRIC_KINDS)})", "kind", sec)
-        has_matrix = "matrix" in table
-        if kind in ("euclidean", "killing"):
-            if has_matrix:
-                raise self.src.fail(f"metric kind {kind!r} takes no 'matrix'", "matrix", sec)
-            if kind == "euclidean":
-                return EuclideanMetric(dim)
-            try:
-                return KillingMetric(alg)
-            except ValueError as exc:
-                raise self.src.fail(str(exc), "kind", sec) from None
-        if not has_matrix:
-            raise self.src.fail(f"metric kind {kind!r} needs 'matrix' ({dim}x{dim})", "kind", sec)
-        rows = self.src.matrix_shape(table["matrix"], dim, "metric matrix", "matrix", sec)
-        try:
-            if kind == "constant":
-                entries = [[self.src.exact(v, "metric entry", "matrix", sec) for v in row]
-                           for row in rows]
-                return ConstantMetric(entries)
-            entries = [[self.src.expression(v, names, "matrix", sec) for v in row] for row in rows]
-            return MetricField(entries, coords=poisson.coords)
-        except ValueError as exc:
-            if isinstance(exc, SystemFileError):
-                raise
-            note = " (indices in this message are zero-based)" if "g[" in str(exc) else ""
-            raise self.src.fail(f"{exc}{note}", "matrix", sec) from None
+    def flag(self, key: str) -> bool:
+        value = self.src.data.get(key, False)
+        if not isinstance(value, bool):
+            raise self.src.fail(f"'{key}' must be true or false, got {describe_type(value)} "
+                                f"{value!r}", key)
+        return value
 
-    # -- whole system ------------------------------------------------------------
-    def build(self) -> MetriplecticSystem:
-        self.src.unknown(self.src.data, TOP_LEVEL_KEYS, "")
-        name = self.name()
-        description = self.src.data.get("description", "")
-        if not isinstance(description, str):
-            raise self.src.fail(f"'description' must be a string, got {describe_type(description)}",
-                            "description")
-        coord_names = self.coordinates()
-        params = self.parameters(coord_names)
-        alg = self.algebra(len(coord_names))
+    def poisson(self, coord_names: list[str]) -> LiePoisson:
+        alg = read_algebra(self.src, len(coord_names))
         if alg.dim != len(coord_names):
             label = f"algebra {alg.name!r}" if alg.name else "the algebra"
             raise self.src.fail(f"{len(coord_names)} coordinates given but {label} has dimension "
-                            f"{alg.dim} (basis {', '.join(alg.basis)})", "coordinates")
+                                f"{alg.dim} (basis {', '.join(alg.basis)})", "coordinates")
         sign = self.src.data.get("sign", -1)
         if isinstance(sign, bool) or sign not in (-1, 1):
             raise self.src.fail(f"'sign' must be -1 or 1, got {sign!r}", "sign")
-        poisson = LiePoisson(alg, sign=int(sign), coord_names=tuple(coord_names))
-        coords = {str(z): z for z in poisson.coords}
-        names: dict[str, sympy.Expr] = dict(coords)
-        names.update(zip(params, parameter_symbols(list(params)), strict=True))
+        return LiePoisson(alg, sign=int(sign), coord_names=tuple(coord_names))
 
+    def functions(self, names: dict[str, sympy.Expr]) -> tuple[Any, Any, Any]:
+        """``(hamiltonian, entropy or None, dissipation scale)``."""
         exprs = self.src.table("expressions", _EXPRESSION_KEYS, required=True)
         assert exprs is not None
         if "hamiltonian" not in exprs:
@@ -345,28 +260,35 @@ class _Reader:
         if "dissipation_scale" in self.src.data:
             scale = self.src.expression(self.src.data["dissipation_scale"], names,
                                         "dissipation_scale", "")
-        casimirs = None
-        cas_table = self.src.table("casimirs", (), required=False)
-        if cas_table is not None:
-            if len(cas_table) > MAX_CASIMIRS:
-                raise self.src.fail(f"{len(cas_table)} Casimirs (limit {MAX_CASIMIRS}, "
-                                    "RPGEOM_MAX_CASIMIRS)", "casimirs")
-            casimirs = {}
-            for k, v in cas_table.items():
-                try:  # Casimirs may be named like the built-in ones: L^2, Gamma.L
-                    check_name(k, "Casimir", display=True)
-                except ValueError as exc:
-                    raise self.src.fail(str(exc), k, "casimirs") from None
-                if k in RESERVED_INVARIANTS or k in names:
-                    other = "the invariant" if k in RESERVED_INVARIANTS else "the name"
-                    raise self.src.fail(f"Casimir name {k!r} clashes with {other} {k}", k,
-                                        "casimirs")
-                casimirs[k] = self.src.expression(v, names, k, "casimirs")
-        metric = self.metric(alg, len(coord_names), coords, names, poisson)
+        return h, s, scale
+
+    # -- whole system ------------------------------------------------------------
+    def build(self) -> MetriplecticSystem:
+        self.src.unknown(self.src.data, TOP_LEVEL_KEYS, "")
+        name = self.name()
+        description = self.src.data.get("description", "")
+        if not isinstance(description, str):
+            raise self.src.fail(f"'description' must be a string, got "
+                                f"{describe_type(description)}", "description")
+        coord_names = self.coordinates()
+        params = self.parameters(coord_names)
+        poisson = self.poisson(coord_names)
+        names: dict[str, sympy.Expr] = {str(z): z for z in poisson.coords}
+        names.update(zip(params, parameter_symbols(list(params)), strict=True))
+        h, s, scale = self.functions(names)
+        casimirs = self.casimirs(names)
+        state_domain, parameter_domain = read_domain(self.src, names, poisson.coords)
+        metric = read_metric(self.src, poisson.algebra, poisson.dim, names, poisson)
+        four = read_bracket(self.src, names, poisson)
+        families = read_families(self.src, poisson.coords)
+        allow = self.flag("allow_non_casimir_entropy")
         try:
-            return MetriplecticSystem(name=name, poisson=poisson, metric=metric, hamiltonian=h,
-                                      entropy=s, parameters=params, dissipation_scale=scale,
-                                      casimirs=casimirs, description=description)
+            return MetriplecticSystem(
+                name=name, poisson=poisson, metric=metric, hamiltonian=h, entropy=s,
+                parameters=params, dissipation_scale=scale, casimirs=casimirs,
+                description=description, state_constraints=state_domain,
+                parameter_constraints=parameter_domain, families=families,
+                allow_non_casimir_entropy=allow, four_bracket=four)
         except (ValueError, TypeError) as exc:
             raise self.src.error(f"invalid system: {exc}") from None
 
