@@ -88,6 +88,8 @@ class Limits:
         1 << 20, "bytes of a system file")
     max_casimirs: int = _limit(
         64, "[casimirs] of a system file")
+    max_constraints: int = _limit(
+        64, "[domain] constraints of a system file")
     max_name_length: int = _limit(
         64, "characters of a name (system, state, parameter, Casimir, block, control)")
     # -- algebras and geometry -------------------------------------------------------------
