@@ -17,8 +17,9 @@ import argparse
 import re
 import sys
 import traceback
+import warnings
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from rpgeom.app import geometry_commands as geo
 from rpgeom.app import system_commands as sc
@@ -238,7 +239,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
     try:
-        args.func(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning  # restored when the block ends
+            args.func(args)
     except KeyboardInterrupt:
         print("rpgeom: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -259,6 +262,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         _report_internal_error()
         return EXIT_INTERNAL
     return EXIT_OK
+
+
+def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                  file: Any = None, line: str | None = None) -> None:
+    """A library warning (e.g. the gate's AdmissibilityWarning) as one line on stderr."""
+    print(f"rpgeom: warning: {' '.join(str(message).split())}", file=sys.stderr)
 
 
 def _report_internal_error() -> None:

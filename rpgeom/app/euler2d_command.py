@@ -24,6 +24,7 @@ import numpy as np
 
 from rpgeom.app.cli_support import UsageError, add_json_argument, emit, output_dir, strict_json
 from rpgeom.core.limits import limits
+from rpgeom.euler2d.integrators import FIELD_SOLVERS
 
 __all__ = ["add_euler2d_command", "cmd_euler2d"]
 
@@ -48,7 +49,7 @@ def add_euler2d_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dt", type=float, default=0.1, help="time step (default: %(default)s)")
     p.add_argument("--scale", type=float, default=20.0, metavar="S",
                    help="dissipation scale s >= 0; 0 is pure Euler (default: %(default)s)")
-    p.add_argument("--method", choices=["midpoint", "isospectral"], default="midpoint",
+    p.add_argument("--method", choices=list(FIELD_SOLVERS), default="midpoint",
                    help="midpoint: energy-conserving implicit midpoint (any s); "
                         "isospectral: Casimir-preserving isospectral midpoint (s = 0 only) "
                         "(default: %(default)s)")
