@@ -16,6 +16,7 @@ from rpgeom.batch.settings import BatchSettings
 from rpgeom.core.checks import CheckResult
 from rpgeom.dynamics.declarations import Constraint, parameter_symbols
 from rpgeom.dynamics.families import Family
+from rpgeom.dynamics.operator_system import OperatorSystem
 from rpgeom.dynamics.system import MetriplecticSystem
 from rpgeom.geometry.brackets import (
     CurvatureFourBracket,
@@ -52,6 +53,6 @@ __all__ = [
     "TensorCurvature", "OperatorCurvature", "MetricOperator", "TraceForm", "BasisWeight",
     "CoordinateMetric", "OperatorMetric", "FourBracket", "CurvatureFourBracket",
     "KulkarniNomizuBracket", "MetriplecticBracket",
-    "CheckResult", "MetriplecticSystem", "Constraint",
+    "CheckResult", "MetriplecticSystem", "OperatorSystem", "Constraint",
     "parameter_symbols", "Family", "simulate_batch", "BatchSettings",
 ]

@@ -241,6 +241,13 @@ class OperatorCurvature(Curvature):
         """:math:`\\dot z = J\\nabla H + s\\,M\\nabla S` from the numeric gradients at ``z``."""
         return self.hamiltonian_field(z, dh) + scale * self.metriplectic_field(dh, ds)
 
+    def field_elements(self, z: Any, dh: Any, ds: Any) -> tuple[Any, Any]:
+        r"""``(J∇H, -♯R(dH, dS)dH)`` as dual elements of the backend, from its own dual
+        element ``z`` and elements ``dh``, ``ds``, nothing converted or checked: a backend
+        with symbolic elements (:mod:`rpgeom.dynamics.operator_graph`) gets these formulas
+        as a graph."""
+        return self._hamiltonian(z, dh), self._field(dh, ds)
+
     # -- matrix level -----------------------------------------------------------------------
     def _matrices(self, *xs: Any) -> list[np.ndarray]:
         ops = self.operations
