@@ -68,9 +68,9 @@ def numpy_field(m):
 
 
 def table_rhs():
-    print("Table 1: one rhs evaluation (best of 30 x 5, round-robin), ms; 'compile s' is the\n"
-          "  C generation + compilation of rhs (small if cached); 'rel diff' the largest\n"
-          "  |CasADi - numpy| over the three CasADi columns, relative to max |zdot|")
+    print("Table 1: one rhs evaluation (best of 30 x 5, round-robin), ms; 'compile s' is\n"
+          "  the C generation + compilation of rhs ('hit': found in the cache); 'rel diff' the\n"
+          "  largest |CasADi - numpy| over the three CasADi columns, relative to max |zdot|")
     print(f"  {'algebra':<8} {'dim':>5} {'rhs':>9} {'rhs_graph':>10} {'compiled':>9} "
           f"{'numpy':>9} {'numpy/rhs':>10} {'compile s':>10} {'rel diff':>10}")
     for family, n in (("so", 10), ("so", 20), ("so", 30), ("su", 8)):
@@ -79,7 +79,7 @@ def table_rhs():
         p = m.parameter_vector
         t0 = time.perf_counter()
         lib = cached_function(m.rhs)
-        compile_s = time.perf_counter() - t0
+        compile_s = f"{time.perf_counter() - t0:.1f}" + (" hit" if lib and lib.cache_hit else "")
         fn = numpy_field(m)
         compiled = lib.function if lib is not None else m.rhs
         ref = fn(z)
@@ -91,7 +91,7 @@ def table_rhs():
                   "numpy": lambda f=fn, z=z: f(z)})
         print(f"  {family}({n})".ljust(10) + f" {m.dim:>5} {1e3 * t['rhs']:>9.3f} "
               f"{1e3 * t['graph']:>10.3f} {1e3 * t['compiled']:>9.3f} {1e3 * t['numpy']:>9.3f} "
-              f"{t['numpy'] / t['rhs']:>10.2f} {compile_s:>10.1f} {diff:>10.1e}")
+              f"{t['numpy'] / t['rhs']:>10.2f} {compile_s:>10} {diff:>10.1e}")
 
 
 def timed(build):

@@ -65,14 +65,15 @@ def _shrunk(rep, block: int, t: float = 0.5) -> np.ndarray:
     return w
 
 
-def _model(family, n, weights=None, entropy=ENTROPY, seed=1, metric=None, **kw):
+def _model(family, n, weights=None, entropy=ENTROPY, seed=1, metric=None, a=None, **kw):
     alg = algebras.get(family, n=n)
     rep = alg.representation
     rng = np.random.default_rng(seed)
     if metric is None:
         metric = BasisWeight(rep, rng.integers(1, 5, size=rep.dim) / 2 if weights is None
                              else weights)
-    a = rng.integers(1, 7, size=rep.dim) / 4  # H = 1/2 sum a_k z_k^2 (Manakov-type)
+    if a is None:
+        a = rng.integers(1, 7, size=rep.dim) / 4  # H = 1/2 sum a_k z_k^2 (Manakov-type)
     kw.setdefault("parameters", PARAMS)
     kw.setdefault("dissipation_scale", "s")
     return OperatorSystem(f"{family}{n}", alg, metric, a, entropy=entropy, **kw), a
@@ -143,7 +144,9 @@ def _reference_field(model, alg, z, lam=0.3, s=0.5):
     sc = OperatorCurvature.for_algebra(alg, model.curvature.operations.cometric(), model.sign)
     c = 0.5 * float(z @ (z / rep.gram))
     dphi = -1.0 - 2.0 * lam * c
-    return sc.vector_field(z, model.hamiltonian * z, dphi * z / rep.gram, s)
+    a = model.hamiltonian
+    dh = a * z if a.ndim == 1 else a @ z
+    return sc.vector_field(z, dh, dphi * z / rep.gram, s)
 
 
 @pytest.mark.parametrize("family, n", [("so", 6), ("su", 4), ("u", 3)])
@@ -155,6 +158,18 @@ def test_field_matches_the_structure_constant_backend(family, n):
         for _ in range(2):
             z = rng.normal(size=model.dim)
             _close(model.vector_field(z), _reference_field(model, alg, z))
+
+
+def test_dense_hamiltonian_matrix():
+    alg = algebras.get("su", n=3)
+    rng = np.random.default_rng(6)
+    b = rng.normal(size=(alg.dim, alg.dim))
+    model, _ = _model("su", 3, a=b @ b.T / alg.dim + np.eye(alg.dim))
+    z = rng.normal(size=model.dim)
+    _close(model.vector_field(z), _reference_field(model, alg, z))
+    assert model.evaluate_invariants(z)["H"] == pytest.approx(0.5 * z @ model.hamiltonian @ z,
+                                                              rel=1e-14)
+    assert abs(model.invariant_rates(z)["H"]) <= 1e-12 * np.linalg.norm(z) ** 4
 
 
 @pytest.mark.parametrize("family, n", [("so", 6), ("su", 3)])

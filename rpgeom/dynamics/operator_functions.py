@@ -44,12 +44,12 @@ def _scalars(system: OperatorSystem) -> ca.Function:
 @final
 @dataclass(frozen=True, eq=False)
 class _Expressions:
-    """The MX expressions in the symbol ``z`` alone (the parameters enter outside them)."""
+    """The MX expressions of the matrix products, in the symbol ``z`` alone."""
 
     z: Any
     fields: list[Any]  # f_H, and f_D (unscaled) with dissipation
-    invariants: list[Any]  # H, c_k, ...
-    conserved: Any  # the conserved ones, stacked
+    traces: list[Any]  # c_k for the orders k != 2, in the order of casimir_orders
+    energy: Any  # H = 1/2 z^T A z
 
 
 def _expressions(system: OperatorSystem) -> _Expressions:
@@ -62,15 +62,8 @@ def _expressions(system: OperatorSystem) -> _Expressions:
     m = ops.dual(z)
     ham, dis = curv.field_elements(m, ops.element(hz), m)  # dS = phi'(C) M: scaled outside
     f = [ops.dual_coordinates(ham)] + ([ops.dual_coordinates(dis)] if system.dissipative else [])
-    orders = system.casimir_orders or ()
-    high = tuple(k for k in orders if k != 2)  # c_2 = |M|_F^2 = sum z_k^2 / g_k: no product
-    traces = dict(zip(high, ops.power_traces(m, high), strict=True))
-    gram = ca.DM(np.asarray(system.representation.gram, dtype=float))
-    invs = [0.5 * ca.dot(z, hz), *(ca.dot(z, z / gram) if k == 2 else traces[k]
-                                   for k in orders)]
-    names = [n for n in system.invariant_names if n != "S"]
-    kept = ca.vertcat(*[invs[names.index(k)] for k in system.conserved])
-    return _Expressions(z, f, invs, kept)
+    high = tuple(k for k in system.casimir_orders or () if k != 2)
+    return _Expressions(z, f, ops.power_traces(m, high), 0.5 * ca.dot(z, hz))
 
 
 @final
@@ -80,14 +73,15 @@ class OperatorFunctions:
 
     Each is built on first use. The MX functions of ``z`` alone (``never_inline``) carry the
     matrix products: ``fields`` (:math:`f_H`, and :math:`f_D = -\sharp R(DH, M)DH`),
-    ``field_jacobians`` (theirs, by CasADi's AD), ``casimirs`` (H and the :math:`c_k`). The
-    functions of ``(z, p)`` call them and put the parameters in with a few operations:
-    :math:`C = \tfrac12\sum_kz_k^2/g_k`, :math:`\dot z = f_H + \sigma f_D` with
+    ``field_jacobians`` (theirs, by CasADi's AD), ``traces`` (the :math:`c_k`, :math:`k \ne 2`).
+    The functions of ``(z, p)`` call them and add what costs :math:`O(\dim)`:
+    :math:`C = \tfrac12\sum_kz_k^2/g_k` (:math:`c_2 = 2C`), :math:`H` (a call for a dense
+    ``A``), :math:`S = \varphi(C)`, :math:`\dot z = f_H + \sigma f_D` with
     :math:`\sigma = s\,\varphi'(C)`, the Jacobian :math:`J_H + \sigma J_D +
-    s\,\varphi''(C)\,f_D\,(z/g)^T`. ``rhs`` and ``invariants`` are SX (the doors ask for
-    ``sx_in()``), ``jac``, ``conserved_jacobian`` and ``rates`` (:math:`\nabla I\cdot\dot z`
-    of every invariant, one forward sweep) are MX: their dense :math:`\dim^2` combination
-    is three matrix operations there, not :math:`\dim^2` scalar nodes.
+    s\,\varphi''(C)\,f_D\,(z/g)^T`. ``rhs``, ``invariants`` and ``conserved`` are SX (the doors
+    ask for ``sx_in()``); ``jac``, ``conserved_jacobian`` and ``rates``
+    (:math:`\nabla I\cdot\dot z` of every invariant, one forward sweep) are MX: a dense
+    :math:`\dim^2` combination is three matrix operations there, not :math:`\dim^2` nodes.
 
     Keeping ``p`` out of the calls keeps CasADi's ``extract_parametric`` (the batches) from
     seeing a parameter as the argument of a call: with ``p`` itself an argument of a call
@@ -103,6 +97,10 @@ class OperatorFunctions:
     @cached_property
     def _scalars(self) -> ca.Function:
         return _scalars(self.system)
+
+    @cached_property
+    def _gram(self) -> ca.DM:
+        return ca.DM(np.asarray(self.system.representation.gram, dtype=float))
 
     @cached_property
     def fields(self) -> ca.Function:
@@ -122,34 +120,50 @@ class OperatorFunctions:
                              ["J_H", "J_D", "f_D"][:len(jac)])
 
     @cached_property
-    def casimirs(self) -> ca.Function:
-        names = [n for n in self.system.invariant_names if n != "S"]
-        return _never_inline("operator_casimirs", self._expr.z, self._expr.invariants, names)
+    def traces(self) -> ca.Function:
+        names = [f"c{k}" for k in self.system.casimir_orders or () if k != 2]
+        return _never_inline("operator_traces", self._expr.z, self._expr.traces, names)
 
-    def _field(self, z: Any, p: Any) -> tuple[Any, Any, Any]:
-        """``(zdot, S, sigma')`` at the symbols ``z``, ``p`` (SX or MX)."""
-        gram = ca.DM(np.asarray(self.system.representation.gram, dtype=float))
-        entropy, sigma, dsigma = self._scalars.call([0.5 * ca.dot(z, z / gram), p])
-        f = self.fields.call([z])
-        return (f[0] + sigma * f[1] if self.system.dissipative else f[0]), entropy, dsigma
+    @cached_property
+    def _dense_energy(self) -> ca.Function:
+        return _never_inline("operator_energy", self._expr.z, [self._expr.energy], ["H"])
 
     def _symbols(self, kind: Any) -> tuple[Any, Any]:
         return kind.sym("z", self.system.dim), kind.sym("p", len(self.system.parameters))
 
+    def _scalar_terms(self, z: Any, p: Any) -> tuple[Any, Any, Any, Any]:
+        """``(C, S, sigma, sigma')`` at the symbols ``z``, ``p`` (SX or MX)."""
+        c = 0.5 * ca.dot(z, z / self._gram)
+        return (c, *self._scalars.call([c, p]))
+
+    def _field(self, z: Any, p: Any) -> Any:
+        f = self.fields.call([z])
+        return f[0] + self._scalar_terms(z, p)[2] * f[1] if self.system.dissipative else f[0]
+
+    def _invariants(self, z: Any, p: Any) -> list[Any]:
+        """``[H, S, c_k ...]`` at the symbols ``z``, ``p``."""
+        c, entropy, _, _ = self._scalar_terms(z, p)
+        a = self.system.hamiltonian
+        energy = 0.5 * ca.dot(z, ca.DM(a) * z) if a.ndim == 1 else \
+            self._dense_energy.call([z])[0]
+        orders = self.system.casimir_orders or ()
+        high = iter(self.traces.call([z]) if any(k != 2 for k in orders) else [])
+        return [energy, entropy, *(2 * c if k == 2 else next(high) for k in orders)]
+
+    def _conserved(self, z: Any, p: Any) -> Any:
+        names, inv = self.system.invariant_names, self._invariants(z, p)
+        return ca.vertcat(*[inv[names.index(k)] for k in self.system.conserved])
+
     @cached_property
     def rhs(self) -> ca.Function:
         z, p = self._symbols(ca.SX)
-        return ca.Function("rhs", [z, p], [self._field(z, p)[0]], ["z", "p"], ["zdot"])
+        return ca.Function("rhs", [z, p], [self._field(z, p)], ["z", "p"], ["zdot"])
 
     @cached_property
     def rhs_graph(self) -> ca.Function:
         """The same field as one MX function of ``(z, p)``."""
         z, p = self._symbols(ca.MX)
-        return ca.Function("rhs_graph", [z, p], [self._field(z, p)[0]], ["z", "p"], ["zdot"])
-
-    def _invariants(self, z: Any, p: Any) -> list[Any]:
-        inv = self.casimirs.call([z])
-        return [inv[0], self._field(z, p)[1], *inv[1:]]
+        return ca.Function("rhs_graph", [z, p], [self._field(z, p)], ["z", "p"], ["zdot"])
 
     @cached_property
     def invariants(self) -> ca.Function:
@@ -162,9 +176,8 @@ class OperatorFunctions:
         z, p = self._symbols(ca.MX)
         j = self.field_jacobians.call([z])
         if self.system.dissipative:
-            gram = ca.DM(np.asarray(self.system.representation.gram, dtype=float))
-            _, sigma, dsigma = self._scalars.call([0.5 * ca.dot(z, z / gram), p])
-            jac = j[0] + sigma * j[1] + ca.mtimes(dsigma * j[2], (z / gram).T)
+            _, _, sigma, dsigma = self._scalar_terms(z, p)
+            jac = j[0] + sigma * j[1] + ca.mtimes(dsigma * j[2], (z / self._gram).T)
         else:
             jac = j[0]
         return ca.Function("rhs_jacobian", [z, p], [jac], ["z", "p"], ["dzdot_dz"])
@@ -172,22 +185,18 @@ class OperatorFunctions:
     @cached_property
     def conserved(self) -> ca.Function:
         z, p = self._symbols(ca.SX)
-        inner = _never_inline("operator_conserved", self._expr.z, [self._expr.conserved], ["I"])
-        return ca.Function("conserved", [z, p], inner.call([z]), ["z", "p"], ["I"])
+        return ca.Function("conserved", [z, p], [self._conserved(z, p)], ["z", "p"], ["I"])
 
     @cached_property
     def conserved_jacobian(self) -> ca.Function:
-        e = self._expr
-        inner = _never_inline("operator_conserved_jacobian", e.z,
-                              [ca.densify(ca.jacobian(e.conserved, e.z))], ["dI_dz"])
         z, p = self._symbols(ca.MX)
-        return ca.Function("conserved_jacobian", [z, p], inner.call([z]), ["z", "p"],
-                           ["dI_dz"])
+        jac = ca.densify(ca.jacobian(self._conserved(z, p), z))
+        return ca.Function("conserved_jacobian", [z, p], [jac], ["z", "p"], ["dI_dz"])
 
     @cached_property
     def rates(self) -> ca.Function:
         z, p = self._symbols(ca.MX)
-        rates = ca.jtimes(ca.vertcat(*self._invariants(z, p)), z, self._field(z, p)[0])
+        rates = ca.jtimes(ca.vertcat(*self._invariants(z, p)), z, self._field(z, p))
         return ca.Function("invariant_rates", [z, p], [rates], ["z", "p"], ["rates"])
 
 
