@@ -136,8 +136,8 @@ def _dm(m: Any) -> ca.DM:
 
 def _cometric_diagonal(metric: MetricOperator, rep: Any) -> tuple[np.ndarray | None, np.ndarray]:
     """``(d, g)``: the cometric's diagonal ``d`` if it is diagonal (else None) and ``g`` itself
-    (``None`` for a basis weight: its diagonal :math:`w_k g_k` is known without the
-    ``dim^2`` matrix, so large algebras keep it)."""
+    (empty for a basis weight: its diagonal :math:`w_k g_k` is known without forming the
+    ``dim^2`` matrix, so su(N) beyond ``COMETRIC_BUDGET`` keeps it)."""
     gram = np.asarray(rep.gram, dtype=float)
     if isinstance(metric, BasisWeight):
         return metric.weights * gram, np.zeros((0, 0))
