@@ -12,9 +12,9 @@ References, each independent of the CasADi graph under test:
 
 Tolerance 1e-12 relative to the size of the reference: both sides sum O(N^3) products of
 O(1) numbers in different orders, so they differ by ~dim x 1e-16 (dim <= 35 here); a wrong
-sign or coefficient is an O(1) difference. Finite differences of the Jacobian
-(so(6), su(3)) are checked to 1e-6: central differences with step 1e-5 have truncation error ~1e-10 and
-rounding error ~1e-11 relative.
+sign or coefficient is an O(1) difference. The Jacobian against central differences (so(6),
+su(3)) is checked to 1e-6: with step 1e-5 the truncation error is ~1e-10 and the rounding
+error ~1e-11 relative.
 """
 
 from __future__ import annotations
