@@ -147,7 +147,9 @@ def run_cvodes(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.nda
     stats: dict[str, Any] = {"method": "cvodes", "rtol": rtol, "atol": atol}
 
     def build(local: np.ndarray, o: dict[str, Any]) -> ca.Function:
-        zs_sym, ps_sym = system.rhs.sx_in()
+        # an SX right-hand side stays SX inside CVODES; any other (MX) is called as it is
+        rhs = system.rhs
+        zs_sym, ps_sym = rhs.sx_in() if rhs.is_a("SXFunction") else rhs.mx_in()
         dae = {"x": zs_sym, "p": ps_sym, "ode": system.rhs(zs_sym, ps_sym)}
         return ca.integrator("F", "cvodes", dae, 0.0, list(local), o)
 
