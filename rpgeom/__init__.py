@@ -33,13 +33,10 @@ from rpgeom.geometry.metric import (
     Metric,
     MetricField,
 )
-from rpgeom.geometry.metric_operator import (
-    BasisWeight,
-    CoordinateMetric,
-    MetricOperator,
-    OperatorMetric,
-    TraceForm,
-)
+
+# a constant Metric's float form on a matrix algebra is metric.operator(representation);
+# the operators without an exact counterpart are these
+from rpgeom.geometry.metric_operator import BasisWeight, CallableMetric, MetricOperator, TraceForm
 from rpgeom.geometry.operator_curvature import OperatorCurvature
 from rpgeom.geometry.poisson import LiePoisson, PoissonStructure, PoissonTensor
 from rpgeom.geometry.tensor_curvature import TensorCurvature
@@ -51,7 +48,7 @@ __all__ = [
     "PoissonTensor", "Metric", "EuclideanMetric", "ConstantMetric", "KillingMetric",
     "MetricField", "ContravariantConnection", "ContravariantLeviCivita", "Curvature",
     "TensorCurvature", "OperatorCurvature", "MetricOperator", "TraceForm", "BasisWeight",
-    "CoordinateMetric", "OperatorMetric", "FourBracket", "CurvatureFourBracket",
+    "CallableMetric", "FourBracket", "CurvatureFourBracket",
     "KulkarniNomizuBracket", "MetriplecticBracket",
     "CheckResult", "MetriplecticSystem", "OperatorSystem", "Constraint",
     "parameter_symbols", "Family", "simulate_batch", "BatchSettings",

@@ -94,3 +94,25 @@ def test_the_api_page_documents_every_module():
                for p in ROOT.rglob("*.py") if p.name not in ("__init__.py", "__main__.py")}
     assert sorted(modules - documented) == []
     assert sorted(documented - modules - {"rpgeom", "rpgeom.testing", "rpgeom.systems"}) == []
+
+
+def test_one_metric_two_number_types():
+    """``metric.operator(rep)`` is the float form of the exact metric: the operator curvature
+    built from it equals the exact curvature of the same metric (to rounding)."""
+    rep = algebras.get("so", n=4).representation
+    g = sympy.Matrix(6, 6, lambda i, j: sympy.Rational(2 if i == j else 0) + (i == 0 and j == 0))
+    exact_metric = ConstantMetric(g)
+    op = exact_metric.operator(rep)
+    np.testing.assert_array_equal(op.cometric(rep), np.array(g, dtype=float))
+    fast = OperatorCurvature.for_matrices(rep, op)
+    exact = ContravariantLeviCivita(LiePoisson(algebras.get("so", n=4)), exact_metric).curvature()
+    e = [[sympy.Integer(int(a == i)) for a in range(6)] for i in range(6)]
+    for i, j, k in [(0, 1, 0), (0, 2, 3), (1, 4, 5)]:
+        want = np.array(exact.action(e[i], e[j], e[k]), dtype=float)
+        got = fast.action(*(np.array(v, dtype=float) for v in (e[i], e[j], e[k])))
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    from rpgeom.geometry.metric import MetricField
+
+    x = sympy.Symbol("L1")
+    with pytest.raises(ValueError, match="only a constant metric"):
+        MetricField(sympy.diag(1 + x**2, *([1] * 5)), coords=(x,)).operator(rep)

@@ -367,13 +367,13 @@ def test_laplacian_weighted_metric_matches_the_exact_tensors(n):
     integer entries in rpgeom's su(N) basis here, so the exact metric is the float one
     read off exactly (checked); 1e-12 relative is float rounding of O(dim) sums."""
     from rpgeom import ConstantMetric, ContravariantLeviCivita, LiePoisson, algebras
-    from rpgeom.geometry.metric_operator import OperatorMetric
+    from rpgeom.geometry.metric_operator import CallableMetric
     from rpgeom.geometry.operator_curvature import OperatorCurvature
 
     alg = algebras.get("su", n=n)
     rep = alg.representation
     lap = HoppeYauLaplacian(n)
-    metric = OperatorMetric(lambda a: -lap.apply(a), lambda a: -lap.solve(a), positive=True,
+    metric = CallableMetric(lambda a: -lap.apply(a), lambda a: -lap.solve(a), positive=True,
                             name="-Laplacian")
     g = metric.cometric(rep)
     g_exact = sympy.Matrix(*g.shape, lambda i, j: sympy.nsimplify(g[i, j], rational=True,

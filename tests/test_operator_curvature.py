@@ -18,16 +18,16 @@ import sympy
 
 from rpgeom import (
     BasisWeight,
+    CallableMetric,
     ConstantMetric,
     ContravariantLeviCivita,
-    CoordinateMetric,
     EuclideanMetric,
     LiePoisson,
     OperatorCurvature,
-    OperatorMetric,
     TraceForm,
     algebras,
 )
+from rpgeom.geometry.metric_operator import CoordinateMetric
 
 TOL = 1e-12
 # parameters for the registered algebras that need one (rational, so the exact path applies)
@@ -267,7 +267,7 @@ def test_dissipation_verdicts():
     round_ = ContravariantLeviCivita(LiePoisson(algebras.get("so3")),
                                      EuclideanMetric(3)).curvature("operator")
     assert round_.dissipation_verdict().verdict == "certified"
-    user = OperatorMetric(lambda x: 2 * x, lambda x: x / 2, bi_invariant=True, positive=True,
+    user = CallableMetric(lambda x: 2 * x, lambda x: x / 2, bi_invariant=True, positive=True,
                           name="twice the trace form")
     assert "user's claim" in OperatorCurvature.for_matrices(so, user).dissipation_verdict().reason
 
@@ -294,9 +294,9 @@ def test_entropy_production_nonnegative_for_certified_and_energy_kept_always():
     (lambda rep: BasisWeight(rep, np.ones(rep.dim - 1)), "weights"),
     (lambda rep: BasisWeight(rep, np.zeros(rep.dim)), "nonzero"),
     (lambda rep: OperatorCurvature.for_matrices(
-        rep, OperatorMetric(lambda x: 2 * x, lambda x: x)), "inverse"),
+        rep, CallableMetric(lambda x: 2 * x, lambda x: x)), "inverse"),
     (lambda rep: OperatorCurvature.for_matrices(
-        rep, OperatorMetric(lambda x: x[:1], lambda x: x)), "shape"),
+        rep, CallableMetric(lambda x: x[:1], lambda x: x)), "shape"),
     (lambda rep: OperatorCurvature.for_matrices(rep, sign=2), "sign"),
     (lambda rep: OperatorCurvature.for_matrices(rep).metriplectic_field_matrix(
         np.eye(2), np.eye(2)), r"\(3, 3\)"),
@@ -314,7 +314,7 @@ def test_type_errors_and_budgets():
     with pytest.raises(TypeError, match="MetricOperator"):
         OperatorCurvature.for_matrices(rep, np.eye(3))  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="callable"):
-        OperatorMetric(1, lambda x: x)  # type: ignore[arg-type]
+        CallableMetric(1, lambda x: x)  # type: ignore[arg-type]
     sc = ContravariantLeviCivita(LiePoisson(algebras.get("so3")),
                                  EuclideanMetric(3)).curvature("operator")
     with pytest.raises(TypeError, match="matrix backend"):

@@ -27,7 +27,6 @@ import sympy
 
 from rpgeom import (
     BasisWeight,
-    CoordinateMetric,
     Family,
     MetriplecticSystem,
     OperatorCurvature,
@@ -40,6 +39,7 @@ from rpgeom.app.stability_map import stability_map
 from rpgeom.dynamics import integrate
 from rpgeom.dynamics.admissibility import CERTIFIED, UNDECIDED
 from rpgeom.dynamics.model import NumericModel
+from rpgeom.geometry.metric_operator import CoordinateMetric
 
 TOL = 1e-12
 PARAMS = {"s": 0.5, "lam": 0.3}

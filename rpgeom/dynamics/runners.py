@@ -149,8 +149,8 @@ def run_cvodes(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.nda
     def build(local: np.ndarray, o: dict[str, Any]) -> ca.Function:
         # an SX right-hand side stays SX inside CVODES; any other (MX) is called as it is
         rhs = system.rhs
-        zs_sym, ps_sym = rhs.sx_in() if rhs.is_a("SXFunction") else rhs.mx_in()
-        dae = {"x": zs_sym, "p": ps_sym, "ode": system.rhs(zs_sym, ps_sym)}
+        syms: list[Any] = rhs.sx_in() if rhs.is_a("SXFunction") else rhs.mx_in()
+        dae = {"x": syms[0], "p": syms[1], "ode": rhs(*syms)}
         return ca.integrator("F", "cvodes", dae, 0.0, list(local), o)
 
     def make(local: np.ndarray, o: dict[str, Any] = opts) -> Any:

@@ -12,10 +12,12 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, final
 
+import numpy as np
 import sympy
 
 from rpgeom.algebras.lie_algebra import LieAlgebra
 from rpgeom.core.exact import is_zero, to_exact
+from rpgeom.geometry.metric_operator import CoordinateMetric
 
 __all__ = ["Metric", "EuclideanMetric", "ConstantMetric", "KillingMetric", "MetricField"]
 
@@ -62,10 +64,26 @@ class Metric(ABC):
         """(number of positive, number of negative) eigenvalues of a constant metric."""
         if not self.is_constant():
             raise ValueError("the signature of a metric field depends on the point")
-        import numpy as np
-
         ev = np.linalg.eigvalsh(np.array(self.matrix().evalf(), dtype=float))
         return int((ev > 0).sum()), int((ev < 0).sum())
+
+    def operator(self, representation: Any) -> CoordinateMetric:
+        r"""The float representation of this constant metric on a matrix algebra: the
+        :class:`~rpgeom.geometry.metric_operator.MetricOperator` with the same :math:`g^{ij}`
+        in the representation's basis (one metric, two number types: exact here, floats for
+        the operator curvature of large algebras).
+
+        Raises
+        ------
+        ValueError
+            For a metric field (not constant) or a dimension other than the representation's.
+        """
+        if not self.is_constant():
+            raise ValueError("only a constant metric has an operator form on a matrix algebra")
+        if self.dim != int(representation.dim):
+            raise ValueError(f"metric of dimension {self.dim} on a representation of dimension "
+                             f"{representation.dim}")
+        return CoordinateMetric(representation, np.array(self.matrix().evalf(), dtype=float))
 
     def __call__(self, alpha: Any, beta: Any) -> sympy.Expr:
         """:math:`g(\\alpha, \\beta) = g^{ij}\\alpha_i\\beta_j` for component lists."""

@@ -17,7 +17,7 @@ Final classes: :class:`TraceForm` (:math:`\mathcal G = 1`: the Frobenius form it
 positive-definite, bi-invariant exactly when the algebra consists of skew-Hermitian
 matrices: so, su, u), :class:`BasisWeight` (:math:`\mathcal G E_k = w_k E_k`),
 :class:`CoordinateMetric` (any constant :math:`g^{ij}` given in coordinates) and
-:class:`OperatorMetric` (user-supplied apply and solve, e.g. a Laplacian for 2-D Euler).
+:class:`CallableMetric` (user-supplied apply and solve, e.g. a Laplacian for 2-D Euler).
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import numpy as np
 
 from rpgeom.core.limits import limits
 
-__all__ = ["MetricOperator", "TraceForm", "BasisWeight", "CoordinateMetric", "OperatorMetric",
+__all__ = ["MetricOperator", "TraceForm", "BasisWeight", "CoordinateMetric", "CallableMetric",
            "as_float_matrix"]
 
 _SEED = 4711  # fixed: the validation probes are reproducible
@@ -275,7 +275,7 @@ class CoordinateMetric(MetricOperator):
 
 @final
 @dataclass(frozen=True, eq=False)
-class OperatorMetric(MetricOperator):
+class CallableMetric(MetricOperator):
     r"""A user-supplied metric operator (e.g. a Laplacian weight for 2-D Euler).
 
     Parameters
@@ -300,7 +300,7 @@ class OperatorMetric(MetricOperator):
     def __post_init__(self) -> None:
         for what, fn in (("apply", self.apply_fn), ("solve", self.solve_fn)):
             if not callable(fn):
-                raise TypeError(f"OperatorMetric {what} must be callable, got "
+                raise TypeError(f"CallableMetric {what} must be callable, got "
                                 f"{type(fn).__name__}")
 
     def apply(self, a: Any) -> np.ndarray:
