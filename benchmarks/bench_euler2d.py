@@ -22,7 +22,7 @@ at run time): quflow's tridiagonal Laplacian is rpgeom's ``HoppeYauLaplacian`` e
 entry (same sign, no scaling), quflow integrates ``dW_q/dt = [P_q, W_q]/hbar`` with
 ``hbar = 2/sqrt(N^2-1)`` and its ``dt`` is rpgeom's time,
 so quflow is given ``W_q = hbar W0`` and the same ``dt`` and its result is divided by hbar.
-Rows: rpgeom's ``relax(..., method="isospectral")`` (what a user calls: it also records H,
+Rows: rpgeom's ``evolve(..., method="isospectral")`` (what a user calls: it also records H,
 S, c_2..c_5 and the steadiness at every step), a bare loop of
 ``integrators.isospectral_step`` (the step alone), quflow's ``isomp`` with its default
 tolerance (``tol="auto"``: sqrt(eps) dt/hbar |W_q|_inf in the inf-norm, at most 10
@@ -53,13 +53,13 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from rpgeom.euler2d.dissipation import curvature_field  # noqa: E402
+from rpgeom.euler2d.evolution import FieldRun, evolve  # noqa: E402
 from rpgeom.euler2d.initial import random_vorticity  # noqa: E402
 from rpgeom.euler2d.integrators import isospectral_step  # noqa: E402
-from rpgeom.euler2d.relaxation import Relaxation, relax  # noqa: E402
 from rpgeom.euler2d.zeitlin import ZeitlinModel  # noqa: E402
 
 
-def _row(name: str, run: Relaxation, wall: float) -> list[str]:
+def _row(name: str, run: FieldRun, wall: float) -> list[str]:
     rel = run.relative_changes()
     steady = "n/a" if run.steady_tol is None else "yes" if run.converged else "no"
     # enstrophy over 4H: 1 exactly for a pure l = 1 state (solid-body rotation), the
@@ -123,9 +123,9 @@ def _peer(qf: object, n: int, seed: int, modes: int, dt: float, steps: int) -> l
     results: list[tuple[str, float, float, np.ndarray]] = []
 
     start = time.perf_counter()
-    run = relax(model, w0, steps * dt, dt, method="isospectral")
+    run = evolve(model, w0, steps * dt, dt, method="isospectral")
     wall = time.perf_counter() - start
-    results.append(("rpgeom relax(isospectral)", wall / run.steps, run.iterations / run.steps,
+    results.append(("rpgeom evolve(isospectral)", wall / run.steps, run.iterations / run.steps,
                     run.final))
 
     w, previous, its = w0.copy(), None, 0
@@ -172,7 +172,7 @@ def _peer(qf: object, n: int, seed: int, modes: int, dt: float, steps: int) -> l
     lines.append("  time ratios (this run): rpgeom step / quflow auto = "
                  f"{step / results[2][1]:.2f}, rpgeom step / quflow tight = "
                  f"{step / results[3][1]:.2f}, rpgeom relax / rpgeom step = "
-                 f"{t['rpgeom relax(isospectral)'] / step:.2f}")
+                 f"{t['rpgeom evolve(isospectral)'] / step:.2f}")
     return lines
 
 
@@ -203,12 +203,12 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     model = ZeitlinModel(a.n, field, scale=a.scale, source=source)
     start = time.perf_counter()
-    run = relax(model, w0, a.t_final, a.dt, steady_tol=a.steady_tol)
+    run = evolve(model, w0, a.t_final, a.dt, steady_tol=a.steady_tol)
     rows.append(_row(f"midpoint s={a.scale:g} dt={a.dt:g} tol={a.steady_tol:g}", run,
                      time.perf_counter() - start))
     euler = ZeitlinModel(a.n, field, scale=0.0, source=source)
     start = time.perf_counter()
-    run0 = relax(euler, w0, a.euler_t, a.euler_dt, method="isospectral")
+    run0 = evolve(euler, w0, a.euler_t, a.euler_dt, method="isospectral")
     rows.append(_row(f"isospectral s=0 dt={a.euler_dt:g}", run0, time.perf_counter() - start))
     print(_table(rows))
     _peer_section(a)

@@ -87,6 +87,13 @@ def test_no_second_method_table_or_verdict_words():
     assert tables == [], tables
 
 
+def test_relax_has_one_meaning():
+    """``relax`` is defined once (to an Equilibrium); the system's method delegates to it."""
+    defined = sorted(p.relative_to(ROOT).as_posix() for p in ROOT.rglob("*.py")
+                     if re.search(r"^def relax\(", p.read_text(), re.M))
+    assert defined == ["dynamics/stability.py"]
+
+
 def test_the_api_page_documents_every_module():
     api = (ROOT.parent / "docs" / "api.rst").read_text()
     documented = set(re.findall(r"automodule:: (\S+)", api))

@@ -10,6 +10,7 @@ import sympy
 
 from rpgeom.algebras.matrix_family import MatrixRepresentation
 from rpgeom.euler2d.dissipation import curvature_field, double_bracket
+from rpgeom.euler2d.evolution import evolve
 from rpgeom.euler2d.hoppe_yau import HoppeYauLaplacian, spin_matrices
 from rpgeom.euler2d.initial import (
     check_vorticity,
@@ -19,7 +20,6 @@ from rpgeom.euler2d.initial import (
     random_vorticity,
 )
 from rpgeom.euler2d.integrators import EntropyDecreaseError, isospectral_step, midpoint_step
-from rpgeom.euler2d.relaxation import relax
 from rpgeom.euler2d.render import sphere_grid, symbol
 from rpgeom.euler2d.zeitlin import ZeitlinModel, pairing
 
@@ -268,17 +268,17 @@ def test_entropy_decrease_is_an_error():
 def test_relax_records_and_stops_at_steady_state():
     n = 8
     m = _model(n, scale=5.0)
-    run = relax(m, random_vorticity(n, seed=4, modes=3), t_final=3.0, dt=0.1)
+    run = evolve(m, random_vorticity(n, seed=4, modes=3), t_final=3.0, dt=0.1)
     assert run.steps == 30 and run.t[-1] == 3.0
     assert run.energy_drift() < 1e-10 and np.all(np.diff(run.entropy) >= 0)
     assert run.casimirs.shape == (31, 4)
     steady = 1j * spin_matrices(n)[2]  # l = 1: solid-body rotation, [P, W] = 0
-    run = relax(m, steady, t_final=10.0, dt=0.1, steady_tol=1e-10)
+    run = evolve(m, steady, t_final=10.0, dt=0.1, steady_tol=1e-10)
     assert run.converged and run.steps == 1
     with pytest.raises(ValueError, match="non-finite"):
-        relax(m, np.full((n, n), np.nan), 1.0, 0.1)
+        evolve(m, np.full((n, n), np.nan), 1.0, 0.1)
     with pytest.raises(ValueError, match="dt"):
-        relax(m, steady, 1.0, 0.0)
+        evolve(m, steady, 1.0, 0.0)
 
 
 def test_symbol_of_spin_matrices():

@@ -41,7 +41,7 @@ def _python(code: str, **env: str) -> subprocess.CompletedProcess:
 # -- the environment, read once ----------------------------------------------------------------
 def test_environment_is_not_read_at_import_but_at_first_use():
     # a bad value breaks no import: only the first check of a limit sees it
-    r = _python("import rpgeom, rpgeom.app.cli, rpgeom.io.system_file, rpgeom.euler2d.relaxation\n"
+    r = _python("import rpgeom, rpgeom.app.cli, rpgeom.io.system_file, rpgeom.euler2d.evolution\n"
                 "from rpgeom.core.limits import limits, LimitsError\n"
                 "try:\n    limits()\nexcept LimitsError as e:\n    print('refused:', e)\n",
                 RPGEOM_MAX_STEPS="lots")
@@ -290,8 +290,8 @@ def _blas_threads() -> int:
 
 def test_relax_refuses_too_many_steps_and_runs_with_the_blas_threads_limit():
     from rpgeom.euler2d.dissipation import curvature_field
+    from rpgeom.euler2d.evolution import evolve
     from rpgeom.euler2d.initial import random_vorticity
-    from rpgeom.euler2d.relaxation import relax
     from rpgeom.euler2d.zeitlin import ZeitlinModel
 
     field, source = curvature_field(4)
@@ -299,16 +299,16 @@ def test_relax_refuses_too_many_steps_and_runs_with_the_blas_threads_limit():
     w0 = random_vorticity(4, 0, 2)
     with scoped_limits(max_steps=9):
         with pytest.raises(ValueError, match="= 10 steps exceeds the budget of 9"):
-            relax(model, w0, 1.0, 0.1)
+            evolve(model, w0, 1.0, 0.1)
     seen: list[int] = []
     with threadpool_limits(limits=2, user_api="blas"):
         outside = _blas_threads()  # 2 where the machine has 2 cores or more
-        run = relax(model, w0, 0.3, 0.1, progress=lambda *_: seen.append(_blas_threads()))
+        run = evolve(model, w0, 0.3, 0.1, progress=lambda *_: seen.append(_blas_threads()))
         assert run.steps == 3 and seen == [1, 1, 1]
         assert _blas_threads() == outside  # restored
         with scoped_limits(blas_threads=0):  # 0: BLAS as it is
             seen.clear()
-            relax(model, w0, 0.2, 0.1, progress=lambda *_: seen.append(_blas_threads()))
+            evolve(model, w0, 0.2, 0.1, progress=lambda *_: seen.append(_blas_threads()))
             assert seen == [outside, outside]
 
 

@@ -1,7 +1,7 @@
 """``rpgeom euler2d``: metriplectic relaxation of 2-D Euler on the sphere (Zeitlin's su(N)).
 
 Parse and check every option before any work, build the model (its dissipation from
-rpgeom's operator curvature), run :func:`rpgeom.euler2d.relaxation.relax`, write the figures,
+rpgeom's operator curvature), run :func:`rpgeom.euler2d.evolution.evolve`, write the figures,
 the series, the final state and the summary together through
 :func:`rpgeom.core.files.atomic_write_all`, and print the summary (text, or JSON with
 ``--json``). Exit status: 0 success; 1 the relaxation did not reach the steadiness criterion
@@ -206,8 +206,8 @@ def _text(summary: dict[str, Any]) -> str:
 def cmd_euler2d(args: argparse.Namespace) -> None:
     """Run ``rpgeom euler2d`` (module docstring)."""
     from rpgeom.euler2d.dissipation import curvature_field
+    from rpgeom.euler2d.evolution import evolve
     from rpgeom.euler2d.integrators import RelaxationError
-    from rpgeom.euler2d.relaxation import relax
     from rpgeom.euler2d.zeitlin import ZeitlinModel
 
     _check_args(args)
@@ -218,7 +218,7 @@ def cmd_euler2d(args: argparse.Namespace) -> None:
     started = time.perf_counter()
     dissipative = args.scale > 0
     try:
-        run = relax(model, w0, args.t_final, args.dt, method=args.method,
+        run = evolve(model, w0, args.t_final, args.dt, method=args.method,
                     steady_tol=args.steady_tol if dissipative else None, progress=bar)
     except RelaxationError as err:
         bar.close()

@@ -1,6 +1,6 @@
 r"""Run the Zeitlin model to a final time or to a steady state, recording the invariants.
 
-:func:`relax` steps a :class:`~rpgeom.euler2d.zeitlin.ZeitlinModel` with a method of
+:func:`evolve` steps a :class:`~rpgeom.euler2d.zeitlin.ZeitlinModel` with a solver of
 :mod:`rpgeom.euler2d.integrators` and records, at every step, the time, the energy
 :math:`H`, the entropy :math:`S`, the Casimirs :math:`c_2..c_K` and the steadiness
 :math:`\|[P, W]\|/(\|P\|\|W\|)`. It stops at ``t_final`` or, with ``steady_tol``, as soon as
@@ -8,6 +8,10 @@ the steadiness is below it (a steady Euler flow: :math:`[P, W] = 0`, the relaxed
 selective decay). A non-finite state is an error (:class:`NonFiniteStateError`), never a
 result. The step budget is ``max_steps`` and the steps run with ``blas_threads`` BLAS
 threads (:class:`rpgeom.core.limits.Limits`).
+
+``relax`` has one meaning in rpgeom, :func:`rpgeom.dynamics.stability.relax` (integrate,
+then polish to an :class:`~rpgeom.dynamics.stability.Equilibrium`); this module *evolves* a
+field and returns the record of the run, a :class:`FieldRun`.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from rpgeom.euler2d.initial import check_vorticity
 from rpgeom.euler2d.integrators import FieldSolver, NonFiniteStateError, as_field_solver
 from rpgeom.euler2d.zeitlin import ZeitlinModel
 
-__all__ = ["Relaxation", "relax", "Progress", "blas_thread_limit"]
+__all__ = ["FieldRun", "evolve", "Progress", "blas_thread_limit"]
 
 #: ``progress(step, n_steps, t, steadiness)`` called after every step.
 Progress = Callable[[int, int, float, float], None]
@@ -34,7 +38,7 @@ Progress = Callable[[int, int, float, float], None]
 
 @final
 @dataclass(frozen=True, eq=False)
-class Relaxation:
+class FieldRun:
     """A recorded run.
 
     Attributes
@@ -130,9 +134,9 @@ def _check_times(t_final: float, dt: float) -> int:
     return max(steps, 1)
 
 
-def relax(model: ZeitlinModel, w0: np.ndarray, t_final: float, dt: float,
+def evolve(model: ZeitlinModel, w0: np.ndarray, t_final: float, dt: float,
           method: FieldSolver | str = "midpoint", steady_tol: float | None = None,
-          progress: Progress | None = None) -> Relaxation:
+          progress: Progress | None = None) -> FieldRun:
     """Step from ``w0`` to ``t_final`` (the last step shortened to land on it) or to steadiness.
 
     Parameters
@@ -186,7 +190,7 @@ def relax(model: ZeitlinModel, w0: np.ndarray, t_final: float, dt: float,
                 converged = True
                 break
     data = np.array(rows)
-    return Relaxation(t=data[:, 0], energy=data[:, 1], entropy=data[:, 2],
+    return FieldRun(t=data[:, 0], energy=data[:, 1], entropy=data[:, 2],
                       casimirs=data[:, 3:-1], steadiness=data[:, -1], initial=np.array(w0),
                       final=w, converged=converged, steady_tol=steady_tol, method=solver.name,
                       iterations=iterations, min_entropy_change=float(min_ds))
