@@ -188,3 +188,23 @@ def test_domain_errors_name_the_line(tmp_path, domain, match, line_key):
     with pytest.raises(SystemFileError, match=match) as info:
         load_system(write(tmp_path, text))
     assert info.value.line == text.splitlines().index(domain) + 1, line_key
+
+
+def test_without_a_domain_the_crossing_is_caught_by_the_entropy_turning_nan(tmp_path):
+    # the user's report: no [domain], started at x1 = -1, the run crossed x1 = 0 and said
+    # "completed"; past the line log(-x1) is NaN, so the run now stops there
+    s = load_system(write(tmp_path, BIANCHI_IV.split("[domain]")[0]))
+    assert s.state_constraints == ()
+    traj = s.simulate([-1.0, 0.5, 0.3], 5.0, n_out=100)
+    assert traj.status == "left_domain"
+    assert traj.message.startswith("the invariant S is not finite (S = nan) at t = ")
+    assert np.all(traj.z[:, 0] < 0) and np.all(np.isfinite(traj.invariants["S"]))
+
+
+def test_domain_constraint_may_be_a_subtable(tmp_path):
+    text = SPIN.replace('L1_positive = { expression = "L1", message = "L1 > 0" }',
+                        '[domain.L1_positive]\nexpression = "L1"\nmessage = "L1 > 0"')
+    s = load_system(write(tmp_path, text.replace("[domain]\n", "")))
+    assert [c.description for c in s.state_constraints] == ["L1_positive: L1 > 0"]
+    with pytest.raises(ValueError, match="L1_positive: L1 > 0 \\(got -1\\)"):
+        s.check_state([-1.0, 0.0, 1.0])
