@@ -208,3 +208,14 @@ def test_domain_constraint_may_be_a_subtable(tmp_path):
     assert [c.description for c in s.state_constraints] == ["L1_positive: L1 > 0"]
     with pytest.raises(ValueError, match="L1_positive: L1 > 0 \\(got -1\\)"):
         s.check_state([-1.0, 0.0, 1.0])
+
+
+def test_parameter_constraint_that_is_not_real_is_a_violation(tmp_path):
+    text = SPIN.replace('hamiltonian = "L3**2/2"', 'hamiltonian = "c*L3**2/2"') + \
+        'root = "sqrt(c) - 1/2"\n\n[parameters]\nc = 1.0\n'
+    s = load_system(write(tmp_path, text))
+    assert [c.description for c in s.parameter_constraints] == ["root: sqrt(c) - 1/2 > 0"]
+    for value in (-1.0, 0.16):  # sqrt(-1) is not real; sqrt(0.16) - 1/2 = -0.1
+        with pytest.raises(ValueError, match="root: sqrt\\(c\\) - 1/2 > 0"):
+            s.with_parameters(c=value)
+    assert s.with_parameters(c=0.36).parameters == {"c": 0.36}

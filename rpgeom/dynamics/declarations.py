@@ -124,7 +124,9 @@ def check_parameter_values(system: MetriplecticSystem, values: Mapping[str, floa
     subs = dict(zip(system.parameter_symbols, [values[n] for n in system.parameter_names],
                     strict=True))
     for c in system.parameter_constraints:
-        val = float(c.expression.subs(subs))
+        exact = sympy.sympify(c.expression).subs(subs)
+        # a value that is not real (sqrt(I1) at I1 < 0) is outside the domain too
+        val = float(exact) if exact.is_real else math.nan
         if not val > 0:
             raise ValueError(f"invalid parameters for {system.name}: {c.description} "
                              f"(got {c.expression} = {val:g})")
