@@ -177,3 +177,21 @@ def test_cli_every_door_the_same_verdict(tmp_path, capsys):
               "--n-out", "200", "--allow-indefinite", "--json"])
     assert ex.value.code == 1  # ran, and did not complete: the entropy fell
     assert json.loads(capsys.readouterr().out)["status"] == ENTROPY_DECREASED
+
+
+def test_a_nan_invariant_stops_a_batch_as_it_stops_a_trajectory():
+    """A log-entropy heavy top with its domain taken away, started at Gamma.L < 0: the state is
+    finite but S = lam log(Gamma.L) is NaN, so both doors say left_domain (never completed)."""
+    from dataclasses import replace
+
+    from rpgeom import systems
+    from rpgeom.dynamics.status import LEFT_DOMAIN
+
+    top = systems.get("heavy_top", entropy="log")
+    bare = replace(top, name="bare_top", state_constraints=())
+    z0 = [-1.0, 0.0, 4.2, 1.0, 0.0, -2.8]  # Gamma.L = -1 - 11.76 < 0
+    assert sum(a * b for a, b in zip(z0[:3], z0[3:], strict=True)) < 0
+    traj = bare.simulate(z0, 1.0, n_out=10)
+    assert traj.status == LEFT_DOMAIN and "S" in traj.message
+    res = simulate_batch(bare, [z0], 1.0, dt=0.01, n_checks=5)
+    assert res.status[0] == LEFT_DOMAIN and res.t_end[0] == 0.0

@@ -152,10 +152,10 @@ def _monitor(system: NumericModel, n_p: int, max_norm: float, dt_check: float,
     t = acc[base]
     s_max, s_abs, s_drop = acc[base + 1], acc[base + 2], acc[base + 3]
     t1 = t + dt_check
-    finite: ca.SX | int = 1
-    for i in range(n):
-        finite = ca.logic_and(finite, z1[i] - z1[i] == 0)
-    bounded = ca.logic_and(finite, ca.sumsqr(z1) <= max_norm ** 2)
+    # finite and bounded in one comparison: a NaN or infinite entry makes the sum of squares
+    # NaN or inf, and the comparison false (a test x - x == 0 would not do: CasADi folds
+    # x - x to 0 symbolically)
+    bounded = ca.sumsqr(z1) <= max_norm ** 2
     if has_cmin:
         in_domain: ca.SX | int = cmin > 0
     else:
@@ -163,17 +163,28 @@ def _monitor(system: NumericModel, n_p: int, max_norm: float, dt_check: float,
         in_domain = 1
         for c in cons:
             in_domain = ca.logic_and(in_domain, c > 0)
+    # The invariants obey the rule of single trajectories (sample_checks.check_invariants):
+    # a NaN invariant at a finite state means the state left the set where it is defined
+    # (left_domain), an infinite one that it diverged.
+    inv = system.invariants(z1, p)
+    inv_nan: ca.SX | int = 0
+    inv_inf: ca.SX | int = 0
+    for v in inv:  # one scalar output per invariant; v != v would be folded to 0 (see above)
+        nan = ca.logic_not(v >= -ca.inf)
+        inv_nan = ca.logic_or(inv_nan, nan)
+        inv_inf = ca.logic_or(inv_inf, ca.logic_and(ca.logic_not(nan), ca.fabs(v) == ca.inf))
     # A violated constraint wins over divergence: leaving the domain of a log entropy
     # is what makes the field blow up there.
     running = int(StopCode.RUNNING)
+    outside = ca.logic_or(ca.logic_not(in_domain), ca.logic_and(bounded, inv_nan))
+    blown = ca.logic_or(ca.logic_not(bounded), inv_inf)
     new_code = ca.if_else(code != running, code,
-                          ca.if_else(ca.logic_not(in_domain), int(StopCode.LEFT_DOMAIN),
-                                     ca.if_else(ca.logic_not(bounded), int(StopCode.DIVERGED),
+                          ca.if_else(outside, int(StopCode.LEFT_DOMAIN),
+                                     ca.if_else(blown, int(StopCode.DIVERGED),
                                                 running, True), True), True)
     good = new_code == running
     zg1 = ca.vertcat(*[ca.if_else(good, z1[i], zg[i], True) for i in range(n)])
     tg1 = ca.if_else(good, t1, tg, True)
-    inv = system.invariants(z1, p)
     if k:
         dr = [ca.if_else(good, ca.fmax(drift[j], ca.fabs(inv[i] - i0[j])), drift[j], True)
               for j, i in enumerate(idx)]

@@ -17,7 +17,9 @@ status                 meaning
 ``completed``          reached ``t_final``, finite, bounded and inside the domain at every check
 ``converged``          completed, and :math:`|f(z(t_f))| <` ``field_tol`` (batches)
 ``not_converged``      completed, but :math:`|f(z(t_f))| \ge` ``field_tol`` (batches)
-``left_domain``        a state constraint (e.g. :math:`\Gamma\cdot L > 0`) was violated
+``left_domain``        a state constraint (e.g. :math:`\Gamma\cdot L > 0`) was violated, or an
+                       invariant became NaN at a finite state (it left the set where that
+                       invariant is defined; an infinite invariant is ``diverged``)
 ``diverged``           a state became non-finite or :math:`|z| >` ``max_norm``
 ``entropy_decreased``  completed, but the entropy fell below its running maximum by more
                        than the tolerance (a dissipation that is not semi-definite; the message
