@@ -204,13 +204,20 @@ def _text(summary: dict[str, Any]) -> str:
 
 def cmd_euler2d(args: argparse.Namespace) -> None:
     """Run ``rpgeom euler2d`` (module docstring)."""
+    from rpgeom.euler2d.relaxation import blas_thread_limit
+
+    _check_args(args)
+    w0 = _initial(args)
+    with blas_thread_limit():  # the relaxation and the pictures: small products (docs/limits)
+        _relax_and_report(args, w0)
+
+
+def _relax_and_report(args: argparse.Namespace, w0: np.ndarray) -> None:
     from rpgeom.euler2d.dissipation import curvature_field
     from rpgeom.euler2d.integrators import RelaxationError
     from rpgeom.euler2d.relaxation import relax
     from rpgeom.euler2d.zeitlin import ZeitlinModel
 
-    _check_args(args)
-    w0 = _initial(args)
     field, source = curvature_field(args.n)
     model = ZeitlinModel(args.n, field, scale=args.scale, source=source)
     bar = _ProgressBar(sys.stderr.isatty() and not args.quiet)
