@@ -205,7 +205,7 @@ def _text(summary: dict[str, Any]) -> str:
 
 def cmd_euler2d(args: argparse.Namespace) -> None:
     """Run ``rpgeom euler2d`` (module docstring)."""
-    from rpgeom.euler2d.relaxation import blas_thread_limit
+    from rpgeom.euler2d.evolution import blas_thread_limit
 
     _check_args(args)
     w0 = _initial(args)
