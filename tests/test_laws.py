@@ -57,7 +57,8 @@ SYSTEMS = [pytest.param(name, {}, id=name) for name in rs.names()] + [
 ]
 ALGEBRA_LAWS = ["antisymmetry", "Jacobi identity (algebra)", "Jacobi identity"]
 CURVATURE_LAWS = ["antisymmetry", "skew in the last pair", "pair symmetry", "Bianchi I"]
-SYSTEM_LAWS = ["entropy is a Casimir", "Casimirs are Casimirs",
+SYSTEM_LAWS = ["dissipation not proven indefinite", "entropy is a Casimir",
+               "Casimirs are Casimirs",
                "conserved invariants are conserved", "H in the kernel of the dissipation",
                "rhs = Hamiltonian part + dissipative part", "entropy production >= 0",
                "CasADi rhs = sympy equations"]
@@ -117,7 +118,7 @@ def test_system_laws(name, options):
     assert_report(report)
     assert "H" in system.conserved
     exact = [r for r in report if r.tolerance is None]
-    assert [r.name for r in exact] == SYSTEM_LAWS[:5]
+    assert [r.name for r in exact] == SYSTEM_LAWS[:6]
 
 
 @pytest.mark.parametrize("name,options", SYSTEMS)
@@ -127,7 +128,7 @@ def test_system_laws_at_given_states_and_parameters(name, options):
     p = {k: 1.5 * v if v > 0 else v for k, v in system.parameters.items()}
     states = sample_states(system, 3, np.array([p[k] for k in system.parameter_names]), seed=5)
     report = check_system(system, samples=states, parameters=p, exact=False)
-    assert report.names == SYSTEM_LAWS[5:]
+    assert report.names == SYSTEM_LAWS[:1] + SYSTEM_LAWS[6:]
     assert_report(report)
 
 
@@ -242,7 +243,11 @@ def test_negative_entropy_production_is_caught():
     system, z = _rigid_body(ConstantMetric(sympy.diag(1, 1, 5)),
                             lambda z: (z[0] ** 2 + z[1] ** 2 + z[2] ** 2) / 2)
     report = check_system(system, samples=8, seed=0)
-    assert report.failures() == (report["entropy production >= 0"],)
+    # the gate's law (the exact witness) and the sampled production both see it
+    assert report.failures() == (report["dissipation not proven indefinite"],
+                                 report["entropy production >= 0"])
+    assert check_system(system, samples=8, seed=0, allow_indefinite=True).failures() == (
+        report["entropy production >= 0"],)
     states = sample_states(system, 8, np.array([]), seed=0)
     bad = report["entropy production >= 0"].residuals
     assert bad
@@ -251,7 +256,7 @@ def test_negative_entropy_production_is_caught():
         assert float(exact) < 0
         assert value == pytest.approx(float(exact), rel=1e-12)
     with pytest.raises(AssertionError, match=r"entropy production >= 0: fails at index"):
-        assert_system(system, samples=8, seed=0)
+        assert_system(system, samples=8, seed=0, allow_indefinite=True)
 
 
 # -- the fixed-step integrator on every registered system ------------------------------------------

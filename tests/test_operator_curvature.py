@@ -300,10 +300,11 @@ def test_entropy_production_nonnegative_for_certified_and_energy_kept_always():
     (lambda rep: OperatorCurvature.for_matrices(rep, sign=2), "sign"),
     (lambda rep: OperatorCurvature.for_matrices(rep).metriplectic_field_matrix(
         np.eye(2), np.eye(2)), r"\(3, 3\)"),
-    (lambda rep: OperatorCurvature.for_matrices(rep).connection, "ContravariantLeviCivita"),
     (lambda rep: OperatorCurvature.for_matrices(rep).action([1.0], [1.0], [1.0]), "entries"),
 ])
 def test_bad_metrics_and_inputs(make, fragment):
+    # (the matrix backend's connection is None, stated, not a property that raises:
+    # tests/test_entry_points.py)
     rep = algebras.get("so", n=3).representation
     with pytest.raises(ValueError, match=fragment):
         make(rep)

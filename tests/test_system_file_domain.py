@@ -141,7 +141,7 @@ def test_bianchi_iv_start_on_the_other_side_of_the_singular_line_is_refused(tmp_
     path = write(tmp_path, BIANCHI_IV)
     with pytest.raises(ValueError, match=r"negative_x1: x1 < 0 \(S is singular at x1 = 0\) "
                                          r"\(got -1\)"):
-        load_system(path).simulate([1.0, 0.5, 0.3], 1.0)
+        load_system(path).simulate([1.0, 0.5, 0.3], 1.0, allow_indefinite=True)
     rc, _, err = cli(capsys, "simulate", "--file", str(path), "--allow-indefinite", "--z0",
                      "1,0.5,0.3", "--t-final", "5")
     assert rc == 2 and "negative_x1: x1 < 0" in err and err.count("\n") == 1
@@ -161,7 +161,7 @@ def test_bianchi_iv_run_into_the_singular_line_is_left_domain(tmp_path, capsys):
     ref = solve_ivp(lambda _t, z: np.asarray(s.rhs(z, p)).ravel(), (0, 5), z0,
                     events=near_line, rtol=1e-9, atol=1e-12)
     t_line = float(ref.t_events[0][0])
-    traj = s.simulate(z0, 5.0, n_out=100)
+    traj = s.simulate(z0, 5.0, n_out=100, allow_indefinite=True)
     assert traj.status == "left_domain", traj.message
     assert "negative_x1" in traj.message
     assert np.all(traj.z[:, 0] < 0) and np.all(np.isfinite(traj.invariants["S"]))
