@@ -14,10 +14,16 @@ __all__ = ["Word"]
 
 class Word(str, Enum):
     """Base of the word enumerations: ``Member == "word"``, ``str(Member) == "word"``,
-    ``f"{Member}" == "word"`` and ``json.dumps(Member) == '"word"'``."""
+    ``f"{Member}" == "word"``, ``repr(Member) == "'word'"`` and
+    ``json.dumps(Member) == '"word"'``."""
 
     def __str__(self) -> str:
         return str(self.value)
+
+    def __repr__(self) -> str:
+        # shown as the word it equals: a result printed in a notebook or a doctest reads
+        # 'certified', not <Verdict.CERTIFIED: 'certified'>
+        return repr(self.value)
 
     def __format__(self, spec: str) -> str:
         return format(str(self.value), spec)
