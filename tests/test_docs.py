@@ -168,8 +168,8 @@ def test_page_examples(page: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPat
 
 def test_the_plugin_template_builds_and_the_law_check_judges_it() -> None:
     """The template's example is a valid system; the one-call law check runs on it and finds
-    what its docstring says: every law holds except S-dot >= 0 (sl(2,R) with the Euclidean
-    metric is not admissible)."""
+    what its docstring says: every law holds except the admissibility verdict (the gate's law)
+    and S-dot >= 0 (sl(2,R) with the Euclidean metric is not admissible)."""
     from rpgeom_systems.template import build
 
     from rpgeom.testing import check_system
@@ -179,4 +179,4 @@ def test_the_plugin_template_builds_and_the_law_check_judges_it() -> None:
     assert system.parameter_vector.tolist() == [1.0, 2.0, 0.3]
     report = check_system(system)
     failing = [r.name for r in report if not r.holds]
-    assert failing == ["entropy production >= 0"], failing
+    assert failing == ["dissipation not proven indefinite", "entropy production >= 0"], failing

@@ -69,7 +69,7 @@ def simulate(system: NumericModel, z0: Sequence[float] | np.ndarray, t_final: fl
     Parameters
     ----------
     system : NumericModel
-    z0 : (dim,) array_like
+    z0 : array_like, the initial state (length ``system.dim``)
     t_final : float > 0
     solver : Solver or str, optional
         A solver object of :mod:`rpgeom.dynamics.solvers` (default ``Cvodes()``) or its name.

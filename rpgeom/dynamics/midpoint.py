@@ -34,7 +34,8 @@ __all__ = ["NEWTON_ITERATIONS", "NEWTON_TARGET", "compiled_midpoint", "midpoint_
            "run_midpoint"]
 
 #: Simplified-Newton iterations per compiled step (at most), tried in this order until
-#: every residual of the run is within the tolerance (each contracts the error by about :math:`h\|J\|`).
+#: every residual of the run is within the tolerance (each contracts the error by about
+#: :math:`h\|J\|`).
 NEWTON_ITERATIONS = (2, 4)
 
 #: A compiled step iterates again while its residual exceeds this fraction of

@@ -102,8 +102,8 @@ class Curvature(ABC):
     Covectors are sequences of length ``n``: exact sympy entries (results are object
     arrays of sympy expressions) or floats (results are float arrays).
 
-    The derived methods use only :meth:`action`, :attr:`~rpgeom.geometry.curvature.Curvature.dim` and :meth:`sharp` (and, for the
-    exact Ricci and scalar curvature, :attr:`metric`). Their defaults read ``connection``,
+    The derived methods use only :meth:`action`, :attr:`Curvature.dim` and :meth:`sharp` (and,
+    for the exact Ricci and scalar curvature, :attr:`metric`). Their defaults read ``connection``,
     the connection the curvature was built from (its ``dim`` and ``metric``), which
     :class:`~rpgeom.geometry.tensor_curvature.TensorCurvature` always holds; an
     implementation that may hold none (``connection = None``: the matrix backend of

@@ -43,7 +43,9 @@ This example is the sl(2,R) Lie–Poisson system with the quadratic Hamiltonian
 :math:`h^2 + 4ef` as the entropy; it is not registered. It shows the mechanics, not a good
 model: sl(2,R) with the Euclidean metric has planes of negative sectional curvature, so the
 metriplectic bracket is not semi-definite and :math:`\dot S \ge 0` fails at some states
-(``rpgeom.testing.check_system(build())`` reports exactly that law). For an admissible
+(``rpgeom.testing.check_system(build())`` reports that law, after the law of the one gate:
+the admissibility verdict is ``violated``, so simulate, batches, maps and codegen refuse it
+without ``allow_indefinite=True``). For an admissible
 system choose a compact algebra with its bi-invariant metric, or check the curvature
 operator first (see the docs' admissibility notes).
 """
