@@ -16,6 +16,8 @@ and ``conftest_hypothesis.py``.
 * **The paper's stability formulas** -- as printed and as corrected (derived in
   ``test_paper_formulas.py``).
 * **Cached registry systems and a connection with given symbols** (to make checks fail).
+* **The reproduction report's claims** -- checked alike on the console script's run
+  (``test_cli.py``) and on the in-process one without figures (``test_reproduction_report.py``).
 """
 
 from __future__ import annotations
@@ -23,8 +25,10 @@ from __future__ import annotations
 import cmath
 import functools
 import itertools
+import json
 from dataclasses import dataclass
 from fractions import Fraction
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -370,3 +374,31 @@ def match_multiset(got, want, atol):
         worst = max(worst, abs(got[k] - w))
         got.pop(k)
     return worst
+
+
+# -- the reproduction report ---------------------------------------------------------------
+def check_reproduction_report(out: Path, resolution: int, figures: bool) -> dict:
+    """Every claim of ``out/report.json`` written by ``rpgeom reproduce``: the seven figures
+    with a verdict (and their PNGs iff ``figures``), the eigenvalue pairing where the state
+    relaxed, the curvature count, the errata, one ``resolution`` x ``resolution`` map per
+    entropy with its files, and the Markdown report."""
+    rep = json.loads((out / "report.json").read_text())
+    figs = {f["figure"]: f for f in rep["figures"]}
+    assert sorted(figs) == [1, 2, 3, 4, 5, 6, 7]
+    for n, f in figs.items():
+        pngs = [out / f"figure{n}.png", out / f"figure{n}_invariants.png"]
+        assert [p.exists() for p in pngs] == [figures, figures], n
+        assert f["verdict"]
+        if f["printed_eigenvalues"] is not None and f["relaxed"]["converged"]:
+            assert len(f["printed_vs_relaxed"]) == 6
+    assert rep["curvature"]["heavy_top"]["nonzero"] == 12
+    assert {e["topic"] for e in rep["errata"]} >= {"Hamiltonians", "curvature sign"}
+    maps = {m["entropy"]: m for m in rep["maps"]}
+    assert sorted(maps) == ["linear", "log", "quadratic"]
+    for m in maps.values():
+        assert m["shape"] == [resolution, resolution]
+        assert abs(sum(m["fractions"].values()) - 1) < 1e-12
+        assert all((out / f).exists() for f in m["files"])
+    md = (out / "report.md").read_text()
+    assert "Errata" in md and "figure" in md.lower()
+    return rep

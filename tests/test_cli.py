@@ -1,4 +1,15 @@
-"""The `rpgeom` command through the real console script (subprocess)."""
+"""The `rpgeom` command: through the real console script (subprocess), and in-process.
+
+The commands' results are checked through the installed console script (a subprocess:
+the entry point, the imports, the exit status as a shell sees it), and so are a help text
+and two refused inputs. The tables of refused arguments, the help of every subcommand and
+the option semantics call :func:`rpgeom.app.cli.main` in this process instead: the same
+parser and the same error handling, without the start-up of a fresh interpreter (~1.5 s of
+imports) per row. The hostile-input corpus (tests/hostile, .ci/run step 4) sends its 434
+refused inputs through the console script. ``rpgeom reproduce`` through the console script
+(its 14 figures take half a minute) is a slow test; its report is checked in the quick run
+in-process (``test_reproduction_report.py``).
+"""
 
 from __future__ import annotations
 
@@ -10,6 +21,7 @@ import sys
 
 import numpy as np
 import pytest
+from helpers import check_reproduction_report
 
 RPGEOM = shutil.which("rpgeom")
 
@@ -25,6 +37,26 @@ def run_json(*args: str) -> dict:
     return json.loads(r.stdout)
 
 
+def run_main(capsys, *args: str) -> tuple[int, str, str]:
+    """``rpgeom ARGS`` in this process: (exit status, stdout, stderr). argparse exits with
+    SystemExit (help, usage errors); the commands return their status."""
+    from rpgeom.app.cli import main
+
+    capsys.readouterr()
+    try:
+        code = main(list(args))
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def main_json(capsys, *args: str) -> dict:
+    code, out, err = run_main(capsys, *args, "--json")
+    assert code == 0, err
+    return json.loads(out)
+
+
 def test_console_script_is_installed():
     assert RPGEOM is not None, "pip install -e . must install the rpgeom console script"
 
@@ -37,16 +69,21 @@ def test_python_m_rpgeom_help():
 
 @pytest.mark.parametrize("sub", ["algebras", "systems", "curvature", "bracket", "simulate",
                                  "stability", "codegen", "reproduce", "check"])
-def test_every_subcommand_has_help(sub):
-    r = run(sub, "--help")
+def test_every_subcommand_has_help(sub, capsys):
+    code, out, _ = run_main(capsys, sub, "--help")
+    assert code == 0 and "usage" in out
+
+
+def test_a_subcommand_help_through_the_console_script():
+    r = run("simulate", "--help")
     assert r.returncode == 0 and "usage" in r.stdout
 
 
-def test_algebras_and_systems_listing():
-    algs = {a["name"]: a for a in run_json("algebras")["algebras"]}
+def test_algebras_and_systems_listing(capsys):
+    algs = {a["name"]: a for a in main_json(capsys, "algebras")["algebras"]}
     assert algs["heavy_top"]["dim"] == 6 and algs["so3"]["dim"] == 3
     assert "n" in algs["so"]["parameters"]
-    syss = {s["name"]: s for s in run_json("systems")["systems"]}
+    syss = {s["name"]: s for s in main_json(capsys, "systems")["systems"]}
     assert syss["heavy_top"]["state"] == ["L1", "L2", "L3", "Gamma1", "Gamma2", "Gamma3"]
     assert syss["heavy_top"]["parameter_names"] == ["I1", "I3", "xi", "lam"]
 
@@ -70,10 +107,10 @@ def test_curvature_so3_json_matches_paper_values():
     assert all(c["holds"] and c["residual_norm"] == 0 for c in d["checks"].values())
 
 
-def test_curvature_parametrised_algebra_and_metrics():
-    d = run_json("curvature", "so:n=4", "--metric", "diag:1,2,3,4,5,6")
+def test_curvature_parametrised_algebra_and_metrics(capsys):
+    d = main_json(capsys, "curvature", "so:n=4", "--metric", "diag:1,2,3,4,5,6")
     assert d["dim"] == 6 and all(c["holds"] for c in d["checks"].values())
-    k = run_json("curvature", "so3", "--metric", "killing")
+    k = main_json(capsys, "curvature", "so3", "--metric", "killing")
     # Killing form of so3 is -2 delta: the 4-tensor scales by -2 (the connection does not change)
     comps = {tuple(c["index"]): c["value"] for c in k["components"]}
     assert comps[(1, 2, 1, 2)] == "-1/2"
@@ -120,14 +157,14 @@ def test_bracket_latex():
     assert r.returncode == 0 and r.stdout.count("\\begin{align}") == 2
 
 
-def test_option_passes_factory_options_and_entropy_is_its_shorthand():
+def test_option_passes_factory_options_and_entropy_is_its_shorthand(capsys):
     common = ("--z0", "1,0,4.2,1,0,2.8", "--t-final", "2", "--n-out", "5")
-    a = run_json("simulate", "heavy_top", "--option", "entropy=log", *common)
-    b = run_json("simulate", "heavy_top", "--entropy", "log", *common)
-    c = run_json("simulate", "heavy_top", *common)
+    a = main_json(capsys, "simulate", "heavy_top", "--option", "entropy=log", *common)
+    b = main_json(capsys, "simulate", "heavy_top", "--entropy", "log", *common)
+    c = main_json(capsys, "simulate", "heavy_top", *common)
     assert a["final"] == b["final"] and a["final"] != c["final"]
-    d = run_json("simulate", "heavy_top", "--option", "entropy=log", "--option", "I2=1.5",
-                 *common)
+    d = main_json(capsys, "simulate", "heavy_top", "--option", "entropy=log", "--option",
+                  "I2=1.5", *common)
     assert d["final"] != a["final"]
 
 
@@ -152,7 +189,19 @@ def test_option_passes_factory_options_and_entropy_is_its_shorthand():
     (("curvature", "so3", "--metric", "diag:1,0,1"), "singular"),
     (("curvature", "heisenberg", "--metric", "killing"), "not semisimple"),
 ])
-def test_bad_arguments_exit_2_with_one_line(args, fragment):
+def test_bad_arguments_exit_2_with_one_line(args, fragment, capsys):
+    code, _, err = run_main(capsys, *args)
+    assert code == 2
+    assert "Traceback" not in err
+    lines = [x for x in err.splitlines() if x.strip()]
+    assert len(lines) == 1 and fragment in lines[0], err
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (("simulate", "heavy_topp", "--z0", "1", "--t-final", "1"), "did you mean"),  # a command's
+    (("curvature", "so3", "--metric", "diag:1,0,1", "--jsn"), "unrecognized"),  # argparse's
+])
+def test_bad_arguments_through_the_console_script(args, fragment):
     r = run(*args)
     assert r.returncode == 2
     assert "Traceback" not in r.stderr
@@ -160,28 +209,14 @@ def test_bad_arguments_exit_2_with_one_line(args, fragment):
     assert len(lines) == 1 and fragment in lines[0], r.stderr
 
 
+@pytest.mark.slow  # 14 figures drawn (~30 s): CI step 3; the report's claims without the
+# figures are checked in the quick run (test_reproduction_report.py, in-process)
 def test_reproduce_short_run_has_every_claim(tmp_path):
     out = tmp_path / "res"
     r = run("reproduce", "--out", str(out), "--t-final", "20", "--n-out", "200",
             "--map-resolution", "8", "--json")
     assert r.returncode == 0, r.stderr
-    rep = json.loads((out / "report.json").read_text())
-    figs = {f["figure"]: f for f in rep["figures"]}
-    assert sorted(figs) == [1, 2, 3, 4, 5, 6, 7]
-    for n, f in figs.items():
-        assert (out / f"figure{n}.png").exists() and (out / f"figure{n}_invariants.png").exists()
-        assert f["verdict"]
-        if f["printed_eigenvalues"] is not None and f["relaxed"]["converged"]:
-            assert len(f["printed_vs_relaxed"]) == 6
-    assert rep["curvature"]["heavy_top"]["nonzero"] == 12
-    assert {e["topic"] for e in rep["errata"]} >= {"Hamiltonians", "curvature sign"}
-    maps = {m["entropy"]: m for m in rep["maps"]}
-    assert sorted(maps) == ["linear", "log", "quadratic"]
-    for m in maps.values():
-        assert m["shape"] == [8, 8] and abs(sum(m["fractions"].values()) - 1) < 1e-12
-        assert all((out / f).exists() for f in m["files"])
-    md = (out / "report.md").read_text()
-    assert "Errata" in md and "figure" in md.lower()
+    check_reproduction_report(out, resolution=8, figures=True)
 
 
 def test_map_subcommand(tmp_path):

@@ -116,6 +116,23 @@ def exported(tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="module")
+def library(exported, tmp_path_factory):
+    """``library(case, precision, casadi_int)``: the exported C of a case compiled once per
+    module (several tests load the same library; the dynamic loader caches it by path)."""
+    built = {}
+
+    def build(case, precision, casadi_int="long long"):
+        key = (case, precision, casadi_int)
+        if key not in built:
+            _, _, paths = exported[case, precision]
+            out = tmp_path_factory.mktemp(f"lib_{case}_{precision}_{casadi_int or 'int'}")
+            built[key] = compile_shared(paths, out, casadi_int=casadi_int)
+        return built[key]
+
+    return build
+
+
 def python_outputs(fun, args):
     return [np.array(o, dtype=float).reshape(-1, order="F") for o in fun.call(list(args))]
 
@@ -168,9 +185,6 @@ class CFunction:
         return [o.astype(float) for o in outs]
 
 
-def ctypes_library(paths, out_dir):
-    so = compile_shared(paths, out_dir, casadi_int=None)
-    return ctypes.CDLL(str(so))
 
 
 # ---------------------------------------------------------------- names and files
@@ -379,18 +393,26 @@ def test_no_dynamic_memory(exported, case, precision):
 @pytest.mark.parametrize("precision", ["double", "single"])
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_compiles_warning_free(exported, tmp_path, case, precision):
+    """Clean under STRICT + EXTRA, hence under STRICT (warning flags only add warnings);
+    on a failure the required set alone is compiled too, to say which set fails."""
     _, _, (c_file, _, _) = exported[case, precision]
-    for flags in (STRICT, STRICT + EXTRA):
-        proc = subprocess.run([GCC, *flags, "-c", str(c_file), "-o", str(tmp_path / "x.o")],
+
+    def compile_with(flags):
+        return subprocess.run([GCC, *flags, "-c", str(c_file), "-o", str(tmp_path / "x.o")],
                               capture_output=True, text=True)
-        assert proc.returncode == 0, proc.stderr
+
+    proc = compile_with(STRICT + EXTRA)
+    if proc.returncode != 0:
+        required = compile_with(STRICT)
+        assert required.returncode == 0, f"required flags {STRICT}:\n{required.stderr}"
+    assert proc.returncode == 0, f"extra flags {EXTRA}:\n{proc.stderr}"
 
 
 @needs_gcc
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_double_library_matches_python(exported, tmp_path, case):
+def test_double_library_matches_python(exported, library, case):
     system, funs, paths = exported[case, "double"]
-    so = compile_shared(paths, tmp_path)
+    so = library(case, "double")
     zs, ps = points_of(case, system)
     cname = c_identifier(system["name"])
     for suffix, fun in funs.items():
@@ -406,12 +428,12 @@ def test_double_library_matches_python(exported, tmp_path, case):
 
 @needs_gcc
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_int_and_single_libraries_match_python(exported, tmp_path, case):
+def test_int_and_single_libraries_match_python(exported, library, case):
     """The libraries as C users build them (casadi_int = int), called through ctypes."""
     for precision, real, rtol in (("double", np.float64, 1e-12), ("single", np.float32,
                                                                    SINGLE_RTOL)):
         system, funs, paths = exported[case, precision]
-        lib = ctypes_library(paths, tmp_path / precision)
+        lib = ctypes.CDLL(str(library(case, precision, casadi_int=None)))
         manifest = json.loads(paths[2].read_text())
         zs, ps = points_of(case, system, count=N_POINTS)
         for suffix, fun in funs.items():
@@ -435,9 +457,9 @@ def test_int_and_single_libraries_match_python(exported, tmp_path, case):
 
 @needs_gcc
 @pytest.mark.parametrize("case", ["heavy_top", "rigid_body"])
-def test_c_jacobian_matches_central_differences(exported, tmp_path, case):
+def test_c_jacobian_matches_central_differences(exported, library, case):
     system, funs, paths = exported[case, "double"]
-    so = compile_shared(paths, tmp_path)
+    so = library(case, "double")
     cname = c_identifier(system["name"])
     rhs, jac = load(so, f"{cname}_rhs"), load(so, f"{cname}_jac")
     zs, ps = points_of(case, system, count=20)
@@ -455,9 +477,9 @@ def test_c_jacobian_matches_central_differences(exported, tmp_path, case):
 
 @needs_gcc
 @pytest.mark.parametrize("case", ["heavy_top", "rigid_body"])
-def test_c_steps_reproduce_python_steps(exported, tmp_path, case):
+def test_c_steps_reproduce_python_steps(exported, library, case):
     system, funs, paths = exported[case, "double"]
-    so = compile_shared(paths, tmp_path)
+    so = library(case, "double")
     cname = c_identifier(system["name"])
     zs, ps = points_of(case, system, count=3)
     for suffix in ("step_rk4", "step_midpoint"):
@@ -471,13 +493,11 @@ def test_c_steps_reproduce_python_steps(exported, tmp_path, case):
 
 
 @needs_gcc
-def test_load_refuses_wrong_abi(exported, tmp_path):
-    system, _, paths = exported["rigid_body", "double"]
+def test_load_refuses_wrong_abi(library):
     with pytest.raises(ValueError, match="casadi_int"):
-        load(compile_shared(paths, tmp_path / "int", casadi_int=None), "rigid_body_rhs")
-    _, _, single = exported["rigid_body", "single"]
+        load(library("rigid_body", "double", casadi_int=None), "rigid_body_rhs")
     with pytest.raises(ValueError, match="ctypes"):
-        load(compile_shared(single, tmp_path / "single"), "rigid_body_rhs")
+        load(library("rigid_body", "single"), "rigid_body_rhs")
 
 
 @needs_gcc

@@ -48,8 +48,9 @@ norm-wise, the single-precision error reaches ~1e-5 of ``max |output|`` (the bou
 which a fixed rtol would have to match for the worst system and state.
 Double: all compared outputs were bit-identical.
 
-Examples: ``ci`` 6 systems (12 compilations, ~20-25 s on 2 cores), ``thorough`` 40
-(~100 s).
+Examples: ``ci`` 2 systems (4 compilations; the README's quick run), ``thorough`` 40
+(80 compilations, ~100 s; .ci/run step 3). The C export of every registered system is
+compiled and compared in the quick run as well (``test_system_codegen.py``).
 Skipped only when gcc is not on PATH.
 """
 
@@ -194,7 +195,7 @@ def _export_and_compile(system, out_dir, precision):
                           casadi_int="long long" if precision == "double" else None)
 
 
-@examples(ci=6, thorough=40)
+@examples(ci=2, thorough=40)
 @given(systems(), st.integers(0, 2 ** 32 - 1))
 def test_compiled_c_matches_casadi(case, seed):
     system = case.system

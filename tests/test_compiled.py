@@ -161,14 +161,22 @@ def test_invalid_arguments():
 # ------------------------------------------------------- the cache: digests, damage, paths
 
 
+@pytest.fixture(scope="module")
+def good_heavy_top(tmp_path_factory):
+    """One intact cache entry (heavy top, erk on GRID[:9]) and its numbers, built once for
+    the damage cases below (each damages its own copy)."""
+    rhs = heavy_top()["functions"]["rhs"]
+    good = compiled_integrator(rhs, grid=GRID[:9], cache_dir=tmp_path_factory.mktemp("a"))
+    return good, good(HEAVY_TOP_Z0, HEAVY_TOP_P)
+
+
 @needs_gcc
 @pytest.mark.parametrize("damage", ["truncate", "flip", "no_digest"])
-def test_damaged_cache_entry_is_rebuilt_with_the_same_numbers(tmp_path, damage):
+def test_damaged_cache_entry_is_rebuilt_with_the_same_numbers(good_heavy_top, tmp_path, damage):
     """A truncated or altered library (loading a truncated .so dies with SIGBUS) or one
     without its digest is never loaded: it is rebuilt, and gives the same numbers."""
     rhs = heavy_top()["functions"]["rhs"]
-    good = compiled_integrator(rhs, grid=GRID[:9], cache_dir=tmp_path / "a")
-    expected = good(HEAVY_TOP_Z0, HEAVY_TOP_P)
+    good, expected = good_heavy_top
     digest = digest_path(good.library)
     assert digest.read_text().split() == [
         hashlib.sha256(good.library.read_bytes()).hexdigest(), good.library.name]

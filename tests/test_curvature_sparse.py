@@ -58,8 +58,10 @@ def _as_dict(arrays):
             for row, v in zip(idx, nums, strict=True)}
 
 
-@pytest.mark.parametrize("name", ["so3", "sl2", "heavy_top", "bianchi_IV"])
-@pytest.mark.parametrize("diagonal", [True, False])
+_ARRAY_CASES = [(d, n) for d in (True, False) for n in ("so3", "sl2", "heavy_top", "bianchi_IV")]
+
+
+@pytest.mark.parametrize("diagonal,name", _ARRAY_CASES)
 def test_component_arrays_are_the_components(name, diagonal):
     p = LiePoisson(algebras.get(name))
     metric = EuclideanMetric(p.dim) if diagonal else _metric(p.dim)
@@ -70,6 +72,17 @@ def test_component_arrays_are_the_components(name, diagonal):
     assert four.indices.dtype == np.int64 and four.numerators.dtype == np.int64
     flat = np.ravel_multi_index(tuple(four.indices.T), (p.dim,) * 4)
     assert (np.diff(flat) > 0).all()  # sorted row-major, distinct
+
+
+@pytest.mark.parametrize("diagonal,name", [
+    # the general-path curvature of the heavy top with the non-diagonal metric takes ~13 s:
+    # a long check (CI step 3, -m slow); the other seven cases run everywhere
+    pytest.param(d, n, marks=pytest.mark.slow) if (n, d) == ("heavy_top", False) else (d, n)
+    for d, n in _ARRAY_CASES])
+def test_component_arrays_equal_the_general_path(name, diagonal):
+    p = LiePoisson(algebras.get(name))
+    metric = EuclideanMetric(p.dim) if diagonal else _metric(p.dim)
+    curv = ContravariantLeviCivita(p, metric).curvature()
     slow = ContravariantLeviCivita(p, metric, fast=False).curvature()
     assert _as_dict(slow.component_arrays()) == curv.components()
 

@@ -6,6 +6,13 @@
   order in a fresh temporary directory: ``python`` blocks as doctests (outputs compared),
   ``console`` blocks line by line (``$ cmd`` must exit 0), and blocks with a ``:caption:``
   that is a file name (e.g. the TOML system files) are written to that file first.
+
+Two pages are long end-to-end runs of the console script and are marked ``slow`` (run by
+.ci/run step 3, ``pytest -m slow``): ``reproduction.rst`` (a full ``rpgeom reproduce``; a
+short one runs in ``test_cli.test_reproduce_short_run_has_every_claim``) and ``cli.rst``
+(nine subcommand runs, each subcommand also run by ``test_cli.py``). Likewise the docs
+build with the tutorial notebook executed by myst-nb is ``slow``; the quick run builds with
+``nb_execution_mode=off`` (``test_notebook.py`` executes the notebook itself).
 """
 
 from __future__ import annotations
@@ -78,6 +85,15 @@ def _pages_with_examples() -> list[Path]:
                   if any(b.lang in ("python", "console") for b in code_blocks(p)))
 
 
+#: Pages whose examples are long runs of the console script (see the module docstring).
+SLOW_PAGES = ("reproduction.rst", "cli.rst")
+
+
+def _page_params() -> list:
+    return [pytest.param(p, id=p.name, marks=[pytest.mark.slow] if p.name in SLOW_PAGES
+                         else []) for p in _pages_with_examples()]
+
+
 def test_tutorials_have_examples() -> None:
     blocks = code_blocks(DOCS / "tutorials.rst")
     assert sum(b.lang == "python" for b in blocks) >= 5
@@ -86,12 +102,14 @@ def test_tutorials_have_examples() -> None:
         "python blocks must be doctests (>>> prompts) so that their outputs are checked"
 
 
-def test_sphinx_build(tmp_path: Path) -> None:
+@pytest.mark.parametrize("execution", ["off", pytest.param("auto", marks=pytest.mark.slow)])
+def test_sphinx_build(tmp_path: Path, execution: str) -> None:
     if importlib.util.find_spec("sphinx") is None:
         pytest.skip('Sphinx is not installed (pip install -e ".[docs]")')
     proc = subprocess.run(
         [sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html", str(DOCS),
-         str(tmp_path / "html"), "-d", str(tmp_path / "doctrees")],
+         str(tmp_path / "html"), "-d", str(tmp_path / "doctrees"),
+         "-D", f"nb_execution_mode={execution}"],
         capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, f"sphinx-build failed:\n{proc.stdout}\n{proc.stderr}"
     assert (tmp_path / "html" / "index.html").exists()
@@ -143,7 +161,7 @@ def _run_console(block: Block, page: Path, cwd: Path) -> None:
             built_controller = True
 
 
-@pytest.mark.parametrize("page", _pages_with_examples(), ids=lambda p: p.name)
+@pytest.mark.parametrize("page", _page_params())
 def test_page_examples(page: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # The examples are written to run from the repository root; give them one in tmp_path.
     (tmp_path / "examples").symlink_to(ROOT / "examples", target_is_directory=True)

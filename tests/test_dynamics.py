@@ -120,6 +120,8 @@ def test_midpoint_is_second_order_against_cvodes(heavy):
     assert err[0.01] < 1e-2
 
 
+@pytest.mark.slow  # 2e5 implicit steps (~5 s, and a wall-clock bound): CI step 3; the
+# quadratic invariants under the midpoint rule are checked in the quick run above (t = 200)
 def test_long_midpoint_run(heavy):
     system = heavy["linear"]
     start = time.perf_counter()

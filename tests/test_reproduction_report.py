@@ -6,9 +6,10 @@ import re
 from pathlib import Path
 
 import pytest
+from helpers import check_reproduction_report
 
 from rpgeom.app.plotting import greek
-from rpgeom.app.reproduce import ERRATA, SCENARIOS, _match, _worst
+from rpgeom.app.reproduce import ERRATA, SCENARIOS, _match, _worst, reproduce
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
@@ -77,3 +78,13 @@ def test_docs_cite_the_thesis_not_a_path() -> None:
     ("lam*log(Gamma1*L1)", "λ·log(Γ1·L1)"), ("Gamma.L", "Γ·L"), ("maximum", "maximum")])
 def test_labels_use_greek_letters(ascii_text: str, shown: str) -> None:
     assert greek(ascii_text) == shown
+
+
+def test_short_run_without_figures_has_every_claim(tmp_path: Path) -> None:
+    """The whole report (figures' runs, relaxation and eigenvalues, curvature, errata, 4 x 4
+    maps) in this process, without drawing the 14 figures; the console script's run with
+    its figures is a slow test (test_cli.test_reproduce_short_run_has_every_claim)."""
+    out = tmp_path / "res"
+    rep = reproduce(out, t_final=10.0, n_out=100, progress=False, figures=False,
+                    map_resolution=4)
+    assert check_reproduction_report(out, resolution=4, figures=False) == rep
