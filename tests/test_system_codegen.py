@@ -13,6 +13,7 @@ import subprocess
 import numpy as np
 import pytest
 import sympy
+from helpers import cached_system
 
 import rpgeom.systems as systems
 from rpgeom.compile.codegen import compile_shared, load
@@ -37,7 +38,7 @@ def _states(system, rng, n=50):
 
 @pytest.fixture(scope="module", params=sorted(systems.names()))
 def exported(request, tmp_path_factory):
-    system = systems.get(request.param)
+    system = cached_system(request.param)
     d = tmp_path_factory.mktemp(request.param)
     paths = system.codegen(d)
     c_file = next(p for p in paths if p.suffix == ".c")
