@@ -201,7 +201,7 @@ def _export_and_compile(system, out_dir, precision):
 @given(systems(), st.integers(0, 2 ** 32 - 1))
 def test_compiled_c_matches_casadi(case, seed):
     system = case.system
-    funs = system.export_functions(NEWTON)
+    funs = system.export_functions(newton_iterations=NEWTON)
     cname = c_identifier(system.name)
     with tempfile.TemporaryDirectory(prefix="rpgeom-diff-") as tmp:
         so64 = _export_and_compile(system, Path(tmp) / "double", "double")

@@ -37,12 +37,12 @@ import casadi as ca
 import numpy as np
 
 from rpgeom.compile.cache import cached_function
-from rpgeom.compile.compiled import erk_integrator, erk_options
+from rpgeom.compile.compiled import ADAPTIVE_ATOL, ADAPTIVE_RTOL, erk_integrator, erk_options
 from rpgeom.compile.reciprocals import parametric_reciprocals
 from rpgeom.compile.toolchain import DEFAULT_FLAGS, check_flags
 from rpgeom.dynamics.solvers import BATCH_DT, SOLVERS
 from rpgeom.dynamics.status import StopCode
-from rpgeom.dynamics.steps import midpoint_unrolled_step, rk4_step
+from rpgeom.dynamics.steps import UNROLLED_ITERATIONS, midpoint_unrolled_step, rk4_step
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.model import NumericModel
@@ -336,8 +336,8 @@ _MEMO: dict[tuple, BatchFunction] = {}
 
 def batch_function(system: NumericModel, t_final: float, *, method: str = "rk4",
                    dt: float | None = None, n_checks: int = 20, with_samples: bool = False,
-                   max_norm: float = 1e8, rtol: float = 1e-10, atol: float = 1e-12,
-                   newton_iterations: int = 4, max_num_steps: int = 100_000,
+                   max_norm: float = 1e8, rtol: float = ADAPTIVE_RTOL, atol: float = ADAPTIVE_ATOL,
+                   newton_iterations: int = UNROLLED_ITERATIONS, max_num_steps: int = 100_000,
                    compile: bool = True, cache_dir: str | os.PathLike | None = None,
                    compiler: str | None = None, flags: Sequence[str] = DEFAULT_FLAGS
                    ) -> BatchFunction:

@@ -13,7 +13,9 @@ import os
 from dataclasses import dataclass
 from typing import Any, final
 
+from rpgeom.compile.compiled import ADAPTIVE_ATOL, ADAPTIVE_RTOL
 from rpgeom.dynamics.solvers import Solver, as_solver
+from rpgeom.dynamics.steps import UNROLLED_ITERATIONS
 
 __all__ = ["BatchSettings"]
 
@@ -73,9 +75,9 @@ class BatchSettings:
     chunk_size: int | None = None
     field_tol: float = 1e-6
     max_norm: float = 1e8
-    rtol: float = 1e-10
-    atol: float = 1e-12
-    newton_iterations: int = 4
+    rtol: float = ADAPTIVE_RTOL
+    atol: float = ADAPTIVE_ATOL
+    newton_iterations: int = UNROLLED_ITERATIONS
     max_num_steps: int = 100_000
     on_invalid: str = "raise"
     compile: bool = True

@@ -45,7 +45,11 @@ from rpgeom.compile.cache import (
 )
 from rpgeom.compile.toolchain import DEFAULT_FLAGS, check_flags, find_compiler
 
-__all__ = ["CompiledIntegrator", "compiled_integrator", "cache_directory", "DEFAULT_FLAGS",
+#: Default tolerances of the adaptive integrators (CVODES and erk, single runs and batches).
+ADAPTIVE_RTOL, ADAPTIVE_ATOL = 1e-10, 1e-12
+
+__all__ = ["ADAPTIVE_RTOL", "ADAPTIVE_ATOL", "CompiledIntegrator", "compiled_integrator",
+           "cache_directory", "DEFAULT_FLAGS",
            "buffered_call", "BufferedCall", "erk_integrator", "erk_options",
            "whole_grid_integrator"]
 
@@ -212,8 +216,8 @@ def compiled_integrator(
     *,
     grid: Sequence[float] | np.ndarray,
     method: str = "erk",
-    rtol: float = 1e-10,
-    atol: float = 1e-12,
+    rtol: float = ADAPTIVE_RTOL,
+    atol: float = ADAPTIVE_ATOL,
     step_size: float | None = None,
     t0: float | None = None,
     max_num_steps: int = 1_000_000,

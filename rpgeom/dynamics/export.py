@@ -13,7 +13,7 @@ import casadi as ca
 from rpgeom.compile.codegen import export_c
 from rpgeom.compile.target import bake_parameters, get_target
 from rpgeom.dynamics.gate import admit_run
-from rpgeom.dynamics.steps import midpoint_unrolled_step, rk4_step
+from rpgeom.dynamics.steps import UNROLLED_ITERATIONS, midpoint_unrolled_step, rk4_step
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
@@ -22,7 +22,7 @@ __all__ = ["step_functions", "control_function", "export_functions", "export_met
            "export_system"]
 
 
-def step_functions(system: MetriplecticSystem, newton_iterations: int = 4
+def step_functions(system: MetriplecticSystem, newton_iterations: int = UNROLLED_ITERATIONS
                    ) -> dict[str, ca.Function]:
     """Fixed-step steps ``(z, p, dt) -> z_next``: RK4 and the unrolled implicit midpoint.
 
@@ -53,7 +53,7 @@ def control_function(system: MetriplecticSystem, name: str) -> ca.Function:
     return ca.Function(name, [*ins.values(), p], [out], [*ins, "p"], [name])
 
 
-def export_functions(system: MetriplecticSystem, newton_iterations: int = 4
+def export_functions(system: MetriplecticSystem, newton_iterations: int = UNROLLED_ITERATIONS
                      ) -> dict[str, ca.Function]:
     """Every function exported to C, keyed by its C suffix (controls included)."""
     return {"rhs": system.rhs, "jac": system.jac,
@@ -64,7 +64,8 @@ def export_functions(system: MetriplecticSystem, newton_iterations: int = 4
             **{c: control_function(system, c) for c in system.controls}}
 
 
-def export_metadata(system: MetriplecticSystem, newton_iterations: int = 4) -> dict[str, Any]:
+def export_metadata(system: MetriplecticSystem,
+                    newton_iterations: int = UNROLLED_ITERATIONS) -> dict[str, Any]:
     """The manifest entries describing the exported system."""
     return {"state": system.state_names, "parameters": system.parameter_names,
             "parameter_values": dict(system.parameters), "source_hash": system.source_hash,
@@ -73,7 +74,8 @@ def export_metadata(system: MetriplecticSystem, newton_iterations: int = 4) -> d
 
 def export_system(system: MetriplecticSystem, out_dir: Any, *, target: str = "host",
                   precision: str | None = None, bake: bool | None = None, force: bool = False,
-                  newton_iterations: int = 4, allow_indefinite: bool = False) -> list[Any]:
+                  newton_iterations: int = UNROLLED_ITERATIONS,
+                  allow_indefinite: bool = False) -> list[Any]:
     """Write ``<name>.c``, ``<name>.h`` and ``manifest.json`` for ``target``.
 
     The gate of :mod:`rpgeom.dynamics.gate` applies first: a system whose dissipation is

@@ -34,7 +34,9 @@ from typing import TYPE_CHECKING, Any, ClassVar, final
 
 import numpy as np
 
+from rpgeom.compile.compiled import ADAPTIVE_ATOL, ADAPTIVE_RTOL
 from rpgeom.dynamics import runners
+from rpgeom.dynamics.steps import UNROLLED_ITERATIONS
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.model import NumericModel
@@ -109,8 +111,8 @@ class Solver(ABC):
         self.require_batch()
         opts = self.options
         return {"method": self.name, "dt": opts.get("dt"),
-                "rtol": opts.get("rtol", 1e-10), "atol": opts.get("atol", 1e-12),
-                "newton_iterations": opts.get("iterations", 4),
+                "rtol": opts.get("rtol", ADAPTIVE_RTOL), "atol": opts.get("atol", ADAPTIVE_ATOL),
+                "newton_iterations": opts.get("iterations", UNROLLED_ITERATIONS),
                 "max_num_steps": opts.get("max_num_steps", 100_000)}
 
 
@@ -126,8 +128,8 @@ class Cvodes(Solver):
     ``max_num_steps`` bounds the steps per output interval.
     """
 
-    rtol: float = 1e-10
-    atol: float = 1e-12
+    rtol: float = ADAPTIVE_RTOL
+    atol: float = ADAPTIVE_ATOL
     max_num_steps: int = 100_000
     name: ClassVar[str] = "cvodes"
     meaning: ClassVar[str] = "SUNDIALS CVODES (Adams-Moulton), adaptive to rtol/atol"
@@ -146,8 +148,8 @@ class Cvodes(Solver):
 class Erk(Solver):
     """CasADi's adaptive explicit Runge–Kutta 5(4), compiled (``max_num_steps`` in batches)."""
 
-    rtol: float = 1e-10
-    atol: float = 1e-12
+    rtol: float = ADAPTIVE_RTOL
+    atol: float = ADAPTIVE_ATOL
     max_num_steps: int = 100_000
     name: ClassVar[str] = "erk"
     meaning: ClassVar[str] = ("adaptive Runge-Kutta 5(4) (CasADi erk, compiled), adaptive to "
@@ -178,7 +180,7 @@ class RK4(Solver):
 
     def integrate(self, model: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
                   max_norm: float, segments: int) -> Run:
-        return runners.run_compiled(model, z0, p, grid, "rk4", 1e-10, 1e-12,
+        return runners.run_compiled(model, z0, p, grid, "rk4", ADAPTIVE_RTOL, ADAPTIVE_ATOL,
                                     _step(self.dt, grid), segments, max_norm)
 
 
@@ -208,7 +210,7 @@ class UnrolledMidpoint(Solver):
     """Implicit midpoint rule with step ``dt`` and ``iterations`` unrolled Newton iterations."""
 
     dt: float | None = None
-    iterations: int = 4
+    iterations: int = UNROLLED_ITERATIONS
     name: ClassVar[str] = "midpoint_unrolled"
     meaning: ClassVar[str] = ("implicit midpoint rule with step dt, newton_iterations unrolled "
                               "Newton iterations per step (bounded time, exportable to C)")

@@ -13,7 +13,12 @@ from __future__ import annotations
 
 import casadi as ca
 
-__all__ = ["rk4_step", "midpoint_unrolled_step"]
+__all__ = ["rk4_step", "midpoint_unrolled_step", "UNROLLED_ITERATIONS"]
+
+#: Newton iterations per unrolled midpoint step by default (the solver
+#: :class:`rpgeom.dynamics.solvers.UnrolledMidpoint`, the batches and the C export): rounding
+#: level for moderate steps (see :func:`midpoint_unrolled_step`).
+UNROLLED_ITERATIONS = 4
 
 
 def _as_sx(fun: ca.Function, role: str) -> ca.Function:
@@ -87,12 +92,12 @@ def rk4_step(rhs: ca.Function) -> ca.Function:
 
 
 def midpoint_unrolled_step(
-    rhs: ca.Function, jac: ca.Function, newton_iterations: int = 4
+    rhs: ca.Function, jac: ca.Function, newton_iterations: int = UNROLLED_ITERATIONS
 ) -> ca.Function:
     r"""Implicit midpoint step solved by a fixed number of unrolled Newton iterations.
 
-    This is the method ``"midpoint_unrolled"`` of :mod:`rpgeom.dynamics.methods`; the
-    method ``"midpoint"`` solves the same equation to a tolerance instead
+    This is the step of :class:`rpgeom.dynamics.solvers.UnrolledMidpoint`; the solver
+    :class:`~rpgeom.dynamics.solvers.Midpoint` solves the same equation to a tolerance instead
     (:func:`rpgeom.dynamics.midpoint.midpoint_solver`).
 
     The implicit midpoint rule defines :math:`z_1` by

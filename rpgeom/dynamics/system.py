@@ -373,26 +373,22 @@ class MetriplecticSystem:
     def linearize(self, z_eq: Sequence[float] | np.ndarray, **options: Any) -> Linearization:
         return stability.linearize(self, z_eq, **options)  # see dynamics.stability.linearize
 
-    def step_functions(self, newton_iterations: int = 4) -> dict[str, ca.Function]:
-        return export.step_functions(self, newton_iterations)  # see dynamics.export
+    def step_functions(self, **options: Any) -> dict[str, ca.Function]:
+        return export.step_functions(self, **options)  # see dynamics.export
 
     def control_function(self, name: str) -> ca.Function:
         return export.control_function(self, name)  # see dynamics.export
 
-    def export_functions(self, newton_iterations: int = 4) -> dict[str, ca.Function]:
-        return export.export_functions(self, newton_iterations)  # see dynamics.export
+    def export_functions(self, **options: Any) -> dict[str, ca.Function]:
+        return export.export_functions(self, **options)  # see dynamics.export
 
-    def codegen(self, out_dir: Any, *, target: str = "host", precision: str | None = None,
-                bake: bool | None = None, force: bool = False,
-                newton_iterations: int = 4, allow_indefinite: bool = False) -> list[Any]:
-        """Write ``<name>.c``, ``<name>.h``, ``manifest.json`` for ``target``.
-
-        See :func:`rpgeom.dynamics.export.export_system` (targets, baking) and
-        :func:`rpgeom.compile.codegen.export_c` (the C calling convention).
+    def codegen(self, out_dir: Any, **options: Any) -> list[Any]:
+        """Write ``<name>.c``, ``<name>.h``, ``manifest.json``; the options (``target``,
+        ``precision``, ``bake``, ``force``, ``newton_iterations``, ``allow_indefinite``) are
+        those of :func:`rpgeom.dynamics.export.export_system` (targets, baking, the gate);
+        :func:`rpgeom.compile.codegen.export_c` states the C calling convention.
         """
-        return export.export_system(self, out_dir, target=target, precision=precision,
-                                    bake=bake, force=force, newton_iterations=newton_iterations,
-                                    allow_indefinite=allow_indefinite)
+        return export.export_system(self, out_dir, **options)
 
 
 def _from_fields(declared: dict[str, Any]) -> MetriplecticSystem:
