@@ -195,7 +195,7 @@ def test_without_a_domain_the_crossing_is_caught_by_the_entropy_turning_nan(tmp_
     # "completed"; past the line log(-x1) is NaN, so the run now stops there
     s = load_system(write(tmp_path, BIANCHI_IV.split("[domain]")[0]))
     assert s.state_constraints == ()
-    traj = s.simulate([-1.0, 0.5, 0.3], 5.0, n_out=100)
+    traj = s.simulate([-1.0, 0.5, 0.3], 5.0, n_out=100, allow_indefinite=True)
     assert traj.status == "left_domain"
     assert traj.message.startswith("the invariant S is not finite (S = nan) at t = ")
     assert np.all(traj.z[:, 0] < 0) and np.all(np.isfinite(traj.invariants["S"]))
