@@ -85,6 +85,30 @@ def algebra_params(max_dim: int | None = None):
     return out
 
 
+#: The algebras whose general (symbolic) path is also checked with the indefinite metric in
+#: the quick run: compact semisimple, non-compact semisimple, solvable non-unimodular. The
+#: other algebras run it in CI step 3 (``-m slow``); random algebras with random indefinite
+#: metrics are drawn by ``test_properties.py`` in both runs.
+INDEFINITE_IN_QUICK_RUN = ("so3", "sl2", "bianchi_IV")
+
+
+def general_path_params(max_dim: int, slow_from_dim: int | None = None) -> list:
+    """``pytest.param(key, metric_kind)`` of every algebra up to ``max_dim`` with every metric
+    kind, for the exact general-path comparisons. Marked ``slow``: the indefinite metric
+    except on :data:`INDEFINITE_IN_QUICK_RUN`, and every non-diagonal metric from dimension
+    ``slow_from_dim`` on."""
+    out = []
+    for p in algebra_params(max_dim):
+        k = p.values[0]
+        for kind in METRIC_KINDS:
+            slow = kind == "indefinite" and k[0] not in INDEFINITE_IN_QUICK_RUN or (
+                slow_from_dim is not None and kind != "euclidean"
+                and algebra(k).dim >= slow_from_dim)
+            out.append(pytest.param(k, kind, id=f"{p.id}-{kind}",
+                                    marks=[pytest.mark.slow] if slow else []))
+    return out
+
+
 @functools.cache
 def algebra(k: tuple):
     name, params = k

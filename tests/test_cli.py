@@ -1,8 +1,8 @@
 """The `rpgeom` command: through the real console script (subprocess), and in-process.
 
 The commands' results are checked through the installed console script (a subprocess:
-the entry point, the imports, the exit status as a shell sees it), and so are a help text
-and two refused inputs. The tables of refused arguments, the help of every subcommand and
+the entry point, the imports, the exit status as a shell sees it), and so is a refused
+input. The tables of refused arguments, the help of every subcommand and
 the option semantics call :func:`rpgeom.app.cli.main` in this process instead: the same
 parser and the same error handling, without the start-up of a fresh interpreter (~1.5 s of
 imports) per row. The hostile-input corpus (tests/hostile, .ci/run step 4) sends its 434
@@ -18,6 +18,7 @@ import math
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -72,11 +73,6 @@ def test_python_m_rpgeom_help():
 def test_every_subcommand_has_help(sub, capsys):
     code, out, _ = run_main(capsys, sub, "--help")
     assert code == 0 and "usage" in out
-
-
-def test_a_subcommand_help_through_the_console_script():
-    r = run("simulate", "--help")
-    assert r.returncode == 0 and "usage" in r.stdout
 
 
 def test_algebras_and_systems_listing(capsys):
@@ -148,8 +144,20 @@ def test_stability_json():
     h0 = 0.5 * (.25 + 5.2**2 / 2) + 3
     assert math.isclose(eq[5], g, rel_tol=1e-9)
     assert math.isclose(eq[2] ** 2 / 4 + eq[5], h0, rel_tol=1e-9)
-    d2 = run_json("stability", "heavy_top", "--equilibrium", "0,0,5,0,0,3")
+
+
+def test_stability_at_a_given_equilibrium(capsys):
+    d2 = main_json(capsys, "stability", "heavy_top", "--equilibrium", "0,0,5,0,0,3")
     assert len(d2["eigenvalues"]) == 6
+
+
+def test_codegen_writes_the_export(tmp_path, capsys):
+    d = main_json(capsys, "codegen", "heavy_top", "--out", str(tmp_path / "c"))
+    assert d["system"] == "heavy_top"
+    assert sorted(Path(f).name for f in d["files"]) == ["heavy_top.c", "heavy_top.h",
+                                                         "manifest.json"]
+    assert all(Path(f).parent == tmp_path / "c" and Path(f).stat().st_size > 0
+               for f in d["files"])
 
 
 def test_bracket_latex():
@@ -197,16 +205,12 @@ def test_bad_arguments_exit_2_with_one_line(args, fragment, capsys):
     assert len(lines) == 1 and fragment in lines[0], err
 
 
-@pytest.mark.parametrize("args, fragment", [
-    (("simulate", "heavy_topp", "--z0", "1", "--t-final", "1"), "did you mean"),  # a command's
-    (("curvature", "so3", "--metric", "diag:1,0,1", "--jsn"), "unrecognized"),  # argparse's
-])
-def test_bad_arguments_through_the_console_script(args, fragment):
-    r = run(*args)
+def test_bad_arguments_through_the_console_script():
+    r = run("simulate", "heavy_topp", "--z0", "1", "--t-final", "1")
     assert r.returncode == 2
     assert "Traceback" not in r.stderr
     lines = [x for x in r.stderr.splitlines() if x.strip()]
-    assert len(lines) == 1 and fragment in lines[0], r.stderr
+    assert len(lines) == 1 and "did you mean" in lines[0], r.stderr
 
 
 @pytest.mark.slow  # 14 figures drawn (~30 s): CI step 3; the report's claims without the
@@ -219,13 +223,14 @@ def test_reproduce_short_run_has_every_claim(tmp_path):
     check_reproduction_report(out, resolution=8, figures=True)
 
 
-def test_map_subcommand(tmp_path):
-    d = run_json("map", "heavy_top", "--entropy", "linear", "--set", "lam=1", "--a", "0.5,6,5",
-                 "--b", "0.5,4,4", "--t-final", "50", "--out", str(tmp_path))
-    assert d["shape"] == [5, 4] and abs(sum(d["fractions"].values()) - 1) < 1e-12
+def test_map_subcommand(tmp_path, capsys):
+    d = run_json("map", "heavy_top", "--entropy", "linear", "--set", "lam=1", "--a", "0.5,6,3",
+                 "--b", "0.5,4,2", "--t-final", "20", "--out", str(tmp_path))
+    assert d["shape"] == [3, 2] and abs(sum(d["fractions"].values()) - 1) < 1e-12
     assert {p.rsplit(".", 1)[-1] for p in d["files"]} >= {"png", "npz", "csv"}
-    r = run("map", "heavy_top", "--a", "1,2", "--b", "0,1,3", "--out", str(tmp_path))
-    assert r.returncode == 2 and "LO,HI,N" in r.stderr
+    code, _, err = run_main(capsys, "map", "heavy_top", "--a", "1,2", "--b", "0,1,3", "--out",
+                            str(tmp_path))
+    assert code == 2 and "LO,HI,N" in err
 
 
 @pytest.mark.slow  # two full reproductions (~30 s): CI step 3

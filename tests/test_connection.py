@@ -23,6 +23,7 @@ from helpers import (
     algebra_params,
     connection,
     eps,
+    general_path_params,
     hand_christoffel_euclidean,
 )
 
@@ -124,8 +125,7 @@ def test_torsion_free_and_metric_compatible_fast(k, metric_kind):
     assert_metric_compatible(conn)
 
 
-@pytest.mark.parametrize("metric_kind", METRIC_KINDS)
-@pytest.mark.parametrize("k", algebra_params(max_dim=6))
+@pytest.mark.parametrize("k,metric_kind", general_path_params(6))  # indefinite thinned
 def test_general_path_identities_and_agreement(k, metric_kind):
     slow = connection(k, metric_kind, fast=False)
     assert not slow.uses_fast_path

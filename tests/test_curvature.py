@@ -32,6 +32,7 @@ from helpers import (
     connection,
     delta,
     eps,
+    general_path_params,
     hand_christoffel_euclidean,
     hand_endomorphism_constant,
 )
@@ -435,22 +436,11 @@ def test_bianchi_second(k, metric_kind):
     assert connection(k, metric_kind).curvature().check_bianchi_second().holds
 
 
-def _general_path_params():
-    """Every algebra up to dimension 6 with every metric kind. The general (symbolic) path
-    of the three 6-dimensional algebras with a non-diagonal metric takes ~5 s each: long
-    checks (CI step 3, ``-m slow``); the quick run keeps them with the Euclidean metric, and
-    every non-diagonal metric on dimensions <= 5 (and on random algebras in
-    ``test_properties.test_fast_path_equals_general_path``)."""
-    out = []
-    for p in algebra_params(max_dim=6):
-        for metric_kind in METRIC_KINDS:
-            slow = algebra(p.values[0]).dim == 6 and metric_kind != "euclidean"
-            out.append(pytest.param(p.values[0], metric_kind, id=f"{p.id}-{metric_kind}",
-                                    marks=[pytest.mark.slow] if slow else []))
-    return out
-
-
-@pytest.mark.parametrize("k,metric_kind", _general_path_params())
+# The general (symbolic) path of the three 6-dimensional algebras with a non-diagonal metric
+# takes ~5 s each, and the indefinite metric is thinned (helpers.general_path_params): those
+# are slow (CI step 3); the quick run keeps every algebra with the Euclidean and the
+# tridiagonal metric up to dimension 5, and random algebras and metrics (test_properties).
+@pytest.mark.parametrize("k,metric_kind", general_path_params(6, slow_from_dim=6))
 def test_fast_path_equals_general_path(k, metric_kind):
     fast = connection(k, metric_kind).curvature()
     slow = connection(k, metric_kind, fast=False).curvature()

@@ -7,12 +7,19 @@
   ``console`` blocks line by line (``$ cmd`` must exit 0), and blocks with a ``:caption:``
   that is a file name (e.g. the TOML system files) are written to that file first.
 
-Two pages are long end-to-end runs of the console script and are marked ``slow`` (run by
-.ci/run step 3, ``pytest -m slow``): ``reproduction.rst`` (a full ``rpgeom reproduce``; a
-short one runs in ``test_cli.test_reproduce_short_run_has_every_claim``) and ``cli.rst``
-(nine subcommand runs, each subcommand also run by ``test_cli.py``). Likewise the docs
-build with the tutorial notebook executed by myst-nb is ``slow``; the quick run builds with
-``nb_execution_mode=off`` (``test_notebook.py`` executes the notebook itself).
+  A page's ``python`` blocks and its ``console`` blocks are two tests (the console blocks
+  read only the caption files and the repository, never what a python block made).
+
+The console examples are runs of the console script in fresh interpreters (1.5 s of
+imports each, and ``rpgeom reproduce`` on reproduction.rst takes minutes), the python
+examples of tutorials.rst take ~15 s (batches, a dask cluster, two stability maps,
+compiled each time) and the Sphinx build ~20 s of CPU: these are marked ``slow``, run by
+.ci/run step 3 (``pytest -m slow``), not by the README's quick command. What they run is
+tested in the quick run as well: the subcommands by ``test_cli.py`` (and the system files
+by ``test_system_file.py``), the report of ``rpgeom reproduce`` by
+``test_reproduction_report.py``, batches, dask and maps by ``test_batch.py`` and
+``test_analysis.py``, the notebook by ``test_notebook.py``; and the python examples of the
+other pages run in the quick run.
 """
 
 from __future__ import annotations
@@ -85,13 +92,27 @@ def _pages_with_examples() -> list[Path]:
                   if any(b.lang in ("python", "console") for b in code_blocks(p)))
 
 
-#: Pages whose examples are long runs of the console script (see the module docstring).
-SLOW_PAGES = ("reproduction.rst", "cli.rst")
+#: Pages whose python examples are long runs as well (see the module docstring).
+SLOW_PYTHON_PAGES = ("tutorials.rst",)
 
 
 def _page_params() -> list:
-    return [pytest.param(p, id=p.name, marks=[pytest.mark.slow] if p.name in SLOW_PAGES
-                         else []) for p in _pages_with_examples()]
+    """(page, kind) for every kind of example a page has; console examples are slow, and so
+    are the python examples of :data:`SLOW_PYTHON_PAGES`."""
+    out = []
+    for page in _pages_with_examples():
+        langs = {b.lang for b in code_blocks(page)}
+        for kind in ("python", "console"):
+            if kind in langs:
+                slow = kind == "console" or page.name in SLOW_PYTHON_PAGES
+                out.append(pytest.param(page, kind, id=f"{page.name}-{kind}",
+                                        marks=[pytest.mark.slow] if slow else []))
+    return out
+
+
+def test_every_page_with_examples_is_tested() -> None:
+    assert {p.values[0] for p in _page_params()} == set(_pages_with_examples())
+    assert sum(p.values[1] == "python" and not p.marks for p in _page_params()) >= 6
 
 
 def test_tutorials_have_examples() -> None:
@@ -102,14 +123,13 @@ def test_tutorials_have_examples() -> None:
         "python blocks must be doctests (>>> prompts) so that their outputs are checked"
 
 
-@pytest.mark.parametrize("execution", ["off", pytest.param("auto", marks=pytest.mark.slow)])
-def test_sphinx_build(tmp_path: Path, execution: str) -> None:
+@pytest.mark.slow
+def test_sphinx_build(tmp_path: Path) -> None:
     if importlib.util.find_spec("sphinx") is None:
         pytest.skip('Sphinx is not installed (pip install -e ".[docs]")')
     proc = subprocess.run(
         [sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html", str(DOCS),
-         str(tmp_path / "html"), "-d", str(tmp_path / "doctrees"),
-         "-D", f"nb_execution_mode={execution}"],
+         str(tmp_path / "html"), "-d", str(tmp_path / "doctrees")],
         capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, f"sphinx-build failed:\n{proc.stdout}\n{proc.stderr}"
     assert (tmp_path / "html" / "index.html").exists()
@@ -161,8 +181,9 @@ def _run_console(block: Block, page: Path, cwd: Path) -> None:
             built_controller = True
 
 
-@pytest.mark.parametrize("page", _page_params())
-def test_page_examples(page: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("page,kind", _page_params())
+def test_page_examples(page: Path, kind: str, tmp_path: Path,
+                       monkeypatch: pytest.MonkeyPatch) -> None:
     # The examples are written to run from the repository root; give them one in tmp_path.
     (tmp_path / "examples").symlink_to(ROOT / "examples", target_is_directory=True)
     monkeypatch.chdir(tmp_path)
@@ -172,6 +193,8 @@ def test_page_examples(page: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPat
     for block in code_blocks(page):
         if block.caption and re.fullmatch(r"[\w.-]+\.\w+", block.caption):
             (tmp_path / block.caption).write_text(block.text, encoding="utf-8")
+        if block.lang != kind:
+            continue
         if block.lang == "python":
             test = parser.get_doctest(block.text, globs, f"{page.name}:{block.lineno}",
                                       str(page), block.lineno - 1)

@@ -37,6 +37,15 @@ def _eps(i: int, j: int, k: int) -> int:
     return (i - j) * (j - k) * (k - i) // 2
 
 
+def vanishes(e) -> bool:
+    """Whether a rational function of the symbols (or every entry of a matrix of them) is
+    identically 0: ``cancel`` writes it as p/q with p and q coprime expanded polynomials,
+    a normal form, so it is 0 exactly when the function is (a decision, where ``simplify``
+    is a search for a short form, and slower)."""
+    entries = list(e) if isinstance(e, sympy.MatrixBase) else [e]
+    return all(sympy.cancel(x) == 0 for x in entries)
+
+
 @pytest.fixture(scope="module")
 def heavy():
     """heavy_top systems by entropy kind (default parameters)."""
@@ -89,7 +98,7 @@ def test_heavy_top_equations_equal_the_papers_odes(heavy, entropy):
     assert {"I1", "I3", "xi", "lam"} <= {str(s) for e in system.equations for s in e.free_symbols}
     expected = paper_heavy_top_rhs(sym, CPRIME[entropy](sym["lam"]))
     for name, got, want in zip(system.state_names, system.equations, expected, strict=True):
-        assert sympy.simplify(got - want) == 0, f"d{name}/dt differs from the paper"
+        assert vanishes(got - want), f"d{name}/dt differs from the paper"
 
 
 @pytest.mark.parametrize("entropy", ENTROPIES)
@@ -104,9 +113,9 @@ def test_heavy_top_hamiltonian_and_dissipative_parts_separately(heavy, entropy):
     cp = CPRIME[entropy](s["lam"])(G.dot(L))
     dis = list(cp * (w.dot(w) * G - w.dot(G) * w)) + [0, 0, 0]
     for got, want in zip(system.hamiltonian_field, ham, strict=True):
-        assert sympy.simplify(got - want) == 0
+        assert vanishes(got - want)
     for got, want in zip(system.dissipative_field, dis, strict=True):
-        assert sympy.simplify(got - want) == 0
+        assert vanishes(got - want)
 
 
 @pytest.mark.parametrize("entropy", ENTROPIES)
@@ -129,7 +138,7 @@ def test_heavy_top_equations_equal_the_papers_general_fdot(heavy, entropy):
         for i, j in itertools.product(range(3), repeat=2):
             fdot += -G[i] * _eps(i, j, 2) * fl[j] * s["xi"]
             fdot += cp * (w2 * int(i == j) - w[i] * w[j]) * fl[j] * G[i]
-        assert sympy.simplify(got - fdot) == 0, system.state_names[m]
+        assert vanishes(got - fdot), system.state_names[m]
 
 
 def test_asymmetric_heavy_top_with_I2():
@@ -143,7 +152,7 @@ def test_asymmetric_heavy_top_with_I2():
     want = list(L.cross(w) + G.cross(sympy.Matrix([0, 0, p["xi"]]))
                 + p["lam"] * (w.dot(w) * G - w.dot(G) * w)) + list(G.cross(w))
     for got, exp in zip(system.equations, want, strict=True):
-        assert sympy.simplify(got - exp) == 0
+        assert vanishes(got - exp)
 
 
 # -- the curvature bracket, recomputed independently -----------------------------------------
@@ -221,8 +230,8 @@ def test_rigid_body_bracket_is_matterasi_morrison(systems):
     p = dict(zip(system.parameter_names, system.parameter_symbols, strict=True))
     w = sympy.Matrix([z[0] / p["I1"], z[1] / p["I2"], z[2] / p["I3"]])
     mm = w.dot(w) * sympy.eye(3) - w * w.T
-    assert sympy.simplify(system.bracket.matrix() - mm / 4) == sympy.zeros(3, 3)
-    assert sympy.simplify(system.dissipation_matrix - mm) == sympy.zeros(3, 3)
+    assert vanishes(system.bracket.matrix() - mm / 4)
+    assert vanishes(system.dissipation_matrix - mm)
 
 
 def test_heavy_top_poisson_tensor_is_the_papers_bracket(heavy):
@@ -240,9 +249,9 @@ def test_heavy_top_bracket_lives_on_the_L_block(heavy):
     w = sympy.Matrix([z[0] / p["I1"], z[1] / p["I1"], z[2] / p["I3"]])
     want = sympy.zeros(6, 6)
     want[:3, :3] = (w.dot(w) * sympy.eye(3) - w * w.T) / 4
-    assert sympy.simplify(m_hand - want) == sympy.zeros(6, 6)
-    assert sympy.simplify(system.bracket.matrix() - want) == sympy.zeros(6, 6)
-    assert sympy.simplify(system.dissipation_matrix - 4 * want) == sympy.zeros(6, 6)
+    assert vanishes(m_hand - want)
+    assert vanishes(system.bracket.matrix() - want)
+    assert vanishes(system.dissipation_matrix - 4 * want)
 
 
 def test_so4_bracket_matches_independent_computation(systems):
@@ -259,7 +268,7 @@ def test_so4_bracket_matches_independent_computation(systems):
         subs = {s: sympy.Rational(int(v), 7)
                 for s, v in zip(syms, rng.integers(1, 30, len(syms)), strict=True)}
         diff = (4 * m_hand - system.dissipation_matrix).subs(subs)
-        assert sympy.simplify(diff) == sympy.zeros(6, 6)
+        assert vanishes(diff)
 
 
 # -- invariants -----------------------------------------------------------------------------
@@ -326,7 +335,7 @@ def test_casimir_classification_by_independent_bracket(systems, name):
             assert any(v != 0 for v in values), f"(C, S) == 0 for driven {cname}"
     for cname, c in system.conserved.items():
         rate = sum(sympy.diff(c, x) * f for x, f in zip(z, system.equations, strict=True))
-        assert sympy.simplify(rate) == 0, f"{cname} is not a first integral"
+        assert vanishes(rate), f"{cname} is not a first integral"
 
 
 def test_so4_pfaffian_is_driven(systems):
@@ -361,7 +370,7 @@ def test_heavy_top_entropy_production_by_hand(heavy, entropy):
     w = sympy.Matrix([L[0] / s["I1"], L[1] / s["I1"], L[2] / s["I3"]])
     cp = CPRIME[entropy](s["lam"])(G.dot(L))
     want = cp**2 * (w.dot(w) * G.dot(G) - w.dot(G) ** 2)
-    assert sympy.simplify(system.entropy_production - want) == 0
+    assert vanishes(system.entropy_production - want)
     # Lagrange's identity: |ω|²|Γ|² − (ω·Γ)² = |ω × Γ|², a sum of squares
     assert sympy.expand(w.dot(w) * G.dot(G) - w.dot(G) ** 2 - w.cross(G).dot(w.cross(G))) == 0
 
