@@ -22,7 +22,7 @@ from rpgeom.compile.identifiers import check_system_names
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["Constraint", "parameter_symbols", "canonicalizer", "check_blocks", "check_controls",
+__all__ = ["Constraint", "parameter_symbols", "updated_parameters", "canonicalizer", "check_blocks", "check_controls",
            "check_parameter_values", "check_state_values"]
 
 
@@ -60,6 +60,22 @@ class Constraint:
 
     expression: Any
     description: str
+
+
+def updated_parameters(name: str, parameters: Mapping[str, float],
+                       values: Mapping[str, float]) -> dict[str, float]:
+    """``parameters`` with ``values`` changed (as floats), refusing names it does not have.
+
+    Raises
+    ------
+    KeyError
+        Naming the unknown parameter and the model's parameters.
+    """
+    unknown = [k for k in values if k not in parameters]
+    if unknown:
+        raise KeyError(f"system {name!r} has no parameter {unknown[0]!r} "
+                       f"(parameters: {', '.join(parameters) or 'none'})")
+    return {**parameters, **{k: float(v) for k, v in values.items()}}
 
 
 def canonicalizer(system_name: str, coords: Sequence[sympy.Symbol],

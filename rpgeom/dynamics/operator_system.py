@@ -60,6 +60,7 @@ from rpgeom.dynamics.declarations import (
     check_parameter_values,
     check_state_values,
     parameter_symbols,
+    updated_parameters,
 )
 from rpgeom.dynamics.operator_functions import OperatorFunctions, entropy_samples
 from rpgeom.dynamics.operator_graph import CASIMIR, SKEW_HERMITIAN_FAMILIES, GraphOperations
@@ -219,12 +220,8 @@ class OperatorSystem:
     def with_parameters(self, **values: float) -> OperatorSystem:
         """A copy with other parameter values (unknown names are refused); the CasADi
         functions take ``p`` as an input, so they are shared, not built again."""
-        unknown = [k for k in values if k not in self.parameters]
-        if unknown:
-            raise KeyError(f"system {self.name!r} has no parameter {unknown[0]!r} "
-                           f"(parameters: {', '.join(self.parameter_names) or 'none'})")
-        other = replace(self, parameters={**self.parameters,
-                                          **{k: float(v) for k, v in values.items()}})
+        other = replace(self, parameters=updated_parameters(self.name, self.parameters,
+                                                            values))
         self.functions  # noqa: B018  (built here once, so that every copy shares it)
         for key, value in self.__dict__.items():
             if key != "admissibility" and isinstance(getattr(type(self), key, None),

@@ -46,6 +46,7 @@ from rpgeom.dynamics.declarations import (
     check_parameter_values,
     check_state_values,
     parameter_symbols,
+    updated_parameters,
 )
 from rpgeom.dynamics.recipe import Recipe, rebuild
 from rpgeom.geometry.brackets import FourBracket, MetriplecticBracket
@@ -195,13 +196,7 @@ class MetriplecticSystem:
 
     def with_parameters(self, **values: float) -> MetriplecticSystem:
         """A copy with other parameter values (unknown names are refused)."""
-        unknown = [k for k in values if k not in self.parameters]
-        if unknown:
-            raise KeyError(f"system {self.name!r} has no parameter {unknown[0]!r} "
-                           f"(parameters: {', '.join(self.parameter_names)})")
-        new = dict(self.parameters)
-        new.update({k: float(v) for k, v in values.items()})
-        return self._copy(parameters=new)
+        return self._copy(parameters=updated_parameters(self.name, self.parameters, values))
 
     def _copy(self, **changes: Any) -> MetriplecticSystem:
         other = replace(self, casimirs=self.casimirs, **changes)
