@@ -22,8 +22,8 @@ from rpgeom.compile.identifiers import check_system_names
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["Constraint", "parameter_symbols", "updated_parameters", "canonicalizer", "check_blocks", "check_controls",
-           "check_parameter_values", "check_state_values"]
+__all__ = ["Constraint", "parameter_symbols", "updated_parameters", "canonicalizer",
+           "check_blocks", "check_controls", "check_parameter_values", "check_state_values"]
 
 
 def parameter_symbols(names: Sequence[str]) -> tuple[sympy.Symbol, ...]:
