@@ -1,14 +1,15 @@
 """The `rpgeom` command: through the real console script (subprocess), and in-process.
 
-The commands' results are checked through the installed console script (a subprocess:
-the entry point, the imports, the exit status as a shell sees it), and so is a refused
-input. The tables of refused arguments, the help of every subcommand and
-the option semantics call :func:`rpgeom.app.cli.main` in this process instead: the same
-parser and the same error handling, without the start-up of a fresh interpreter (~1.5 s of
-imports) per row. The hostile-input corpus (tests/hostile, .ci/run step 4) sends its 434
-refused inputs through the console script. ``rpgeom reproduce`` through the console script
-(its 14 figures take half a minute) is a slow test; its report is checked in the quick run
-in-process (``test_reproduction_report.py``).
+A run (``simulate --json``), the help and a refused input go through the installed console
+script and ``python -m rpgeom`` (subprocesses: the entry points, the imports, the exit
+status as a shell sees it). The other commands' results, the tables of refused arguments,
+the help of every subcommand and the option semantics call :func:`rpgeom.app.cli.main` in
+this process: the same parser, commands and error handling, without the start-up of a fresh
+interpreter (~1.5 s of imports) per call. The hostile-input corpus (tests/hostile, .ci/run
+step 4) sends its 434 refused inputs through the console script, and the slow docs tests
+(test_docs.py) run the console examples of the docs with it. ``rpgeom reproduce`` through
+the console script (its 14 figures take half a minute) is a slow test; its report is
+checked in the quick run in-process (``test_reproduction_report.py``).
 """
 
 from __future__ import annotations
@@ -84,8 +85,8 @@ def test_algebras_and_systems_listing(capsys):
     assert syss["heavy_top"]["parameter_names"] == ["I1", "I3", "xi", "lam"]
 
 
-def test_curvature_so3_json_matches_paper_values():
-    d = run_json("curvature", "so3")
+def test_curvature_so3_json_matches_paper_values(capsys):
+    d = main_json(capsys, "curvature", "so3")
     assert {"algebra", "dim", "metric", "convention", "components", "independent_components",
             "checks"} <= set(d)
     comps = {tuple(c["index"]): c["value"] for c in d["components"]}
@@ -123,19 +124,19 @@ def test_simulate_json_conserves_and_reports():
     assert math.isclose(d["invariants"]["H"]["initial"], h0, rel_tol=1e-12)
 
 
-def test_simulate_writes_csv_and_plot(tmp_path):
+def test_simulate_writes_csv_and_plot(tmp_path, capsys):
     csv, png = tmp_path / "t.csv", tmp_path / "t.png"
-    r = run("simulate", "rigid_body", "--z0", "1,0.5,0.2", "--t-final", "5", "--out", str(csv),
-            "--plot", str(png), "--n-out", "50")
-    assert r.returncode == 0, r.stderr
+    code, _, err = run_main(capsys, "simulate", "rigid_body", "--z0", "1,0.5,0.2", "--t-final",
+                            "5", "--out", str(csv), "--plot", str(png), "--n-out", "50")
+    assert code == 0, err
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
     assert data.shape[0] == 51 and data[0, 1:4].tolist() == [1.0, 0.5, 0.2]
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_stability_json():
-    d = run_json("stability", "heavy_top", "--entropy", "linear", "--set", "lam=1",
-                 "--z0", ".5,0,5.2,.3,0,3")
+def test_stability_json(capsys):
+    d = main_json(capsys, "stability", "heavy_top", "--entropy", "linear", "--set", "lam=1",
+                  "--z0", ".5,0,5.2,.3,0,3")
     assert {"equilibrium", "eigenvalues", "classification"} <= set(d)
     assert d["classification"].startswith("asymptotically stable")
     eq = d["equilibrium"]
@@ -160,9 +161,9 @@ def test_codegen_writes_the_export(tmp_path, capsys):
                for f in d["files"])
 
 
-def test_bracket_latex():
-    r = run("bracket", "heavy_top", "--latex")
-    assert r.returncode == 0 and r.stdout.count("\\begin{align}") == 2
+def test_bracket_latex(capsys):
+    code, out, _ = run_main(capsys, "bracket", "heavy_top", "--latex")
+    assert code == 0 and out.count("\\begin{align}") == 2
 
 
 def test_option_passes_factory_options_and_entropy_is_its_shorthand(capsys):
@@ -224,8 +225,8 @@ def test_reproduce_short_run_has_every_claim(tmp_path):
 
 
 def test_map_subcommand(tmp_path, capsys):
-    d = run_json("map", "heavy_top", "--entropy", "linear", "--set", "lam=1", "--a", "0.5,6,3",
-                 "--b", "0.5,4,2", "--t-final", "20", "--out", str(tmp_path))
+    d = main_json(capsys, "map", "heavy_top", "--entropy", "linear", "--set", "lam=1", "--a",
+                  "0.5,6,3", "--b", "0.5,4,2", "--t-final", "20", "--out", str(tmp_path))
     assert d["shape"] == [3, 2] and abs(sum(d["fractions"].values()) - 1) < 1e-12
     assert {p.rsplit(".", 1)[-1] for p in d["files"]} >= {"png", "npz", "csv"}
     code, _, err = run_main(capsys, "map", "heavy_top", "--a", "1,2", "--b", "0,1,3", "--out",

@@ -199,6 +199,8 @@ def test_damaged_cache_entry_is_rebuilt_with_the_same_numbers(good_heavy_top, tm
     np.testing.assert_array_equal(again(HEAVY_TOP_Z0, HEAVY_TOP_P), expected)
 
 
+@pytest.mark.slow  # two console-script runs and three compilations: CI step 3; the truncated
+# entry is rebuilt in this process in the quick run (test_damaged_cache_entry_...[truncate])
 @needs_gcc
 def test_truncated_cache_does_not_kill_the_next_run(tmp_path):
     """Issue 13 item 2 as a user meets it: two CLI runs, the cached .so truncated between."""
