@@ -123,3 +123,10 @@ def test_one_metric_two_number_types():
     x = sympy.Symbol("L1")
     with pytest.raises(ValueError, match="only a constant metric"):
         MetricField(sympy.diag(1 + x**2, *([1] * 5)), coords=(x,)).operator(rep)
+
+
+def test_the_euler2d_command_offers_every_field_solver():
+    from rpgeom.app.euler2d_command import FIELD_SOLVER_NAMES
+    from rpgeom.euler2d.integrators import FIELD_SOLVERS
+
+    assert FIELD_SOLVER_NAMES == list(FIELD_SOLVERS)

@@ -24,7 +24,9 @@ import numpy as np
 
 from rpgeom.app.cli_support import UsageError, add_json_argument, emit, output_dir, strict_json
 from rpgeom.core.limits import limits
-from rpgeom.euler2d.integrators import FIELD_SOLVERS
+
+#: The field solvers ``--method`` offers (the keys of ``FIELD_SOLVERS``).
+FIELD_SOLVER_NAMES = ["midpoint", "isospectral"]
 
 __all__ = ["add_euler2d_command", "cmd_euler2d"]
 
@@ -49,7 +51,9 @@ def add_euler2d_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dt", type=float, default=0.1, help="time step (default: %(default)s)")
     p.add_argument("--scale", type=float, default=20.0, metavar="S",
                    help="dissipation scale s >= 0; 0 is pure Euler (default: %(default)s)")
-    p.add_argument("--method", choices=list(FIELD_SOLVERS), default="midpoint",
+    # the names of rpgeom.euler2d.integrators.FIELD_SOLVERS, spelled here so that the command
+    # line starts without importing the field model (scipy.linalg); a test keeps them equal
+    p.add_argument("--method", choices=FIELD_SOLVER_NAMES, default="midpoint",
                    help="midpoint: energy-conserving implicit midpoint (any s); "
                         "isospectral: Casimir-preserving isospectral midpoint (s = 0 only) "
                         "(default: %(default)s)")
