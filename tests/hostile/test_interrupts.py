@@ -47,8 +47,10 @@ def warm_cache(tmp_path_factory):
     cache = tmp_path_factory.mktemp("cache")
     out = tmp_path_factory.mktemp("warm")
     env = {**os.environ, "RPGEOM_CACHE_DIR": str(cache), "MPLBACKEND": "Agg"}
-    subprocess.run([*CMD, "map", "heavy_top", "--a", "0.5,1,2", "--b", "0.5,1,2", "--t-final",
-                    "1", "--out", str(out)], check=True, capture_output=True, env=env)
+    # the kernel of a map depends on --t-final (its steps per check interval are folded in):
+    # warm it with the interrupted map's t-final, one cell
+    subprocess.run([*CMD, "map", "heavy_top", "--a", "0.5,1,1", "--b", "0.5,1,1", "--t-final",
+                    "400", "--out", str(out)], check=True, capture_output=True, env=env)
     return {"RPGEOM_CACHE_DIR": str(cache)}
 
 
