@@ -4,10 +4,11 @@ Not a pytest conftest (``tests/conftest.py`` belongs to the geometry tests); the
 property modules import this module, which registers two profiles and loads the one
 named by the environment variable ``HYPOTHESIS_PROFILE`` (default ``"ci"``):
 
-``ci``        25 examples per property (fewer for the expensive ones, see
-              :func:`examples`), no deadline. The default; the whole property suite
-              runs in about a minute on 2 cores.
-``thorough``  300 examples per property (expensive ones scaled the same way).
+``ci``        25 examples per property (2-10 for the expensive ones, see
+              :func:`examples`), no deadline. The default, run by the README's quick
+              command; the two property modules take ~45 s of CPU together.
+``thorough``  300 examples per property (the expensive ones 40-300), run by .ci/run
+              step 3.
 
 Usage::
 

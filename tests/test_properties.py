@@ -35,10 +35,12 @@ Per run the ci profile draws 235 examples (210 algebra/metric or table cases and
 representation pairs), the thorough profile 3290. About half of the (algebra, metric)
 pairs have dimension 4 (the generators' maximum is 4 or 5; see the last column).
 The ci profile is the README's quick run: the four properties whose single example costs
-0.1-10 s (a dimension-4 symbolic connection, bracket matrix or derived system) draw only a
-few examples there, ~20 s on 2 cores in all; the many come from the thorough profile, which
-.ci/run (step 3) runs on every change: ~8-10 min (most of it the metriplectic bracket,
-whose ``matrix()`` factors every entry and is recomputed on every call).
+0.1-10 s (a dimension-4 symbolic connection, bracket matrix or derived system, whose exact
+admissibility decision alone takes seconds) draw only a few examples there, ~30 s of CPU
+for the module; hypothesis's first example is always the simplest one (so3, Euclidean), so
+``ci=3`` means two random cases. The many come from the thorough profile, which .ci/run
+runs in its step 3: ~8-10 min (most of it the metriplectic bracket, whose ``matrix()``
+factors every entry and is recomputed on every call).
 """
 
 from __future__ import annotations
