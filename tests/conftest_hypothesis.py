@@ -4,9 +4,10 @@ Not a pytest conftest (``tests/conftest.py`` belongs to the geometry tests); the
 property modules import this module, which registers two profiles and loads the one
 named by the environment variable ``HYPOTHESIS_PROFILE`` (default ``"ci"``):
 
-``ci``        25 examples per property (2-10 for the expensive ones, see
+``ci``        10 examples per property (2-5 for the expensive ones, see
               :func:`examples`), no deadline. The default, run by the README's quick
-              command; the two property modules take ~45 s of CPU together.
+              command (its first example is always the simplest one); the two
+              property modules take ~40 s of CPU together.
 ``thorough``  300 examples per property (the expensive ones 40-300), run by .ci/run
               step 3.
 
@@ -24,7 +25,7 @@ import os
 
 from hypothesis import HealthCheck, settings
 
-PROFILES = {"ci": 25, "thorough": 300}
+PROFILES = {"ci": 10, "thorough": 300}
 
 for _name, _n in PROFILES.items():
     settings.register_profile(

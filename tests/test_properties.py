@@ -16,31 +16,31 @@ table ...), so these are also the numbers of algebras and metrics generated per 
 =========================================================  ====  ========  =======
 property                                                    ci   thorough  max dim
 =========================================================  ====  ========  =======
-generated algebras satisfy Jacobi (independent check)        25     300       5
-torsion-free + metric compatible (fast path, sign +-1)       25     300       5
-curvature: Bianchi I, pair symmetry, antisymmetry (+-1)      25     300       5
-Bianchi II                                                    8      60       4
-metriplectic bracket symmetric, H in kernel                   4     150       4
-fast path == general symbolic path (Gamma, R, checks)        10     300       4
-curvature is a tensor under basis change (g -> P g P^T)      25     300       4
-Jacobi-violating tables rejected                             25     300       4
-perturbed tables: accepted iff Jacobi, same jacobiator       25     300       4
-non-antisymmetric tables rejected                            25     300       4
-semidirect accepts exactly the representations (R^2 on R^m)  25     300     2+3
-casimirs(2) are independent Casimirs, count basis-free       10     300       4
+generated algebras satisfy Jacobi (independent check)        10     300       5
+torsion-free + metric compatible (fast path, sign +-1)       10     300       5
+curvature: Bianchi I, pair symmetry, antisymmetry (+-1)      10     300       5
+Bianchi II                                                    4      60       4
+metriplectic bracket symmetric, H in kernel                   3     150       4
+fast path == general symbolic path (Gamma, R, checks)         5     300       4
+curvature is a tensor under basis change (g -> P g P^T)      10     300       4
+Jacobi-violating tables rejected                             10     300       4
+perturbed tables: accepted iff Jacobi, same jacobiator       10     300       4
+non-antisymmetric tables rejected                            10     300       4
+semidirect accepts exactly the representations (R^2 on R^m)  10     300     2+3
+casimirs(2) are independent Casimirs, count basis-free        5     300       4
 system: dH/dt = 0, Casimirs kept by J, dS/dt = (S, S)         3      80       4
 =========================================================  ====  ========  =======
 
-Per run the ci profile draws 235 examples (210 algebra/metric or table cases and 25
+Per run the ci profile draws 100 examples (90 algebra/metric or table cases and 10
 representation pairs), the thorough profile 3290. About half of the (algebra, metric)
 pairs have dimension 4 (the generators' maximum is 4 or 5; see the last column).
-The ci profile is the README's quick run: the four properties whose single example costs
-0.1-10 s (a dimension-4 symbolic connection, bracket matrix or derived system, whose exact
-admissibility decision alone takes seconds) draw only a few examples there, ~30 s of CPU
-for the module; hypothesis's first example is always the simplest one (so3, Euclidean), so
-``ci=3`` means two random cases. The many come from the thorough profile, which .ci/run
-runs in its step 3: ~8-10 min (most of it the metriplectic bracket, whose ``matrix()``
-factors every entry and is recomputed on every call).
+The ci profile is the README's quick run: 10 examples per property, and only a few for
+those whose single example costs 0.1-10 s (a dimension-4 symbolic connection, bracket
+matrix or derived system, whose exact admissibility decision alone takes seconds); ~25 s
+of CPU for the module. Hypothesis's first example is always the simplest one (so3,
+Euclidean), so ``ci=3`` means two random cases. The many come from the thorough profile,
+which .ci/run runs in its step 3: ~8-10 min (most of it the metriplectic bracket, whose
+``matrix()`` factors every entry and is recomputed on every call).
 """
 
 from __future__ import annotations
@@ -145,7 +145,7 @@ def test_curvature_algebraic_identities(am, sign):
     assert all(sympy.expand(v) == 0 for v in (lowered - r).flat)
 
 
-@examples(ci=8, thorough=60)
+@examples(ci=4, thorough=60)
 @given(algebra_and_metric(4))
 def test_bianchi_second(am):
     case, mcase = am
@@ -153,7 +153,7 @@ def test_bianchi_second(am):
 
 
 # -- metriplectic bracket ---------------------------------------------------------------------
-@examples(ci=4, thorough=150)
+@examples(ci=3, thorough=150)
 @given(st.data())
 def test_metriplectic_bracket_symmetric_with_h_in_kernel(data):
     case, mcase = data.draw(algebra_and_metric(4), label="algebra, metric")
@@ -175,7 +175,7 @@ def test_metriplectic_bracket_symmetric_with_h_in_kernel(data):
 
 
 # -- fast path vs general path ----------------------------------------------------------------
-@examples(ci=10, thorough=300)
+@examples(ci=5, thorough=300)
 @given(algebra_and_metric(4))
 def test_fast_path_equals_general_path(am):
     case, mcase = am
@@ -259,7 +259,7 @@ def test_semidirect_accepts_exactly_the_representations(ab):
 
 
 # -- Casimirs and the derived system ----------------------------------------------------------
-@examples(ci=10, thorough=300)
+@examples(ci=5, thorough=300)
 @given(st.data())
 def test_casimirs_are_casimirs_and_basis_independent(data):
     """poisson.casimirs(2) returns independent Casimirs; their number is basis independent."""
