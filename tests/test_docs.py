@@ -125,8 +125,10 @@ def test_tutorials_have_examples() -> None:
 
 @pytest.mark.slow
 def test_sphinx_build(tmp_path: Path) -> None:
-    if importlib.util.find_spec("sphinx") is None:
-        pytest.skip('Sphinx is not installed (pip install -e ".[docs]")')
+    # Sphinx is in the test extras: its absence is a broken install, not a reason to skip
+    assert importlib.util.find_spec("sphinx") is not None, \
+        'Sphinx is not installed (pip install -e ".[test]")'
+
     proc = subprocess.run(
         [sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html", str(DOCS),
          str(tmp_path / "html"), "-d", str(tmp_path / "doctrees")],
