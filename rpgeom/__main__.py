@@ -2,6 +2,6 @@
 
 import sys
 
-from rpgeom.app.cli import main
+from rpgeom.app.console import main
 
 sys.exit(main())

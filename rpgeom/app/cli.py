@@ -5,7 +5,9 @@ Every subcommand prints human-readable text by default and stable, strict JSON w
 did not complete, a relaxation that did not converge); 2 a refused input, in exactly one
 line on stderr naming the problem (never a traceback); 70 an internal error (a bug in
 rpgeom, e.g. a ``TypeError`` from library code: a short request for a bug report, then the
-traceback); 130 interrupted (Ctrl-C), after writing whatever is finished, marked as partial.
+traceback); 128 + the signal number when interrupted (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP:
+see :mod:`rpgeom.app.signals`), after writing whatever is finished, marked as partial; 141
+when the output pipe is closed.
 The subcommands live in :mod:`rpgeom.app.geometry_commands` (``algebras``, ``curvature``) and
 :mod:`rpgeom.app.system_commands` (the rest); the shared helpers in
 :mod:`rpgeom.app.cli_support`.
@@ -31,7 +33,9 @@ from rpgeom.app.cli_support import (
     sample_count,
 )
 from rpgeom.app.euler2d_command import add_euler2d_command
+from rpgeom.app.signals import interrupted_status, quiet_broken_pipe
 from rpgeom.compile.target import TARGETS
+from rpgeom.core.interrupts import interrupted_by_signal
 from rpgeom.core.limits import LimitsError, limits
 from rpgeom.dynamics.solvers import SOLVERS
 
@@ -242,9 +246,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning  # restored when the block ends
             args.func(args)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # SIGINT, and SIGTERM/SIGHUP through rpgeom.app.signals
         print("rpgeom: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return interrupted_status()
+    except BrokenPipeError:  # `rpgeom systems --json | head`: the reader is gone, say nothing
+        return quiet_broken_pipe()
     except UsageError as err:
         print(f"rpgeom: error: {_one_line(err)}", file=sys.stderr)
         return EXIT_USAGE
@@ -258,7 +264,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("rpgeom: error: out of memory (the input exceeds what this machine can hold; "
               "see the budgets in docs/validation.rst)", file=sys.stderr)
         return EXIT_USAGE
-    except Exception:  # every input check raises one of the above: anything else is a bug
+    except Exception as err:  # every input check raises one of the above: anything else is a bug
+        if interrupted_by_signal(err):  # an interrupt surfacing from inside compiled code
+            print("rpgeom: interrupted", file=sys.stderr)
+            return interrupted_status()
         _report_internal_error()
         return EXIT_INTERNAL
     return EXIT_OK

@@ -8,7 +8,6 @@ import sys
 from typing import Any
 
 from rpgeom.app.cli_support import (
-    EXIT_INTERRUPTED,
     UsageError,
     check_map_budget,
     emit,
@@ -19,6 +18,7 @@ from rpgeom.app.cli_support import (
     plain_stem,
     system_from_args,
 )
+from rpgeom.app.signals import interrupted_status
 from rpgeom.dynamics.admissibility import VIOLATED
 from rpgeom.dynamics.gate import admit_run
 from rpgeom.dynamics.status import COMPLETED
@@ -171,7 +171,7 @@ def cmd_map(args: argparse.Namespace) -> None:
             "summary": smap.summary()}
     emit(args, data, smap.summary() + "\n" + "\n".join(f"wrote {p}" for p in paths))
     if not smap.complete:
-        sys.exit(EXIT_INTERRUPTED)
+        sys.exit(interrupted_status())
 
 
 def cmd_check(args: argparse.Namespace) -> None:

@@ -40,6 +40,7 @@ from rpgeom.compile.cache import cached_function
 from rpgeom.compile.compiled import ADAPTIVE_ATOL, ADAPTIVE_RTOL, erk_integrator, erk_options
 from rpgeom.compile.reciprocals import parametric_reciprocals
 from rpgeom.compile.toolchain import DEFAULT_FLAGS, check_flags
+from rpgeom.core.interrupts import held_interrupts
 from rpgeom.dynamics.solvers import BATCH_DT, SOLVERS
 from rpgeom.dynamics.status import StopCode
 from rpgeom.dynamics.steps import UNROLLED_ITERATIONS, midpoint_unrolled_step, rk4_step
@@ -99,7 +100,11 @@ class BatchFunction:
         if m < chunk:  # pad with the last row so one mapped function serves every chunk
             z0 = np.vstack([z0, np.repeat(z0[-1:], chunk - m, axis=0)])
             p = np.vstack([p, np.repeat(p[-1:], chunk - m, axis=0)])
-        out = self.mapped(chunk, threads).call([ca.DM(z0.T), ca.DM(p.T)])
+        with held_interrupts():  # CasADi calls back into Python here: see core.interrupts
+            return self._outputs(self.mapped(chunk, threads).call([ca.DM(z0.T), ca.DM(p.T)]),
+                                 m, chunk)
+
+    def _outputs(self, out: list[ca.DM], m: int, chunk: int) -> dict[str, np.ndarray]:
         res = {
             "z": np.asarray(out[0]).T[:m],
             "t": np.asarray(out[1]).reshape(-1)[:m],

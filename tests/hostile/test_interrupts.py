@@ -136,3 +136,66 @@ def test_sigint_batch_keeps_finished_chunks(tmp_path, warm_cache):
     completed, total, interrupted = map(int, out.split())
     assert total == 4000 and completed < total
     assert interrupted == total - completed
+
+
+# --- SIGTERM and SIGHUP take SIGINT's path (rpgeom.app.signals): exit 128 + signal number ---
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_during_the_imports_is_an_interrupt(tmp_path, sig):
+    """0.4 s in, the command is still importing sympy and CasADi: the handlers are installed
+    before those imports, so this is an ordinary interrupt, not a traceback or a signal death."""
+    proc = subprocess.Popen([*CMD, "reproduce", "--out", str(tmp_path / "r")], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.4)
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + sig, err[-2000:]
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err
+    assert "rpgeom: interrupted" in err
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_sigterm_and_sighup_write_a_partial_map(tmp_path, warm_cache, sig):
+    out = tmp_path / "out"
+    proc = subprocess.Popen([*CMD, "map", "heavy_top", "--a", "0.25,8,150", "--b", "0.25,5,150",
+                             "--t-final", "400", "--out", str(out), "--json"], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "MPLBACKEND": "Agg", **warm_cache})
+    time.sleep(3.0)
+    proc.send_signal(sig)
+    stdout, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + sig, err[-2000:]
+    assert "Traceback" not in err
+    data = json.loads(stdout)
+    assert data["complete"] is False
+    assert "INTERRUPTED after" in (out / "stability_map_summary.txt").read_text()
+    assert not list(out.glob(".*tmp*")), "a temporary file was left behind"
+
+
+@pytest.mark.parametrize("delay", [1.2, 1.8, 2.4, 3.0])
+def test_sigterm_at_any_moment_leaves_no_temporary_file(tmp_path, warm_cache, delay):
+    """A small map: the signal lands during the imports, the run or the writing of the files
+    (the moment varies with the machine's load; every delay must end cleanly)."""
+    out = tmp_path / "m"
+    proc = subprocess.Popen([*CMD, "map", "heavy_top", "--a", "0.25,8,3", "--b", "0.25,5,3",
+                             "--t-final", "400", "--out", str(out)], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "MPLBACKEND": "Agg", **warm_cache})
+    time.sleep(delay)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode in (0, 143), err[-2000:]  # 0: it finished before the signal
+    assert "Traceback" not in err
+    left = [p.name for p in out.glob(".*")] if out.exists() else []
+    assert not left, f"left behind: {left}"
+
+
+def test_a_closed_pipe_is_a_quiet_exit(tmp_path):
+    """`rpgeom systems --json | head -0`: the reader is gone before anything is written."""
+    proc = subprocess.Popen([*CMD, "systems", "--json"], cwd=tmp_path, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    proc.stdout.close()  # as `head` does once it has what it wants
+    err = proc.stderr.read()
+    proc.wait(timeout=60)
+    assert proc.returncode == 141, err
+    assert err == ""
