@@ -255,7 +255,8 @@ def test_module_source_has_no_eval_exec_or_sympify():
         for token in ("eval(", "exec(", "sympify(", "parse_expr("):
             assert token not in source, token
         imports = set(re.findall(r"^(?:from|import) ([\w.]+)", source, flags=re.M))
-        assert imports <= {"__future__", "ast", "keyword", "os", "re", "collections.abc",
+        assert imports <= {"__future__", "ast", "keyword", "os", "re", "unicodedata",
+                           "collections.abc",
                            "sympy", "rpgeom.io.expression_limits", "rpgeom.core.limits"}
 
 
@@ -280,3 +281,25 @@ def test_expansion_and_call_budgets_refuse_before_expanding():
 def test_non_real_values_are_refused(text):
     with pytest.raises(ExpressionError, match="non-real"):
         parse_expression(text, {"L1": x})
+
+
+@pytest.mark.parametrize("text, folded", [
+    ("Ｌ1**2 + L2**2", "'L1'"),   # full-width L
+    ("L1 + ℓam", "'lam'"),        # script small l
+    ("ｓｉｎ(L1)", "'sin'"),       # full-width function name
+    ("𝐋1", "'L1'"),               # mathematical bold capital L
+    ("L1 + lam\u0301", "'la\u1e3f'"),  # m + combining acute: NFKC composes it to one letter
+])
+def test_identifiers_that_nfkc_changes_are_refused(text, folded):
+    """Python's tokenizer folds identifiers by NFKC; the parser must refuse, not fold."""
+    L1, L2, lam = sympy.symbols("L1 L2 lam")
+    with pytest.raises(ExpressionError, match="is not plain text") as info:
+        parse_expression(text, {"L1": L1, "L2": L2, "lam": lam})
+    assert "column" in str(info.value)
+    assert f"read it as {folded}" in str(info.value)
+
+
+def test_plain_unicode_letters_are_not_refused_for_folding():
+    """NFKC leaves a precomposed letter alone: it is an unknown name, not a folded one."""
+    with pytest.raises(ExpressionError, match="unknown name 'é'"):
+        parse_expression("é + 1", {})

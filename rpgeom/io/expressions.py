@@ -64,6 +64,13 @@ expanded size is bounded before anything is expanded: at most
 ``max_function_calls`` function calls.  Complex values (``sqrt(-1)``,
 ``acos(2)``, ``I``) are refused: every quantity is real.
 
+Identifiers
+-----------
+Python's parser applies Unicode NFKC normalisation to identifiers, so ``Ｌ1`` (a full-width
+L), ``𝐋1``, ``ℓam`` and ``ｓｉｎ`` would silently read as ``L1``, ``lam`` and ``sin``. An
+identifier that NFKC changes is refused before parsing, naming it, its column and what it
+would have become: a name is the characters typed.
+
 Examples
 --------
 >>> import sympy
@@ -77,6 +84,7 @@ from __future__ import annotations
 import ast
 import keyword
 import re
+import unicodedata
 from collections.abc import Mapping
 
 import sympy
@@ -134,6 +142,24 @@ _UNDEFINED = (sympy.zoo, sympy.nan, sympy.oo, -sympy.oo)
 
 
 
+def _identifiers(text: str) -> list[tuple[int, str]]:
+    """The runs of identifier characters in ``text`` as Python's tokenizer groups them (a
+    start character, then continuation characters, combining marks included), with their
+    offsets; a run that starts with a digit is a number, not an identifier."""
+    runs, i = [], 0
+    while i < len(text):
+        if not ("a" + text[i]).isidentifier():
+            i += 1
+            continue
+        j = i + 1
+        while j < len(text) and ("a" + text[j]).isidentifier():
+            j += 1
+        if text[i].isidentifier():
+            runs.append((i, text[i:j]))
+        i = j
+    return runs
+
+
 class _Converter:
     def __init__(self, text, names, source, line):
         self.text, self.names, self.source, self.line = text, names, source, line
@@ -171,6 +197,7 @@ class _Converter:
                              f"{lim.max_expression_length})")
         if not self.stripped:
             raise self.error("empty expression")
+        self.refuse_folded_identifiers()
         try:
             tree = ast.parse(self.stripped, mode="eval")
         except SyntaxError as exc:
@@ -200,6 +227,19 @@ class _Converter:
                 raise self.error(f"expression has the non-real value {shorten(str(node), 30)} "
                                  "(every quantity is real)")
         return result
+
+    def refuse_folded_identifiers(self):
+        """Refuse an identifier that NFKC normalisation would change (see the module doc)."""
+        for start, word in _identifiers(self.stripped):
+            folded = unicodedata.normalize("NFKC", word)
+            if folded != word:
+                head = self.stripped[:start]
+                lineno = head.count("\n") + 1
+                column = start - (head.rfind("\n") + 1) + 1
+                raise self.error(f"identifier {shorten(word, 30)} is not plain text: Python "
+                                 f"would read it as {shorten(folded, 30)} (look-alike "
+                                 "characters are not folded; type the name as declared)",
+                                 lineno, column)
 
     def syntax_error(self, exc):
         reason = f"syntax error ({exc.msg})"
