@@ -15,6 +15,7 @@ checked in the quick run in-process (``test_reproduction_report.py``).
 from __future__ import annotations
 
 import json
+import time
 import math
 import shutil
 import subprocess
@@ -336,3 +337,23 @@ def test_unknown_factory_parameters_are_refused_before_the_factory(capsys):
         err = capsys.readouterr().err.strip()
         assert err == ("rpgeom: error: system 'rigid_body' has no parameter 'colour' "
                        "(parameters: I1, I2, I3, lam)")
+
+
+def test_output_directories_are_checked_before_the_run(tmp_path, capsys):
+    """A name the file system cannot hold, or a symbolic link where a result goes, is
+    refused before any work and nothing is created (issue 24, defect 7)."""
+    long_dir = tmp_path / "d" / ("x" * 300)
+    start = time.monotonic()
+    assert main(["euler2d", "--n", "4", "--t-final", "2", "--out", str(long_dir)]) == 2
+    assert "has 300 bytes" in capsys.readouterr().err
+    assert not (tmp_path / "d").exists()
+    linked = tmp_path / "linked"
+    linked.mkdir()
+    (linked / "summary.json").symlink_to(tmp_path / "elsewhere.json")
+    assert main(["euler2d", "--n", "4", "--t-final", "2", "--out", str(linked)]) == 2
+    assert "summary.json: is a symbolic link" in capsys.readouterr().err
+    assert main(["map", "heavy_top", "--a", "0.25,8,3", "--b", "0.25,5,3", "--t-final", "2",
+                 "--out", str(tmp_path / "m" / ("y" * 300))]) == 2
+    assert "has 300 bytes" in capsys.readouterr().err
+    assert not (tmp_path / "m").exists() and not (tmp_path / "elsewhere.json").exists()
+    assert time.monotonic() - start < 20  # refused up front, not after a run

@@ -7,7 +7,6 @@ import argparse
 import inspect
 import json
 import math
-import os
 from collections.abc import Sequence
 from typing import Any
 
@@ -231,15 +230,18 @@ def output_file(path: str | None, flag: str) -> str | None:
     return path
 
 
-def output_dir(path: str, flag: str) -> str:
-    """``path`` of an output directory: not empty, and not an existing non-directory."""
+def output_dir(path: str, flag: str, names: Sequence[str] = ()) -> str:
+    """``path`` of an output directory that ``names`` will be written into, checked before
+    the run (:func:`rpgeom.core.files.check_output_dir`: nothing is computed or created for
+    a path that would be refused at the end)."""
+    from rpgeom.core.files import OutputPathError, check_output_dir
+
     if not path:
         raise UsageError(f"{flag}: empty output directory")
-    if os.path.islink(path):
-        raise UsageError(f"{flag} {path}: is a symbolic link; rpgeom does not write through "
-                         "links")
-    if os.path.exists(path) and not os.path.isdir(path):
-        raise UsageError(f"{flag} {path}: exists and is not a directory")
+    try:
+        check_output_dir(path, names)
+    except OutputPathError as err:
+        raise UsageError(f"{flag} {err}") from None
     return path
 
 

@@ -28,7 +28,11 @@ from rpgeom.core.limits import limits
 #: The field solvers ``--method`` offers (the keys of ``FIELD_SOLVERS``).
 FIELD_SOLVER_NAMES = ["midpoint", "isospectral"]
 
-__all__ = ["add_euler2d_command", "cmd_euler2d"]
+#: The files ``--out`` receives (checked before the run, written after it).
+OUTPUT_FILES = ("initial.png", "relaxed.png", "series.png", "scatter.png", "series.csv",
+                "final_state.npy", "summary.json")
+
+__all__ = ["add_euler2d_command", "cmd_euler2d", "OUTPUT_FILES"]
 
 
 def add_euler2d_command(sub: argparse._SubParsersAction) -> None:
@@ -102,7 +106,7 @@ def _check_args(args: argparse.Namespace) -> None:
     if not 8 <= args.grid <= 720:
         raise UsageError(f"--grid must be between 8 and 720, got {args.grid}")
     if args.out is not None:
-        output_dir(args.out, "--out")
+        output_dir(args.out, "--out", OUTPUT_FILES)
 
 
 def _initial(args: argparse.Namespace) -> np.ndarray:
@@ -185,10 +189,11 @@ def _write_outputs(out: str, run: Any, model: Any, summary: dict[str, Any],
                              for k, f in figures.items()}
     files[os.path.join(out, "series.csv")] = _series_csv(run)
     files[os.path.join(out, "final_state.npy")] = _npy(run.final)
-    summary["files"] = sorted([*figures, "series.csv", "final_state.npy", "summary.json"])
+    summary["files"] = sorted(OUTPUT_FILES)
     clean, _ = strict_json(summary)
     files[os.path.join(out, "summary.json")] = json.dumps(clean, indent=2, sort_keys=True,
                                                           allow_nan=False) + "\n"
+    assert sorted(os.path.basename(f) for f in files) == sorted(OUTPUT_FILES)  # one list
     return [str(p) for p in atomic_write_all(files)]
 
 

@@ -45,7 +45,10 @@ if TYPE_CHECKING:
     from rpgeom.dynamics.model import NumericModel
 
 __all__ = ["StabilityMap", "stability_map", "printed_criteria", "family_of", "NOT_CONV",
-           "INVALID", "NOT_AVAILABLE", "LINEAR_SHORT"]
+           "INVALID", "NOT_AVAILABLE", "LINEAR_SHORT", "MAP_SUFFIXES"]
+
+#: The files of a saved map: ``<stem>`` followed by each of these.
+MAP_SUFFIXES = (".png", ".npz", ".csv", "_summary.txt")
 
 NOT_CONV = "not_converged"
 INVALID = "invalid"
@@ -238,9 +241,9 @@ class StabilityMap:
             # allow_pickle is numpy's default; naming it keeps **arrays off that keyword (mypy)
             np.savez_compressed(handle, allow_pickle=True, **self.arrays())
 
-        files: dict[Path, Any] = {out / f"{stem}.png": png, out / f"{stem}.npz": npz,
-                                  out / f"{stem}.csv": self._csv(),
-                                  out / f"{stem}_summary.txt": self.summary()}
+        contents = (png, npz, self._csv(), self.summary())
+        files: dict[Path, Any] = {out / f"{stem}{x}": c
+                                  for x, c in zip(MAP_SUFFIXES, contents, strict=True)}
         atomic_write_all(files)
         return list(files)
 

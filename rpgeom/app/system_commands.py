@@ -143,7 +143,7 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
 
     if args.map_resolution < 0 or args.n_out < 2 or not args.t_final > 0:
         raise UsageError("reproduce needs --map-resolution >= 0, --n-out >= 2 and --t-final > 0")
-    out = output_dir(args.out, "--out")
+    out = output_dir(args.out, "--out", ["report.md", "report.json"])
     rep = reproduce(out, t_final=args.t_final, n_out=args.n_out, progress=not args.json,
                     map_resolution=args.map_resolution)
     data = {"out": args.out, "figures": [{"figure": f["figure"], "verdict": f["verdict"]}
@@ -154,12 +154,13 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
 
 
 def cmd_map(args: argparse.Namespace) -> None:
-    from rpgeom.app.stability_map import stability_map
+    from rpgeom.app.stability_map import MAP_SUFFIXES, stability_map
 
     s = system_from_args(args)
     admit_run(s, "map", args.allow_indefinite)  # before the output directory is made
     ga, gb = parse_range(args.a, "--a"), parse_range(args.b, "--b")
-    output_dir(args.out, "--out"), plain_stem(args.stem)
+    plain_stem(args.stem)
+    output_dir(args.out, "--out", [f"{args.stem}{x}" for x in MAP_SUFFIXES])
     check_map_budget(len(ga), len(gb), args.t_final, args.dt)
     extra = {"dask": args.dask} if args.dask else {}
     smap = stability_map(s, args.family, ga, gb, args.t_final, dt=args.dt,

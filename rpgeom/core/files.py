@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["OutputPathError", "atomic_write", "atomic_write_all", "check_output_path", "umask"]
+__all__ = ["OutputPathError", "atomic_write", "atomic_write_all", "check_output_path",
+           "check_output_dir", "umask"]
 
 #: What can be written: bytes, text (UTF-8), or a callable that writes to a binary handle
 #: (for writers that stream, e.g. ``fig.savefig`` or ``numpy.savetxt``).
@@ -62,6 +63,53 @@ def check_output_path(path: str | os.PathLike[str]) -> Path:
         raise OutputPathError(f"{raw}: directory {parent} does not exist")
     if not parent.is_dir():
         raise OutputPathError(f"{raw}: {parent} is not a directory")
+    return target
+
+
+def _name_max(directory: Path) -> int:
+    try:
+        return os.pathconf(directory, "PC_NAME_MAX")
+    except (OSError, ValueError, AttributeError):  # no pathconf (Windows) or no answer
+        return 255
+
+
+def check_output_dir(path: str | os.PathLike[str], names: Sequence[str] = ()) -> Path:
+    """The absolute directory ``path`` that a run will write ``names`` into, checked before
+    the run starts: so a refusal costs nothing and nothing is created.
+
+    Refused (:class:`OutputPathError`): an empty path or a symbolic link; an existing
+    non-directory; a component longer than the file system allows (``NAME_MAX``, 255 on
+    Linux) or a path longer than ``PATH_MAX``; a directory (or, if it does not exist yet,
+    its nearest existing ancestor, where it will be created) that this process cannot
+    write; a file of ``names`` that exists and is a symbolic link or not a regular file.
+    """
+    raw = os.fspath(path)
+    if not raw:
+        raise OutputPathError("empty output directory")
+    target = Path(os.path.abspath(raw))
+    raw = raw if len(raw) <= 80 else raw[:77] + "..."  # as shown in the messages
+    if target.is_symlink():
+        raise OutputPathError(f"{raw}: is a symbolic link; rpgeom does not write through links")
+    if target.exists() and not target.is_dir():
+        raise OutputPathError(f"{raw}: exists and is not a directory")
+    existing = target
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise OutputPathError(f"{raw}: {existing} is not a directory")
+    longest = max([target / n for n in names] or [target], key=lambda p: len(str(p)))
+    for part in longest.relative_to(existing).parts:
+        if len(os.fsencode(part)) > _name_max(existing):
+            shown = part if len(part) <= 40 else part[:37] + "..."
+            raise OutputPathError(f"{raw}: the name {shown!r} has {len(os.fsencode(part))} "
+                                  f"bytes (the file system allows {_name_max(existing)})")
+    if len(os.fsencode(str(longest))) >= os.pathconf(existing, "PC_PATH_MAX"):
+        raise OutputPathError(f"{raw}: the path is longer than the file system allows")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{raw}: {existing} is not writable")
+    for name in names:
+        if target.exists():
+            check_output_path(target / name)
     return target
 
 

@@ -22,7 +22,8 @@ from rpgeom.compile.identifiers import check_system_names
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["Constraint", "parameter_symbols", "updated_parameters", "canonicalizer",
+__all__ = ["Constraint", "parameter_symbols", "updated_parameters", "parameter_number",
+           "canonicalizer",
            "check_blocks", "check_controls", "check_parameter_values", "check_state_values"]
 
 
@@ -62,6 +63,24 @@ class Constraint:
     description: str
 
 
+def parameter_number(name: str, value: Any) -> float:
+    """The float value of parameter ``name``: a real number (int, float, numpy or exact
+    rational), finite; a bool, a string or anything else is refused naming the parameter.
+
+    ``True`` is not 1.0 here: ``--option I1=true`` is a mistake, not a moment of inertia.
+    """
+    if isinstance(value, (bool, np.bool_)) or isinstance(value, (str, bytes)):
+        raise ValueError(f"parameter {name!r} must be a number, got {value!r}")
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"parameter {name!r} must be a real number, got "
+                         f"{type(value).__name__} {str(value)[:40]!r}") from None
+    if not math.isfinite(number):
+        raise ValueError(f"parameter {name!r} must be finite, got {number}")
+    return number
+
+
 def updated_parameters(name: str, parameters: Mapping[str, float],
                        values: Mapping[str, float]) -> dict[str, float]:
     """``parameters`` with ``values`` changed (as floats), refusing names it does not have.
@@ -75,7 +94,7 @@ def updated_parameters(name: str, parameters: Mapping[str, float],
     if unknown:
         raise KeyError(f"system {name!r} has no parameter {unknown[0]!r} "
                        f"(parameters: {', '.join(parameters) or 'none'})")
-    return {**parameters, **{k: float(v) for k, v in values.items()}}
+    return {**parameters, **{k: parameter_number(k, v) for k, v in values.items()}}
 
 
 def canonicalizer(system_name: str, coords: Sequence[sympy.Symbol],

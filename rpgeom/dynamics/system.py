@@ -45,6 +45,7 @@ from rpgeom.dynamics.declarations import (
     check_controls,
     check_parameter_values,
     check_state_values,
+    parameter_number,
     parameter_symbols,
     updated_parameters,
 )
@@ -124,7 +125,7 @@ class MetriplecticSystem:
     origin: Recipe | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        params = {str(k): float(v) for k, v in dict(self.parameters).items()}
+        params = {str(k): parameter_number(str(k), v) for k, v in dict(self.parameters).items()}
         object.__setattr__(self, "parameters", params)
         names = {str(z) for z in self.poisson.coords}
         clash = names & set(params)
