@@ -13,7 +13,7 @@ __all__ = ["cmd_algebras", "cmd_curvature", "metric_from_spec"]
 def cmd_algebras(args: argparse.Namespace) -> None:
     from rpgeom import algebras
 
-    if getattr(args, "describe", None):
+    if getattr(args, "describe", None) is not None:
         from rpgeom.algebras.graph import describe
 
         try:

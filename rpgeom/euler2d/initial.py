@@ -25,11 +25,14 @@ import numpy as np
 from rpgeom.euler2d.hoppe_yau import MAX_N, HoppeYauLaplacian
 
 __all__ = ["random_vorticity", "project_modes", "load_vorticity", "check_vorticity",
-           "SKEW_TOL", "default_enstrophy"]
+           "SKEW_TOL", "MAX_ENTRY", "default_enstrophy"]
 
 #: Tolerance of the skew-Hermitian and traceless checks of a loaded matrix, relative to
 #: its Frobenius norm.
 SKEW_TOL = 1e-10
+#: Largest entry of a loaded vorticity matrix: |W|_F^2 and the N^3 matrix products then stay
+#: far from double precision's overflow (1.8e308) for every N up to the truncation limit.
+MAX_ENTRY = 1e150
 
 def default_enstrophy(n: int) -> float:
     r"""The default enstrophy :math:`\|W\|_F^2 = 1/\hbar_N^2 = (N^2-1)/4` (module docstring)."""
@@ -117,6 +120,10 @@ def check_vorticity(w: np.ndarray, what: str = "vorticity", tol: float = SKEW_TO
     a = a.astype(complex)
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{what}: has non-finite (NaN or infinite) entries")
+    biggest = float(np.max(np.abs(a)))
+    if biggest > MAX_ENTRY:  # |W|_F^2, the energy and the N^3 products must stay finite
+        raise ValueError(f"{what}: has entries up to {biggest:.3g}, above {MAX_ENTRY:g} (its "
+                         "energy and enstrophy would overflow double precision)")
     norm = float(np.linalg.norm(a))
     if norm == 0:
         raise ValueError(f"{what}: is the zero matrix (no flow)")
@@ -133,6 +140,21 @@ def check_vorticity(w: np.ndarray, what: str = "vorticity", tol: float = SKEW_TO
     return a - np.trace(a) / n * np.eye(n)
 
 
+def _npy_shape(name: str) -> tuple[int, ...]:
+    """The shape a ``.npy`` header claims, read without numpy's size arithmetic (a header may
+    claim dimensions too large for a C long, or whose product overflows)."""
+    from numpy.lib import format as npy
+
+    try:
+        with open(name, "rb") as fh:
+            version = npy.read_magic(fh)
+            header = (npy.read_array_header_1_0 if version == (1, 0)
+                      else npy.read_array_header_2_0)(fh)
+    except (OSError, ValueError, EOFError, SyntaxError) as err:
+        raise ValueError(f"{name}: cannot be read as a .npy array ({err})") from None
+    return tuple(int(d) for d in header[0])
+
+
 def load_vorticity(path: str | os.PathLike[str], tol: float = SKEW_TOL,
                    max_n: int = MAX_N) -> np.ndarray:
     """A vorticity matrix from a ``.npy`` file (no pickles), checked by
@@ -142,6 +164,10 @@ def load_vorticity(path: str | os.PathLike[str], tol: float = SKEW_TOL,
     ``max_n x max_n`` is refused before its data is read.
     """
     name = os.fspath(path)
+    shape = _npy_shape(name)
+    if len(shape) == 2 and max(shape) > max_n:
+        raise ValueError(f"{name}: a {shape[0]} x {shape[1]} matrix exceeds the limit "
+                         f"N <= {max_n}")
     try:
         data = np.load(name, allow_pickle=False, mmap_mode="r")
     except (OSError, ValueError, EOFError) as err:
