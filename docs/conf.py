@@ -32,6 +32,8 @@ extensions = [
     # the tutorial notebook, executed at build time (it is stored without outputs); myst-nb
     # rather than nbsphinx because it needs no pandoc binary, only PyPI packages
     "myst_nb",
+    # the command-line reference (cli_reference.rst) is generated from the argparse parser
+    "sphinxarg.ext",
 ]
 nb_execution_mode = "auto"
 nb_execution_timeout = 300

@@ -15,11 +15,11 @@ checked in the quick run in-process (``test_reproduction_report.py``).
 from __future__ import annotations
 
 import json
-import time
 import math
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np

@@ -141,6 +141,41 @@ def test_sphinx_build(tmp_path: Path) -> None:
     assert "_static/mathjax/tex-chtml.js" in scripts, scripts
     assert not [s for s in scripts if "//" in s], scripts
     assert (tmp_path / "html" / "_static" / "mathjax" / "tex-chtml.js").stat().st_size > 10**5
+    # the command-line reference is generated from the parser: every subcommand and option
+    reference = html_text((tmp_path / "html" / "cli_reference.html").read_text())
+    missing = [f"{sub} {opt}" for sub, opts in parser_options().items() for opt in [sub, *opts]
+               if opt not in reference]
+    assert not missing, f"cli_reference.html lacks {missing}"
+
+
+def html_text(page: str) -> str:
+    """The text of an HTML page: tags dropped, entities decoded."""
+    import html
+
+    return html.unescape(re.sub(r"<[^>]+>", " ", page))
+
+
+def parser_options() -> dict[str, list[str]]:
+    """Each subcommand of ``rpgeom`` and its option strings, read from the parser."""
+    import argparse
+
+    from rpgeom.app.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return {name: [o for a in p._actions if not isinstance(a, argparse._HelpAction)
+                   for o in a.option_strings]
+            for name, p in sub.choices.items()}
+
+
+def test_the_cli_reference_is_generated_from_the_parser() -> None:
+    """The quick half of the completeness check (the slow build renders it): the page is the
+    sphinx-argparse directive over build_parser, listed in the index, with the extension on."""
+    page = (DOCS / "cli_reference.rst").read_text()
+    assert ".. argparse::" in page and ":func: build_parser" in page
+    assert ":module: rpgeom.app.cli" in page
+    assert "cli_reference" in (DOCS / "index.rst").read_text()
+    assert '"sphinxarg.ext"' in (DOCS / "conf.py").read_text()
+    assert len(parser_options()) >= 11  # every subcommand is a parser the directive walks
 
 
 def _commands(block: Block) -> list[tuple[int, str, list[str]]]:

@@ -200,7 +200,7 @@ def add_system_arguments(p: argparse.ArgumentParser) -> None:
     """The arguments naming a system: ``SYSTEM``, ``--file``, ``--set``, ``--option``."""
     p.add_argument("system", nargs="?", help="registered system name (see 'rpgeom systems')")
     p.add_argument("--file", help="a TOML system file instead of a registered name "
-                   "(see docs/system_files)")
+                   "(see docs/tutorial_system_file.rst)")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="parameter value, a finite number; repeatable (default: the "
                         "system's own values)")

@@ -62,7 +62,7 @@ def add_euler2d_command(sub: argparse._SubParsersAction) -> None:
                         "isospectral: Casimir-preserving isospectral midpoint (s = 0 only) "
                         "(default: %(default)s)")
     p.add_argument("--steady-tol", type=float, default=1e-4, metavar="TOL",
-                   help="stop once |[P,W]|/(|P||W|) < TOL; required to succeed when s > 0 "
+                   help="stop once ‖[P,W]‖/(‖P‖‖W‖) < TOL; required to succeed when s > 0 "
                         "(default: %(default)g)")
     p.add_argument("--out", metavar="DIR", help="write initial.png, relaxed.png, series.png, "
                    "scatter.png, series.csv, final_state.npy, summary.json here (created if "

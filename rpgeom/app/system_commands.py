@@ -43,9 +43,19 @@ def cmd_systems(args: argparse.Namespace) -> None:
                      "parameter_names": s.parameter_names,
                      "parameters": s.parameters, "options": e.parameters,
                      "description": s.description})
-    emit(args, {"systems": rows},
-          "\n".join(f"{r['name']:<12} dim {r['dim']}  state ({', '.join(r['state'])})  "
-                    f"{r['description']}" for r in rows))
+    emit(args, {"systems": rows}, "\n".join(_system_line(r) for r in rows))
+
+
+def _system_line(row: dict[str, Any]) -> str:
+    """One system in ``rpgeom systems``: name, dimension, state, description; then its
+    parameters with their defaults (``--set``, or ``--option`` at construction) and its
+    factory's other options (``--option``)."""
+    params = ", ".join(f"{k}={v:g}" for k, v in row["parameters"].items()) or "none"
+    opts = ", ".join(f"{k}={v}" for k, v in row["options"].items()
+                     if k not in row["parameters"]) or "none"  # parameters are options too
+    return (f"{row['name']:<12} dim {row['dim']}  state ({', '.join(row['state'])})  "
+            f"{row['description']}\n{'':<12} parameters (--set) {params}; "
+            f"options (--option) {opts}")
 
 
 def cmd_bracket(args: argparse.Namespace) -> None:

@@ -30,7 +30,7 @@ __all__ = ["random_vorticity", "project_modes", "load_vorticity", "check_vortici
 #: Tolerance of the skew-Hermitian and traceless checks of a loaded matrix, relative to
 #: its Frobenius norm.
 SKEW_TOL = 1e-10
-#: Largest entry of a loaded vorticity matrix: |W|_F^2 and the N^3 matrix products then stay
+#: Largest entry of a loaded vorticity matrix: ``|W|_F^2`` and the N^3 matrix products then stay
 #: far from double precision's overflow (1.8e308) for every N up to the truncation limit.
 MAX_ENTRY = 1e150
 
