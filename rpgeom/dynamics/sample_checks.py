@@ -117,7 +117,7 @@ def check_rows(system: NumericModel, ts: np.ndarray, zs: np.ndarray, p: np.ndarr
             # |z|^2 is NaN or inf exactly for a non-finite row (or beyond max_norm anyway)
             diverged = ~(np.einsum("ij,ij->i", zs, zs) <= max_norm * max_norm)
         else:
-            diverged = ~np.all(np.isfinite(zs), axis=1) | (np.linalg.norm(zs, axis=1) > max_norm)
+            diverged = ~np.all(np.isfinite(zs), axis=1) | (np.hypot.reduce(zs, axis=1) > max_norm)
     first = int(np.argmax(diverged)) if diverged.any() else n
     status, msg = (COMPLETED, "") if first == n else (
         DIVERGED, f"the state diverged (|z| > {max_norm:g} or not finite) at t = {ts[first]:.6g}")
@@ -211,7 +211,8 @@ def classify_stop(system: NumericModel, z0: np.ndarray, z: np.ndarray, p: np.nda
         return LEFT_DOMAIN, (f"the trajectory runs into the boundary of the domain "
                              f"({c.description}; value {v:.3g}, initially {v0:.3g}, "
                              f"rate {rate:.3g}{eta}); stopped at t = {t:.6g}")
-    n0, n = float(np.linalg.norm(z0)), float(np.linalg.norm(z))
+    # hypot: |z| of a state near 1e300 without overflowing in the squares
+    n0, n = float(np.hypot.reduce(np.asarray(z0))), float(np.hypot.reduce(np.asarray(z)))
     if n > 1e3 * max(1.0, n0):
         return DIVERGED, (f"the state blows up (|z| = {n:.3g} at t = {t:.6g}; the solution "
                             "appears to escape in finite time)")

@@ -77,10 +77,13 @@ class Trajectory:
     def drift(self, name: str, relative: bool = False) -> float:
         """Maximal :math:`|I(t) - I(0)|` along the trajectory.
 
-        Relative to :math:`|I(0)|` if ``relative`` (and :math:`I(0) \\ne 0`).
+        Relative to :math:`|I(0)|` if ``relative`` (and :math:`I(0) \\ne 0`). NaN when an
+        invariant is not finite (``inf - inf``: a state near overflow), which the CLI's
+        strict JSON reports as non-finite.
         """
         v = self.invariants[name]
-        d = float(np.max(np.abs(v - v[0])))
+        with np.errstate(invalid="ignore"):  # inf - inf is NaN, said in the docstring
+            d = float(np.max(np.abs(v - v[0])))
         return d / abs(float(v[0])) if relative and v[0] != 0 else d
 
     def max_drifts(self) -> dict[str, float]:
@@ -90,7 +93,8 @@ class Trajectory:
     def entropy_monotone(self, tol: float = 1e-9) -> bool:
         """Whether S never decreases by more than ``tol * max(1, |S|)`` between samples."""
         s = self.entropy
-        return bool(np.all(np.diff(s) >= -tol * max(1.0, float(np.abs(s).max()))))
+        with np.errstate(invalid="ignore"):  # a non-finite S is not monotone: False
+            return bool(np.all(np.diff(s) >= -tol * max(1.0, float(np.abs(s).max()))))
 
     def plot(self, log_time: bool = False) -> Any:
         """A matplotlib ``Figure``: each state component against t (and a notebook shows it).
