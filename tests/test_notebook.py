@@ -40,3 +40,5 @@ def test_notebook_executes_and_displays_its_objects(tmp_path):
     streams = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
                       for o in c.outputs if o.get("output_type") == "stream")
     assert streams.startswith("completed")
+    # the physical statement of the notebook, checked by its own computation
+    assert "relaxed about L3, the axis of largest inertia: True" in streams

@@ -135,3 +135,18 @@ def test_linearization_at_relaxed_state(relaxed, lam, entropy, L0, G0, branch):
     if entropy == "log":  # the printed formula is off (see test_paper_formulas)
         pa, pb = paper_ab_log(l3, g3, lam, I1, XI)
         assert match_multiset(nonzero, [pa, pa, pb, pb], 0) > 0.1
+
+
+def test_structurally_zero_eigenvalues_are_shown_as_zero():
+    """At a relaxed heavy top the gradients of H and |Gamma|^2 are left null vectors of the
+    Jacobian: two eigenvalues are zero by structure and are shown as 0, not as rounding."""
+    from rpgeom import systems
+
+    top = systems.get("heavy_top")
+    lin = top.linearize(top.relax([1, 0, 4.2, 1, 0, 2.8]).z)
+    shown = lin.structural_eigenvalues()
+    assert lin.expected_zeros == len(top.conserved) == 2
+    assert int(np.sum(shown == 0)) == 2
+    moved = shown != lin.eigenvalues
+    assert np.all(np.abs(lin.eigenvalues[moved]) <= lin.tolerance)  # only rounding removed
+    np.testing.assert_array_equal(shown[shown != 0], lin.eigenvalues[shown != 0])

@@ -239,7 +239,7 @@ def reproduce(out_dir: Any = "rpgeom-results", *, t_final: float = 200.0, n_out:
                             "upright": bool(eq.converged and eq.z[5] > 0)}
         if eq.converged:
             lin = sysm.linearize(eq.z)
-            entry["relaxed"]["eigenvalues"] = _ev_list(lin.eigenvalues)
+            entry["relaxed"]["eigenvalues"] = _ev_list(lin.structural_eigenvalues())
             entry["relaxed"]["classification"] = lin.classification
             if sc.printed_eigenvalues:
                 entry["printed_vs_relaxed"] = _match(sc.printed_eigenvalues, lin.eigenvalues)
@@ -247,7 +247,7 @@ def reproduce(out_dir: Any = "rpgeom-results", *, t_final: float = 200.0, n_out:
             zn = [0, 0, sc.nominal[0], 0, 0, sc.nominal[1]]
             lin_n = sysm.linearize(zn)
             entry["nominal"] = {"L3": sc.nominal[0], "Gamma3": sc.nominal[1],
-                                "eigenvalues": _ev_list(lin_n.eigenvalues)}
+                                "eigenvalues": _ev_list(lin_n.structural_eigenvalues())}
             entry["printed_vs_nominal"] = _match(sc.printed_eigenvalues, lin_n.eigenvalues)
         entry["printed_eigenvalues"] = (None if sc.printed_eigenvalues is None else
                                         [[c.real, c.imag] for c in map(complex,

@@ -82,8 +82,20 @@ class Linearization:
     expected_zeros: int
     tolerance: float
 
+    def structural_eigenvalues(self) -> np.ndarray:
+        r"""``eigenvalues`` with the ``expected_zeros`` of smallest modulus set to exactly 0
+        (those within ``tolerance``): they are zero by structure, not by rounding. At an
+        equilibrium :math:`dI\,Df = -D^2I\,f = 0` for each conserved invariant I, so the
+        gradients of the invariants are left null vectors of the Jacobian; what the float
+        eigen-solver prints there (``-4.1e-65``) is rounding."""
+        ev = np.array(self.eigenvalues, dtype=complex)
+        small = np.argsort(np.abs(ev))[: self.expected_zeros]
+        ev[small[np.abs(ev[small]) <= self.tolerance]] = 0.0
+        return ev
+
     def _repr_html_(self) -> str:
-        rows = [(k + 1, f"{e.real:.6g}", f"{e.imag:.6g}") for k, e in enumerate(self.eigenvalues)]
+        rows = [(k + 1, f"{e.real:.6g}", f"{e.imag:.6g}")
+                for k, e in enumerate(self.structural_eigenvalues())]
         caption = (f"Linearization: {self.classification} ({self.expected_zeros} zero "
                    f"eigenvalues expected from the invariants)")
         return display.html_table(caption, ["", "Re λ", "Im λ"], rows)
