@@ -389,3 +389,15 @@ def test_laplacian_weighted_metric_matches_the_exact_tensors(n):
                          (op.metriplectic_field(a, b), exact.metriplectic_field(a, b))):
             ref = np.asarray(ref, dtype=float)
             assert np.abs(np.asarray(got) - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
+def test_the_progress_bar_measures_the_nearer_goal():
+    """Steadiness from 0.5 toward 1e-4: halfway on a log scale is sqrt(0.5e-4) ~ 7.07e-3;
+    a run that reaches the goal early shows a full bar, not its share of --t-final."""
+    from rpgeom.app.euler2d_command import _ProgressBar
+
+    bar = _ProgressBar(False, 1e-4)
+    assert bar.fraction(1, 600, 0.5) == pytest.approx(1 / 600)
+    assert bar.fraction(10, 600, (0.5 * 1e-4) ** 0.5) == pytest.approx(0.5)
+    assert bar.fraction(100, 600, 1e-4) == 1.0
+    assert _ProgressBar(False, None).fraction(300, 600, 1e-9) == 0.5  # pure Euler: time only

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import io
 import json
+import math
 import os
 import sys
 import time
@@ -131,24 +132,44 @@ def _initial(args: argparse.Namespace) -> np.ndarray:
 
 
 class _ProgressBar:
-    """A one-line progress bar on stderr, redrawn at most ten times a second."""
+    """A one-line progress bar on stderr, redrawn at most ten times a second.
 
-    def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled
-        self.last = 0.0
+    A relaxation ends at steadiness ``steady_tol`` or at ``--t-final``, whichever comes
+    first, so the bar shows the further of the two: the fraction of the time budget, and
+    the steadiness' way from its first value to the goal on a log scale. It is full when
+    the run converges."""
+
+    def __init__(self, enabled: bool, steady_tol: float | None) -> None:
+        self.enabled, self.goal = enabled, steady_tol
+        self.last, self.first = 0.0, math.nan
+
+    def fraction(self, step: int, total: int, steadiness: float) -> float:
+        by_time = step / total if total else 1.0
+        if math.isnan(self.first):
+            self.first = steadiness
+        if self.goal is None or not self.first > self.goal or not steadiness > 0:
+            return by_time
+        by_goal = math.log(self.first / steadiness) / math.log(self.first / self.goal)
+        return min(1.0, max(by_time, by_goal))
 
     def __call__(self, step: int, total: int, t: float, steadiness: float) -> None:
         now = time.monotonic()
+        share = self.fraction(step, total, steadiness)
         if not self.enabled or (now - self.last < 0.1 and step < total):
             return
         self.last = now
-        done = int(30 * step / total)
-        sys.stderr.write(f"\r[{'#' * done}{'.' * (30 - done)}] t = {t:9.4g}  "
-                         f"|[P,W]|/(|P||W|) = {steadiness:.3e}")
+        self.draw(share, f"t = {t:9.4g}  steadiness {steadiness:.3e}"
+                  + (f" (goal {self.goal:.0e})" if self.goal else ""))
+
+    def draw(self, share: float, text: str) -> None:
+        done = int(30 * share)
+        sys.stderr.write(f"\r[{'#' * done}{'.' * (30 - done)}] {text}")
         sys.stderr.flush()
 
-    def close(self) -> None:
+    def close(self, converged: bool = False) -> None:
         if self.enabled:
+            if converged:
+                self.draw(1.0, "steady" + " " * 40)
             sys.stderr.write("\n")
 
 
@@ -177,10 +198,13 @@ def _write_outputs(out: str, run: Any, model: Any, summary: dict[str, Any],
     w0, w1 = render.symbol(run.initial, theta, phi), render.symbol(run.final, theta, phi)
     psi = render.symbol(model.stream(run.final), theta, phi)
     n = model.n
+    common = float(max(np.max(np.abs(w0)), np.max(np.abs(w1))))  # one colour scale for both
     figures = {
-        "initial.png": render.vorticity_figure(w0, theta, phi, f"initial vorticity, N = {n}"),
+        "initial.png": render.vorticity_figure(w0, theta, phi, f"initial vorticity, N = {n}",
+                                               common),
         "relaxed.png": render.vorticity_figure(w1, theta, phi,
-                                               f"vorticity at t = {run.t[-1]:.4g}, N = {n}"),
+                                               f"vorticity at t = {run.t[-1]:.4g}, N = {n}",
+                                               common),
         "series.png": render.series_figure(run.t, run.energy, run.entropy, run.casimirs,
                                            f"N = {n}, s = {model.scale:g}, {run.method}"),
         "scatter.png": render.scatter_figure(w1, psi)}
@@ -230,7 +254,8 @@ def _relax_and_report(args: argparse.Namespace, w0: np.ndarray) -> None:
 
     field, source = curvature_field(args.n)
     model = ZeitlinModel(args.n, field, scale=args.scale, source=source)
-    bar = _ProgressBar(sys.stderr.isatty() and not args.quiet)
+    bar = _ProgressBar(sys.stderr.isatty() and not args.quiet,
+                       args.steady_tol if args.scale > 0 else None)
     started = time.perf_counter()
     dissipative = args.scale > 0
     try:
@@ -240,7 +265,7 @@ def _relax_and_report(args: argparse.Namespace, w0: np.ndarray) -> None:
         bar.close()
         print(f"rpgeom: relaxation failed: {err}", file=sys.stderr)
         sys.exit(1)
-    bar.close()
+    bar.close(run.converged)
     ok = run.converged or not dissipative
     summary = {"N": args.n, "scale": args.scale, "dt": args.dt, "t_final_requested":
                args.t_final, "initial": args.initial or {"seed": args.seed or 0,

@@ -73,12 +73,14 @@ def symbol(w: np.ndarray, theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
 
 
 def vorticity_figure(field: np.ndarray, theta: np.ndarray, phi: np.ndarray,
-                     title: str) -> Figure:
+                     title: str, limit: float | None = None) -> Figure:
     """An equirectangular map of a symbol (latitude up, longitude right), diverging
-    colours symmetric about 0."""
+    colours symmetric about 0, on ``[-limit, limit]`` (default: the field's own largest
+    modulus). Pictures meant to be compared share one ``limit``, and the colour bar's label
+    says which scale it is."""
     fig = Figure(figsize=(8, 4.2))
     ax = fig.subplots()
-    lim = float(np.max(np.abs(field))) or 1.0
+    lim = float(limit if limit is not None else np.max(np.abs(field))) or 1.0
     extent = (float(np.degrees(phi[0])), float(np.degrees(phi[-1])),
               float(90 - np.degrees(theta[-1])), float(90 - np.degrees(theta[0])))
     im = ax.imshow(field, origin="upper", extent=extent, cmap="RdBu_r", vmin=-lim, vmax=lim,
@@ -86,7 +88,8 @@ def vorticity_figure(field: np.ndarray, theta: np.ndarray, phi: np.ndarray,
     ax.set_xlabel("longitude (degrees)")
     ax.set_ylabel("latitude (degrees)")
     ax.set_title(title)
-    fig.colorbar(im, ax=ax, label=r"vorticity symbol $\omega$ (Husimi)")
+    scale = "common scale" if limit is not None else "own scale"
+    fig.colorbar(im, ax=ax, label=rf"vorticity symbol $\omega$ (Husimi), {scale} $\pm${lim:.3g}")
     fig.tight_layout()
     return fig
 
