@@ -173,8 +173,10 @@ def cmd_map(args: argparse.Namespace) -> None:
     output_dir(args.out, "--out", [f"{args.stem}{x}" for x in MAP_SUFFIXES])
     check_map_budget(len(ga), len(gb), args.t_final, args.dt)
     extra = {"dask": args.dask} if args.dask else {}
+    # a progress bar on a terminal, whatever the grid's size (none into a pipe or with --json)
+    bar = sys.stderr.isatty() and not args.json
     smap = stability_map(s, args.family, ga, gb, args.t_final, dt=args.dt,
-                         allow_indefinite=args.allow_indefinite, **extra)
+                         allow_indefinite=args.allow_indefinite, progress=bar, **extra)
     paths = smap.save(args.out, args.stem)  # both checked before the run
     data = {"system": s.name, "family": args.family, "shape": list(smap.shape),
             "complete": smap.complete, "completed_cells": smap.completed,
