@@ -23,7 +23,11 @@ from rpgeom.batch.function import batch_function
 if TYPE_CHECKING:
     from rpgeom.dynamics.model import NumericModel
 
-__all__ = ["run_on_dask", "worker_chunk"]
+__all__ = ["run_on_dask", "worker_chunk", "CONNECT_TIMEOUT"]
+
+#: Seconds to wait for a scheduler address before saying it does not answer (dask's own
+#: default is 30 s, long for a mistyped address on the command line).
+CONNECT_TIMEOUT = 5.0
 
 
 def worker_chunk(system: NumericModel, options: dict[str, Any], z: np.ndarray,
@@ -48,7 +52,14 @@ def _client(dask: Any) -> tuple[Any, Callable[[], None]]:
     if dask == "local":
         cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                dashboard_address=None)
-    client = Client(cluster if cluster is not None else dask)
+    if cluster is not None:
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(dask, timeout=CONNECT_TIMEOUT)
+        except OSError as err:  # distributed raises OSError (TimeoutError) for no answer
+            raise OSError(f"dask scheduler {dask!r} did not answer within "
+                          f"{CONNECT_TIMEOUT:g} s ({type(err).__name__})") from None
 
     def close() -> None:
         client.close()
