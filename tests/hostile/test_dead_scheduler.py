@@ -32,5 +32,20 @@ def test_a_dead_scheduler_is_refused_quickly(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert lines == [f"rpgeom: error: dask scheduler '{address}' did not answer within "
                      f"{CONNECT_TIMEOUT:g} s (OSError)"], proc.stderr
-    # imports (dask's take seconds on a loaded machine) + the timeout, well below dask's 30 s
-    assert took < 30, took
+    assert took < 120  # the time of the connection alone is the next test's
+
+
+def test_the_connection_gives_up_after_its_timeout():
+    import distributed  # noqa: F401  (imported first: seconds on a loaded machine)
+    import numpy as np
+    import pytest
+
+    from rpgeom import systems
+    from rpgeom.batch.dask_runner import run_on_dask
+
+    address = f"tcp://127.0.0.1:{_closed_port()}"
+    start = time.monotonic()
+    with pytest.raises(OSError, match="did not answer within"):
+        run_on_dask(address, systems.get("rigid_body"), {}, np.zeros((1, 3)), np.zeros((1, 4)),
+                    [0], 1, 1, lambda lo, res: None)
+    assert time.monotonic() - start < CONNECT_TIMEOUT + 5  # dask's default would be 30 s
