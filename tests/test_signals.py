@@ -50,3 +50,18 @@ def test_an_interrupt_surfacing_as_another_error_is_recognised():
     except SystemError as err:
         assert interrupted_by_signal(err)  # the context keeps the interrupt
     assert not interrupted_by_signal(ValueError("x"))
+
+
+def test_a_checkout_named_rpgeom_in_the_current_directory_is_named(tmp_path):
+    """`python -m rpgeom` from a directory holding a clone called rpgeom: one line, exit 2."""
+    import subprocess
+    import sys
+
+    (tmp_path / "rpgeom" / "docs").mkdir(parents=True)  # a checkout: no __init__.py at its top
+    proc = subprocess.run([sys.executable, "-m", "rpgeom", "--version"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip().splitlines() == [
+        f"rpgeom: error: the directory {tmp_path / 'rpgeom'} shadows the installed rpgeom "
+        "package (a checkout named 'rpgeom' in the current directory?); run from another "
+        "directory"]

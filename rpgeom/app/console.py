@@ -10,15 +10,37 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from rpgeom.app import signals
 
 __all__ = ["main"]
 
 
+def _shadowing_directory() -> str | None:
+    """The directory Python took for the package ``rpgeom`` when it is not this one.
+
+    ``python -m rpgeom`` puts the current directory first on ``sys.path``; a directory named
+    ``rpgeom`` there without an ``__init__.py`` (a git checkout of the project) becomes a
+    namespace package that hides the installed one's top-level names."""
+    package = sys.modules.get("rpgeom")
+    mine = Path(__file__).resolve().parents[1]
+    where = getattr(package, "__file__", None)
+    if where is not None and Path(where).resolve().parent == mine:
+        return None
+    paths = list(getattr(package, "__path__", []))
+    return str(paths[0]) if paths else "?"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Install the signal handlers, import the CLI and run ``argv``; return the exit status."""
     signals.install()
+    shadow = _shadowing_directory()
+    if shadow is not None:
+        print(f"rpgeom: error: the directory {shadow} shadows the installed rpgeom package "
+              "(a checkout named 'rpgeom' in the current directory?); run from another "
+              "directory", file=sys.stderr)
+        return 2
     try:
         from rpgeom.app.cli import main as run
     except KeyboardInterrupt:
