@@ -13,14 +13,17 @@ expression sizes, grids, samples), ``malformed`` (broken TOML, wrong types, bad 
 ``path`` (outputs and inputs at directories, devices, links, missing places), ``unicode``
 (non-ASCII identifiers and look-alikes), ``number`` (non-finite, huge, negative, zero
 values where a number is expected), ``field`` (``rpgeom euler2d`` and the matrix families:
-bad options, work budgets, hostile ``.npy`` vorticity files, output paths).
+bad options, work budgets, hostile ``.npy`` vorticity files, output paths), ``option``
+(factory options and parameters of the wrong kind), ``outpath`` (outputs that cannot be
+written, refused before the run). ``unicode-nfkc`` cases are identifiers that Python's NFKC
+normalisation would fold onto declared names.
 """
 
 from __future__ import annotations
 
 import io
 import itertools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -47,6 +50,8 @@ class Case:
     id: str
     argv: tuple[str, ...]
     files: dict[str, object] = field(default_factory=dict)
+    #: the only right answer is a refusal (exit 2, one line), not a run
+    refused: bool = False
 
     def __repr__(self) -> str:
         return self.id
@@ -314,7 +319,48 @@ def unicode_cases() -> list[Case]:
         out += _file_cases(f"unicode-param-{key}", {"t": toml(params=params)}, ("check",))
         out.append(Case(f"unicode-cli-system-{key}", ("simulate", n, "--z0", "1,2,3",
                                                       "--t-final", "1")))
+    # identifiers that NFKC normalisation folds onto declared names: refused, never read
+    folded = {"fullwidth-L": "Ｌ1", "bold-L": "𝐋1", "script-l": "ℓam", "fullwidth-sin": "ｓｉｎ",
+              "combining": "L1\u0301", "superscript-digit": "L¹"}
+    for key, n in folded.items():
+        expr = f'[expressions]\nhamiltonian = "{n} + L2**2 + L3**2"\n'
+        if key == "fullwidth-sin":
+            expr = '[expressions]\nhamiltonian = "ｓｉｎ(L1) + L2**2 + L3**2"\n'
+        out += [replace(c, refused=True) for c in _file_cases(
+            f"unicode-nfkc-{key}", {"t": toml(params=PARAMS + "lam = 1.0\n", expr=expr)},
+            ("check", "codegen"))]
     return out
+
+
+def option_cases() -> list[Case]:
+    """Factory options and parameters of the wrong kind: one line naming the option."""
+    z0 = ("--z0", "1,0,4.2,1,0,2.8", "--t-final", "1")
+    return [Case(f"option-{key}", ("simulate", "heavy_top", *z0, "--option", opt),
+                 refused=True)
+            for key, opt in {"bool-param": "I1=true", "text-param": "I1=abc",
+                             "nan-param": "I1=nan", "inf-param": "I1=-inf",
+                             "unknown": "spin=3", "entropy-bad": "entropy=cubic"}.items()
+            ] + [Case("option-describe-empty", ("algebras", "--describe", ""), refused=True),
+                 Case("option-seed-negative", ("euler2d", "--n", "4", "--seed=-1",
+                                               "--t-final", "1"), refused=True)]
+
+
+def output_before_run_cases() -> list[Case]:
+    """Output paths that cannot be written, refused before any computation."""
+    long = "x" * 300
+    return [replace(c, refused=True) for c in [
+        Case("outpath-euler2d-long", ("euler2d", "--n", "4", "--t-final", "2", "--out",
+                                      f"{{out}}/{long}")),
+        Case("outpath-euler2d-summary-link", ("euler2d", "--n", "4", "--t-final", "2",
+                                              "--out", "{out}"),
+             {"out/summary.json": "symlink:../victim.txt", "victim.txt": "keep me"}),
+        Case("outpath-map-long", ("map", "heavy_top", "--a", "0.5,1,2", "--b", "0.5,1,2",
+                                  "--t-final", "5", "--out", f"{{out}}/{long}")),
+        Case("outpath-map-png-link", ("map", "heavy_top", "--a", "0.5,1,2", "--b", "0.5,1,2",
+                                      "--t-final", "5", "--out", "{out}"),
+             {"out/stability_map.png": "symlink:../victim.txt", "victim.txt": "keep me"}),
+        Case("outpath-reproduce-long", ("reproduce", "--out", f"{{out}}/{long}")),
+    ]]
 
 
 def number_cases() -> list[Case]:
@@ -452,7 +498,8 @@ def field_cases() -> list[Case]:
 def cases() -> list[Case]:
     """Every case, ids unique."""
     every = list(itertools.chain(inject_cases(), budget_cases(), malformed_cases(),
-                                 path_cases(), unicode_cases(), number_cases(), field_cases()))
+                                 path_cases(), unicode_cases(), number_cases(), field_cases(),
+                                 option_cases(), output_before_run_cases()))
     ids = [c.id for c in every]
     assert len(ids) == len(set(ids)), "duplicate case ids"
     return every

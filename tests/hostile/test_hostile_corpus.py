@@ -94,6 +94,7 @@ def test_hostile_case(case: Case, tmp_path: Path, cache_dir: Path):
     assert rc >= 0, f"{case.id}: killed by signal {-rc}\n{err[-2000:]}"
     assert "Traceback" not in proc.stderr, f"{case.id}: traceback\n{err[-3000:]}"
     assert rc in (0, 1, 2), f"{case.id}: exit {rc}\n{err[-2000:]}"
+    assert rc == 2 or not case.refused, f"{case.id}: exit {rc}, not refused\n{err[-2000:]}"
     if rc == 2:
         lines = [line for line in err.splitlines() if line.strip()]
         assert len(lines) == 1, f"{case.id}: exit 2 with {len(lines)} lines:\n{err[-2000:]}"
