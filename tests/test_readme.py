@@ -9,9 +9,9 @@ README = Path(__file__).resolve().parent.parent / "README.md"
 def test_readme_states_the_two_setup_commands_and_ci_runs_the_test_one():
     text = README.read_text()
     assert "pip install -e . && rpgeom reproduce" in text
-    assert 'pip install -e ".[test]" && pytest -q -n 2' in text
+    assert 'pip install -e ".[test]" && pytest -q -n auto' in text
     ci = (README.parent / ".ci" / "run").read_text()
-    assert 'pip install -e ".[test]" && pytest -q -n 2' in ci
+    assert 'pip install -e ".[test]" && pytest -q -n auto' in ci
 
 
 def test_readme_example_runs(capsys):

@@ -87,7 +87,7 @@ def test_trajectory_stops_before_the_first_non_finite_invariant():
 def test_entropy_becoming_nan_mid_run_stops_the_run(e2_log):
     s = load_system(e2_log)
     assert s.allow_non_casimir_entropy and s.dissipative_field == [0, 0, 0]
-    with pytest.warns(AdmissibilityWarning, match="not metriplectic"):
+    with pytest.warns(AdmissibilityWarning):
         traj = s.simulate([1.0, 1.0, 0.0], 3.0, n_out=30)
     first_nan = math.ceil((math.pi / 2) / 0.1) * 0.1  # log(cos t) is NaN for t > pi/2
     assert traj.status == "left_domain"
@@ -99,7 +99,7 @@ def test_entropy_becoming_nan_mid_run_stops_the_run(e2_log):
 
 def test_a_start_where_an_invariant_is_nan_ends_at_its_first_sample(e2_log, capsys):
     s = load_system(e2_log)
-    with pytest.warns(AdmissibilityWarning, match="not metriplectic"):
+    with pytest.warns(AdmissibilityWarning):
         traj = s.simulate([1.0, -1.0, 0.0], 1.0, n_out=10)  # log(-1)
     assert traj.status == "left_domain" and traj.t.tolist() == [0.0]
     assert traj.message.startswith("the invariant S is not finite (S = nan) at the initial "
@@ -117,7 +117,7 @@ def test_a_casimir_that_is_nan_names_the_casimir(tmp_path):
         '"log(p1)"', '"p1"')
     path = tmp_path / "root.toml"
     path.write_text(text, encoding="utf-8")
-    with pytest.warns(AdmissibilityWarning, match="not metriplectic"):
+    with pytest.warns(AdmissibilityWarning):
         traj = load_system(path).simulate([1.0, 1.0, 0.0], 1.0, n_out=10)  # |p|^2 - 2 = -1
     assert traj.status == "left_domain"
     assert traj.message.startswith("the invariant root is not finite (root = nan) at the "

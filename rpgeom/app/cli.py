@@ -244,6 +244,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
     try:
         with warnings.catch_warnings():
+            # the command's policy, whatever filters the caller set: a library warning is one
+            # line on stderr (shown once), never an exception in place of the result
+            warnings.simplefilter("default")
             warnings.showwarning = _show_warning  # restored when the block ends
             args.func(args)
     except KeyboardInterrupt:  # SIGINT, and SIGTERM/SIGHUP through rpgeom.app.signals

@@ -77,7 +77,7 @@ def parameter_number(name: str, value: Any) -> float:
         raise ValueError(f"parameter {name!r} must be a real number, got "
                          f"{type(value).__name__} {str(value)[:40]!r}") from None
     if not math.isfinite(number):
-        raise ValueError(f"parameter {name!r} must be finite, got {number}")
+        raise ValueError(f"parameter {name} = {number} is not a finite number")
     return number
 
 
