@@ -33,7 +33,12 @@ from rpgeom.app.cli_support import (
     sample_count,
 )
 from rpgeom.app.euler2d_command import add_euler2d_command
-from rpgeom.app.signals import interrupted_status, quiet_broken_pipe
+from rpgeom.app.signals import (
+    interrupt_message,
+    interrupted_status,
+    quiet_broken_pipe,
+    wall_budget,
+)
 from rpgeom.compile.target import TARGETS
 from rpgeom.core.interrupts import interrupted_by_signal
 from rpgeom.core.limits import LimitsError, limits
@@ -243,14 +248,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), wall_budget(limits().max_wall_seconds):
             # the command's policy, whatever filters the caller set: a library warning is one
             # line on stderr (shown once), never an exception in place of the result
             warnings.simplefilter("default")
             warnings.showwarning = _show_warning  # restored when the block ends
             args.func(args)
-    except KeyboardInterrupt:  # SIGINT, and SIGTERM/SIGHUP through rpgeom.app.signals
-        print("rpgeom: interrupted", file=sys.stderr)
+    except KeyboardInterrupt:  # SIGINT, and SIGTERM/SIGHUP/SIGALRM through rpgeom.app.signals
+        print(interrupt_message(), file=sys.stderr)
         return interrupted_status()
     except BrokenPipeError:  # `rpgeom systems --json | head`: the reader is gone, say nothing
         return quiet_broken_pipe()
@@ -269,7 +274,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except Exception as err:  # every input check raises one of the above: anything else is a bug
         if interrupted_by_signal(err):  # an interrupt surfacing from inside compiled code
-            print("rpgeom: interrupted", file=sys.stderr)
+            print(interrupt_message(), file=sys.stderr)
             return interrupted_status()
         _report_internal_error()
         return EXIT_INTERNAL

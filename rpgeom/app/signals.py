@@ -7,7 +7,9 @@ SIGHUP (a closed terminal) raise :class:`Interrupted`, a ``KeyboardInterrupt``, 
 the same path instead of killing the process between a temporary file and its rename.
 
 The exit status of an interrupted command is ``128 + signal number``, as a shell reports a
-signal death: 130 (SIGINT), 143 (SIGTERM), 129 (SIGHUP). A closed output pipe
+signal death: 130 (SIGINT), 143 (SIGTERM), 129 (SIGHUP), and 142 (SIGALRM) when the
+command's wall-clock budget ``RPGEOM_MAX_WALL_SECONDS`` runs out (:func:`wall_budget`).
+A closed output pipe
 (``rpgeom systems --json | head``) is a quiet exit with 141 (``128 + SIGPIPE``).
 
 Only the command installs handlers (:func:`rpgeom.app.console.main`); the library never
@@ -20,15 +22,18 @@ from __future__ import annotations
 import os
 import signal
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from types import FrameType
 
 __all__ = ["Interrupted", "install", "interrupted_status", "quiet_broken_pipe",
-           "EXIT_BROKEN_PIPE"]
+           "EXIT_BROKEN_PIPE", "wall_budget", "interrupt_message"]
 
 #: Exit status after a closed output pipe: 128 + SIGPIPE (13).
 EXIT_BROKEN_PIPE = 128 + 13
 
 _received: list[int] = []
+_budget: list[int] = []
 
 
 class Interrupted(KeyboardInterrupt):
@@ -55,6 +60,33 @@ def install() -> None:
     for name in ("SIGTERM", "SIGHUP"):  # SIGHUP does not exist on Windows
         if hasattr(signal, name):
             signal.signal(getattr(signal, name), _raise)
+
+
+@contextmanager
+def wall_budget(seconds: int) -> Iterator[None]:
+    """Stop the block after ``seconds`` of wall-clock time (0: never), by SIGALRM, which
+    takes SIGINT's path: long runs keep and write what is finished, marked partial, and the
+    command exits 142 (128 + SIGALRM) with one line naming the budget. The timer and the
+    handler are restored when the block ends (``main`` may run in a longer process)."""
+    if not (seconds > 0 and hasattr(signal, "setitimer")):
+        yield
+        return
+    previous = signal.signal(signal.SIGALRM, _raise)
+    _budget.append(seconds)
+    signal.setitimer(signal.ITIMER_REAL, float(seconds))
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def interrupt_message() -> str:
+    """The one line an interrupted command prints."""
+    if _received and hasattr(signal, "SIGALRM") and _received[0] == signal.SIGALRM:
+        return (f"rpgeom: stopped: the wall-clock budget of {_budget[-1]} s ran out "
+                "(RPGEOM_MAX_WALL_SECONDS); what was finished is written, marked partial")
+    return "rpgeom: interrupted"
 
 
 def interrupted_status() -> int:

@@ -18,7 +18,7 @@ from rpgeom.app.cli_support import (
     plain_stem,
     system_from_args,
 )
-from rpgeom.app.signals import interrupted_status
+from rpgeom.app.signals import interrupt_message, interrupted_status
 from rpgeom.dynamics.admissibility import VIOLATED
 from rpgeom.dynamics.gate import admit_run
 from rpgeom.dynamics.status import COMPLETED
@@ -184,6 +184,7 @@ def cmd_map(args: argparse.Namespace) -> None:
             "summary": smap.summary()}
     emit(args, data, smap.summary() + "\n" + "\n".join(f"wrote {p}" for p in paths))
     if not smap.complete:
+        print(interrupt_message(), file=sys.stderr)
         sys.exit(interrupted_status())
 
 

@@ -24,8 +24,9 @@ from typing import Any
 
 __all__ = ["held_interrupts", "INTERRUPT_SIGNALS", "interrupted_by_signal"]
 
-#: The signals a long run treats as a request to stop (SIGHUP does not exist on Windows).
-INTERRUPT_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
+#: The signals a long run treats as a request to stop (SIGALRM: the command's wall-clock
+#: budget; SIGHUP and SIGALRM do not exist on Windows).
+INTERRUPT_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP", "SIGALRM")
                           if hasattr(signal, n))
 
 

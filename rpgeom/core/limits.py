@@ -125,6 +125,10 @@ class Limits:
     max_euler2d_work: int = _limit(
         2**35, "steps x N^3 of one rpgeom euler2d run (2^35: about 45 min of midpoint steps "
         "at N = 64 on one core)")
+    max_wall_seconds: int = _limit(
+        0, "wall-clock seconds of one rpgeom command; past it the command stops as if "
+        "interrupted (what is finished is written, marked partial; exit 142); 0: no budget",
+        minimum=0)
     blas_threads: int = _limit(
         1, "BLAS threads of the euler2d relaxation (its N x N products are small: more "
         "threads contend on a shared machine); 0 leaves BLAS's own setting", minimum=0)

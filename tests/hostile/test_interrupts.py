@@ -199,3 +199,22 @@ def test_a_closed_pipe_is_a_quiet_exit(tmp_path):
     proc.wait(timeout=60)
     assert proc.returncode == 141, err
     assert err == ""
+
+
+def test_the_wall_clock_budget_stops_a_map_like_an_interrupt(tmp_path, warm_cache):
+    """RPGEOM_MAX_WALL_SECONDS: the map stops, writes what is finished marked partial, and
+    says which budget ran out (exit 128 + SIGALRM)."""
+    out = tmp_path / "out"
+    proc = subprocess.run([*CMD, "map", "heavy_top", "--a", "0.25,8,150", "--b", "0.25,5,150",
+                           "--t-final", "400", "--out", str(out), "--json"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "MPLBACKEND": "Agg", **warm_cache,
+                               "RPGEOM_MAX_WALL_SECONDS": "6"})
+    assert proc.returncode == 128 + signal.SIGALRM, proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr
+    assert ("rpgeom: stopped: the wall-clock budget of 6 s ran out (RPGEOM_MAX_WALL_SECONDS)"
+            in proc.stderr)
+    data = json.loads(proc.stdout)
+    assert data["complete"] is False and data["completed_cells"] < 150 * 150
+    assert "INTERRUPTED after" in (out / "stability_map_summary.txt").read_text()
+    assert not list(out.glob(".*"))
