@@ -258,3 +258,11 @@ def test_the_plugin_template_builds_and_the_law_check_judges_it() -> None:
     report = check_system(system)
     failing = [r.name for r in report if not r.holds]
     assert failing == ["dissipation not proven indefinite", "entropy production >= 0"], failing
+
+
+def test_every_option_the_cli_page_names_exists() -> None:
+    """The hand-written page (docs/cli.rst) may only name options the parser has: a renamed
+    or removed option shows up here (the generated reference covers the other direction)."""
+    known = {o for opts in parser_options().values() for o in opts} | {"--version", "--help"}
+    named = set(re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", (DOCS / "cli.rst").read_text()))
+    assert named and not named - known, sorted(named - known)
