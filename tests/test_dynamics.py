@@ -225,6 +225,18 @@ def test_log_entropy_reaching_boundary_reports_left_domain_midpoint(capfd):
     assert traj.status == "left_domain", f"status {traj.status!r}: {traj.message}"
 
 
+def test_log_entropy_reaching_boundary_reports_left_domain_dopri5(capfd):
+    """The same with the default solver (compiled Dormand-Prince): its step size collapses
+    before the singular boundary, and the stop is classified as reaching the boundary."""
+    system = cached_system("heavy_top", entropy="log", lam=-0.1)
+    z0 = [1.0, 0.0, 0.1, 0.0, 1.0, 0.5]
+    traj = system.simulate(z0, 0.05, method="dopri5", n_out=50)
+    capfd.readouterr()
+    assert np.all(np.isfinite(traj.z)) and np.all(traj.invariants["Gamma.L"] > 0)
+    assert traj.t[-1] < 0.012
+    assert traj.status == "left_domain", f"status {traj.status!r}: {traj.message[:200]}"
+
+
 def test_log_entropy_reaching_boundary_reports_left_domain_cvodes(capfd):
     """The same with CVODES. LIBRARY BUG (rpgeom/integrate.py, _run_cvodes): CVODES grinds
     through max_num_steps = 10⁶ steps at the singularity (~5 s, a flood of warnings) and the
@@ -232,7 +244,7 @@ def test_log_entropy_reaching_boundary_reports_left_domain_cvodes(capfd):
     segment."""
     system = cached_system("heavy_top", entropy="log", lam=-0.1)
     z0 = [1.0, 0.0, 0.1, 0.0, 1.0, 0.5]
-    traj = system.simulate(z0, 0.05, n_out=50)
+    traj = system.simulate(z0, 0.05, method="cvodes", n_out=50)
     capfd.readouterr()
     assert np.all(np.isfinite(traj.z))
     assert traj.status == "left_domain", f"status {traj.status!r}: {traj.message[:200]}"
@@ -259,7 +271,7 @@ def test_exponential_system_equations():
             for e, w in zip(system.equations, [l1 + l2, l2 - l1, 0], strict=True)] == [0, 0, 0]
 
 
-@pytest.mark.parametrize("method", ["cvodes", "midpoint"])
+@pytest.mark.parametrize("method", ["dopri5", "cvodes", "midpoint"])
 def test_diverging_run_stops_with_diverged(method, capfd):
     """|z(t)| = e^t from (1, 0, 0): the first sample beyond max_norm = 1e8 is at
     t > ln 1e8 = 18.42; everything before is kept, equal to the closed form, no NaN.
@@ -279,7 +291,7 @@ def test_diverging_run_stops_with_diverged(method, capfd):
     assert traj.t[-1] <= t_div < traj.t[-1] + 0.1 + 1e-12
     t = traj.t
     want = np.column_stack([np.exp(t) * np.cos(t), -np.exp(t) * np.sin(t), 0 * t])
-    tol = 1e-7 if method == "cvodes" else 1e-3  # midpoint: O(dt²) phase error over t ≈ 18
+    tol = 1e-3 if method == "midpoint" else 1e-7  # midpoint: O(dt²) phase error over t ≈ 18
     np.testing.assert_allclose(traj.z / np.exp(t)[:, None], want / np.exp(t)[:, None],
                                atol=tol)
     assert np.linalg.norm(traj.final) <= 1e8

@@ -9,9 +9,11 @@ import pytest
 from rpgeom import BatchSettings, simulate_batch, systems
 from rpgeom.dynamics.integrate import simulate
 from rpgeom.dynamics.solvers import (
+    DEFAULT_SOLVER,
     RK4,
     SOLVERS,
     Cvodes,
+    Dopri5,
     Erk,
     Midpoint,
     UnrolledMidpoint,
@@ -27,6 +29,7 @@ def top():
 
 
 @pytest.mark.parametrize("spelling, obj", [
+    (("dopri5", {"rtol": 1e-8, "max_total_steps": 10}), Dopri5(rtol=1e-8, max_total_steps=10)),
     (("cvodes", {"rtol": 1e-8}), Cvodes(rtol=1e-8)),
     (("erk", {"atol": 1e-9, "dt": 0.3}), Erk(atol=1e-9)),  # dt is not Erk's: ignored
     (("rk4", {"dt": 0.01, "rtol": 1e-3}), RK4(dt=0.01)),
@@ -41,10 +44,16 @@ def test_the_keyword_spelling_names_the_object(spelling, obj):
 
 
 def test_default_solver_and_bad_options_are_refused_by_name():
-    assert as_solver() == Cvodes()
+    # the default is the compiled Dormand-Prince pair (it switches to CVODES where stiff)
+    assert as_solver() == Dopri5() and DEFAULT_SOLVER == "dopri5"
+    assert as_solver() is as_solver(None, rtol=None)  # one object for the default spelling
     assert as_solver(None, default="rk4") == RK4()
     with pytest.raises(ValueError, match="rtol must be a positive finite number"):
         Cvodes(rtol=-1.0)
+    with pytest.raises(ValueError, match="max_total_steps must be an integer >= 1"):
+        Dopri5(max_total_steps=0)
+    with pytest.raises(ValueError, match="switch must be True or False"):
+        Dopri5(switch=1)
     with pytest.raises(ValueError, match="dt must be a positive finite number"):
         RK4(dt=float("nan"))
     with pytest.raises(ValueError, match="iterations must be an integer >= 1"):
@@ -56,9 +65,10 @@ def test_default_solver_and_bad_options_are_refused_by_name():
 
 
 @pytest.mark.parametrize("obj", [RK4(dt=0.01), UnrolledMidpoint(dt=0.02, iterations=3),
-                                 Cvodes(rtol=1e-9)])
+                                 Cvodes(rtol=1e-9), Dopri5(rtol=1e-9)])
 def test_simulate_with_the_object_equals_the_keyword_spelling(top, obj):
-    spelled = {_key(k): v for k, v in obj.options.items() if k != "max_num_steps"}
+    spelled = {_key(k): v for k, v in obj.options.items()
+               if k not in ("max_num_steps", "max_total_steps", "switch")}
     a = simulate(top, Z0, 2.0, obj, n_out=40)
     b = top.simulate(Z0, 2.0, method=obj.name, n_out=40, **spelled)
     assert a.status == b.status == "completed"

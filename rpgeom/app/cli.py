@@ -33,7 +33,7 @@ from rpgeom.app.cli_support import (
 from rpgeom.app.euler2d_command import add_euler2d_command
 from rpgeom.compile.target import TARGETS
 from rpgeom.core.limits import LimitsError, limits
-from rpgeom.dynamics.solvers import SOLVERS
+from rpgeom.dynamics.solvers import DEFAULT_SOLVER, SOLVERS
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "EXIT_INTERNAL",
            "EXIT_INTERRUPTED"]
@@ -101,7 +101,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
                         "negative first value is fine: --z0 -1,0,2)")
     p.add_argument("--t-final", type=float, required=True, metavar="T",
                    help="integrate from t = 0 to T (required)")
-    p.add_argument("--method", default="cvodes", choices=list(SOLVERS),
+    p.add_argument("--method", default=DEFAULT_SOLVER, choices=list(SOLVERS),
                    help="integration method, a solver of rpgeom.dynamics.solvers "
                         "(default: %(default)s)")
     p.add_argument("--rtol", type=float, default=1e-10,

@@ -3,7 +3,7 @@ r"""Simulation of a model: :func:`simulate`, one trajectory at a time.
 ``simulate(model, z0, t_final, solver)`` integrates any
 :class:`~rpgeom.dynamics.model.NumericModel` (a :class:`rpgeom.MetriplecticSystem`, a
 model on a large matrix algebra, ...) with a solver object of
-:mod:`rpgeom.dynamics.solvers` (default :class:`~rpgeom.dynamics.solvers.Cvodes`); the
+:mod:`rpgeom.dynamics.solvers` (default :class:`~rpgeom.dynamics.solvers.Dopri5`); the
 keyword spelling ``method="erk", rtol=...`` names the same objects
 (:func:`~rpgeom.dynamics.solvers.as_solver`).
 
@@ -72,7 +72,8 @@ def simulate(system: NumericModel, z0: Sequence[float] | np.ndarray, t_final: fl
     z0 : array_like, the initial state (length ``system.dim``)
     t_final : float > 0
     solver : Solver or str, optional
-        A solver object of :mod:`rpgeom.dynamics.solvers` (default ``Cvodes()``) or its name.
+        A solver object of :mod:`rpgeom.dynamics.solvers` (default ``Dopri5()``, which
+        switches to CVODES where the problem is stiff) or its name.
     n_out : number of output intervals (``n_out + 1`` samples including t = 0).
     max_norm : a state with larger Euclidean norm counts as diverged.
     segments : the adaptive methods integrate the whole grid in one compiled call and check

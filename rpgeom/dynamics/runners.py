@@ -133,18 +133,22 @@ def _run_segments(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.
 
 
 def run_cvodes(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
-               rtol: float, atol: float, max_num_steps: int, segments: int, max_norm: float
+               rtol: float, atol: float, max_num_steps: int, segments: int, max_norm: float,
+               multistep: str = "adams"
                ) -> tuple[Any, Any, str, str, dict[str, Any], None]:
-    """SUNDIALS CVODES (Adams–Moulton) over the whole grid, segments on failure.
+    """SUNDIALS CVODES (``multistep``: ``"adams"``, Adams–Moulton, or ``"bdf"``) over the
+    whole grid, segments on failure.
 
     CVODES' own diagnostics ("t + h = t", "mxstep steps taken") are not printed: the
     failure reaches the status message through the exception CasADi raises.
     """
     # max_num_steps per output interval: far above what a regular trajectory needs, and it
     # keeps a run into a singularity from grinding for seconds
-    opts = {"abstol": atol, "reltol": rtol, "linear_multistep_method": "adams",
+    opts = {"abstol": atol, "reltol": rtol, "linear_multistep_method": multistep,
             "max_num_steps": int(max_num_steps), "disable_internal_warnings": True}
     stats: dict[str, Any] = {"method": "cvodes", "rtol": rtol, "atol": atol}
+    if multistep != "adams":
+        stats["multistep"] = multistep
 
     def build(local: np.ndarray, o: dict[str, Any]) -> ca.Function:
         # an SX right-hand side stays SX inside CVODES; any other (MX) is called as it is

@@ -5,6 +5,13 @@ take a solver object; :data:`SOLVERS` is the one table of them, keyed by the nam
 command line's ``--method`` and the keyword spelling ``method="erk"`` use
 (:func:`as_solver` turns that spelling into the object).
 
+:class:`Dopri5` (simulate; the default)
+    Dormand–Prince 5(4) compiled as a C loop around the generated right-hand side, dense
+    output (an output grid never shortens a step), adaptive to ``rtol``/``atol``, with
+    Hairer's stiffness test: where the problem turns out stiff the rest of the grid is
+    integrated by CVODES (BDF) and ``stats["stiff_switch"]`` says where (``switch=False``:
+    the run stops there instead, status ``failed``). A step budget (``max_num_steps``
+    between two samples, ``max_total_steps`` in all) bounds the time of any run.
 :class:`Cvodes` (simulate)
     SUNDIALS CVODES, Adams–Moulton, adaptive to ``rtol``/``atol``.
 :class:`Erk` (simulate, batch)
@@ -27,6 +34,7 @@ A fixed step ``dt = None`` means a tenth of the output interval in ``simulate`` 
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass, fields
@@ -36,13 +44,14 @@ import numpy as np
 
 from rpgeom.compile.compiled import ADAPTIVE_ATOL, ADAPTIVE_RTOL
 from rpgeom.dynamics import runners
+from rpgeom.dynamics.dopri_run import run_dopri
 from rpgeom.dynamics.steps import UNROLLED_ITERATIONS
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.model import NumericModel
 
-__all__ = ["Solver", "Cvodes", "Erk", "RK4", "Midpoint", "UnrolledMidpoint", "SOLVERS",
-           "BATCH_DT", "as_solver", "Run"]
+__all__ = ["Solver", "Dopri5", "Cvodes", "Erk", "RK4", "Midpoint", "UnrolledMidpoint", "SOLVERS",
+           "BATCH_DT", "DEFAULT_SOLVER", "as_solver", "Run"]
 
 #: Default fixed step of the batch solvers (see benchmarks/bench_batch.py for the accuracy of
 #: RK4 on the heavy top at this and other steps).
@@ -96,8 +105,7 @@ class Solver(ABC):
 
     def describe(self) -> str:
         """``name(option=value, ...)``, e.g. ``rk4(dt=0.01)``."""
-        opts = ", ".join(f"{k}={v}" for k, v in self.options.items())
-        return f"{self.name}({opts})"
+        return _describe(self)
 
     def require_batch(self) -> None:
         """Refuse a solver that batches do not offer, naming those they do."""
@@ -116,8 +124,41 @@ class Solver(ABC):
                 "max_num_steps": opts.get("max_num_steps", 100_000)}
 
 
+@functools.lru_cache(maxsize=256)
+def _describe(solver: Solver) -> str:
+    """:meth:`Solver.describe`, once per solver value (every ``simulate`` records it)."""
+    opts = ", ".join(f"{k}={v}" for k, v in solver.options.items())
+    return f"{solver.name}({opts})"
+
+
 def _step(dt: float | None, grid: np.ndarray) -> float:
     return float(dt) if dt is not None else float(grid[1] - grid[0]) / 10
+
+
+@final
+@dataclass(frozen=True)
+class Dopri5(Solver):
+    """Compiled Dormand–Prince 5(4) with dense output and a stiffness switch to CVODES."""
+
+    rtol: float = ADAPTIVE_RTOL
+    atol: float = ADAPTIVE_ATOL
+    max_num_steps: int = 100_000
+    max_total_steps: int = 5_000_000
+    switch: bool = True
+    name: ClassVar[str] = "dopri5"
+    meaning: ClassVar[str] = ("Dormand-Prince 5(4), compiled, dense output, adaptive to "
+                              "rtol/atol; switches to cvodes (BDF) where stiff")
+
+    def __post_init__(self) -> None:
+        _tolerances(self)
+        _count("max_total_steps", self.max_total_steps)
+        if not isinstance(self.switch, bool):
+            raise ValueError(f"switch must be True or False, got {self.switch!r}")
+
+    def integrate(self, model: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
+                  max_norm: float, segments: int) -> Run:
+        return run_dopri(model, z0, p, grid, self.rtol, self.atol, self.max_num_steps,
+                         self.max_total_steps, self.switch, segments, max_norm)
 
 
 @final
@@ -227,15 +268,19 @@ class UnrolledMidpoint(Solver):
 
 
 #: The one table of solvers, by name (``simulate`` offers all; batches those with ``batch``).
-SOLVERS: dict[str, type[Solver]] = {c.name: c for c in (Cvodes, Erk, RK4, Midpoint,
+SOLVERS: dict[str, type[Solver]] = {c.name: c for c in (Dopri5, Cvodes, Erk, RK4, Midpoint,
                                                          UnrolledMidpoint)}
+
+#: The name of the solver ``simulate`` (and ``relax``, ``rpgeom simulate``) use by default.
+DEFAULT_SOLVER = Dopri5.name
 
 # the keyword spelling of the options: ``newton_iterations`` is UnrolledMidpoint's ``iterations``
 _KEYWORDS = {"rtol": "rtol", "atol": "atol", "dt": "dt", "newton_tol": "newton_tol",
-             "newton_iterations": "iterations", "max_num_steps": "max_num_steps"}
+             "newton_iterations": "iterations", "max_num_steps": "max_num_steps",
+             "max_total_steps": "max_total_steps"}
 
 
-def as_solver(solver: Solver | str | None = None, default: str = "cvodes",
+def as_solver(solver: Solver | str | None = None, default: str = DEFAULT_SOLVER,
               **options: Any) -> Solver:
     """The solver object for ``solver`` (an object, a name of :data:`SOLVERS`, or None).
 
@@ -250,6 +295,15 @@ def as_solver(solver: Solver | str | None = None, default: str = "cvodes",
         An unknown solver name (naming the solvers and their meaning), an unknown option,
         options given beside a solver object, or an invalid option value.
     """
+    name = default if solver is None else solver
+    if (isinstance(name, str) and options.keys() <= _KEYWORDS.keys()
+            and all(v is None for v in options.values())):
+        return _named(name)  # the common call: a name, no option values (one dict lookup)
+    return _build(solver, default, options)
+
+
+def _build(solver: Solver | str | None, default: str, options: dict[str, Any]) -> Solver:
+    """:func:`as_solver`, not memoised."""
     unknown = sorted(set(options) - set(_KEYWORDS))
     if unknown:
         raise TypeError(f"unknown solver option {unknown[0]!r} (options: {', '.join(_KEYWORDS)})")
@@ -266,3 +320,9 @@ def as_solver(solver: Solver | str | None = None, default: str = "cvodes",
         raise ValueError(f"unknown method {name!r} (methods: {listing})")
     own = {f.name for f in fields(cls)}  # type: ignore[arg-type]
     return cls(**{_KEYWORDS[k]: v for k, v in given.items() if _KEYWORDS[k] in own})
+
+
+@functools.lru_cache(maxsize=64)
+def _named(name: str) -> Solver:
+    """The solver of that name with its default options (frozen: one object serves all)."""
+    return _build(name, name, {})
