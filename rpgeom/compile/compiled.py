@@ -356,22 +356,25 @@ _WHOLE: dict[tuple[Any, ...], tuple[Any, ...]] = {}
 
 
 def whole_grid_integrator(rhs: ca.Function, monitors: ca.Function, grid: np.ndarray,
-                          method: str, rtol: float, atol: float, step_size: float | None
+                          method: str, rtol: float, atol: float, step_size: float | None,
+                          max_num_steps: int = 1_000_000
                           ) -> tuple[CompiledIntegrator, BufferedCall]:
     """:func:`compiled_integrator` of ``rhs`` with ``monitors`` over the uniform ``grid``
-    (``grid[0]`` the start, ``grid[1:]`` the outputs) and its :class:`BufferedCall`,
+    (``grid[0]`` the start, ``grid[1:]`` the outputs; ``"erk"``: at most ``max_num_steps``
+    steps per output interval) and its :class:`BufferedCall`,
     looked up first by a key of a few scalars: a hit costs a dict lookup and one ``stat``
     (the library unchanged since it was verified).  A process keeps using a library it has
     loaded and verified when ``RPGEOM_CACHE_DIR`` changes (the same code; the directory
     only decides where a library is compiled or looked up).
     """
     key = (id(rhs), id(monitors), method, rtol, atol, step_size, grid.size, float(grid[0]),
-           float(grid[-1]))
+           float(grid[-1]), max_num_steps)
     hit = _WHOLE.get(key)
     if hit is not None and hit[0] is rhs and hit[1] is monitors and stamp_unchanged(*hit[4]):
         return hit[2], hit[3]
     ci = compiled_integrator(rhs, grid=grid[1:] - grid[0], t0=0.0, method=method, rtol=rtol,
-                             atol=atol, step_size=step_size, monitors=monitors)
+                             atol=atol, step_size=step_size, monitors=monitors,
+                             max_num_steps=max_num_steps)
     f = ci.function
     call = BufferedCall(f, ["x0", "p"], [f.name_out(k) for k in range(f.n_out())])
     stamp = None if ci.library is None else verified_stamp(ci.library)

@@ -25,13 +25,16 @@ from rpgeom.dynamics.midpoint import (
     run_midpoint,
 )
 from rpgeom.dynamics.sample_checks import check_rows, classify_stop, first_line, memo
-from rpgeom.dynamics.status import COMPLETED
+from rpgeom.dynamics.status import COMPLETED, FAILED
 from rpgeom.dynamics.steps import midpoint_unrolled_step
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.model import NumericModel as NumericModel
 
 __all__ = ["run_cvodes", "run_compiled", "run_midpoint_compiled", "run_unrolled"]
+
+#: Steps per output interval of the uncompiled erk that locates a failure.
+_FINE_STEPS = 500
 
 def _advance_until_failure(make_one: Any, z: np.ndarray, p: np.ndarray, t: float, span: float,
                            halvings: int = 12) -> tuple[float, np.ndarray]:
@@ -183,19 +186,25 @@ def run_cvodes(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.nda
 
 def run_compiled(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
                  method: str, rtol: float, atol: float, step_size: float | None,
-                 segments: int, max_norm: float
+                 segments: int, max_norm: float, max_num_steps: int = 1_000_000,
+                 max_total_steps: int = 5_000_000
                   ) -> tuple[Any, Any, str, str, dict[str, Any], np.ndarray | None]:
     """``"erk"`` (adaptive, ``step_size`` None) or ``"rk4"`` (fixed ``step_size``), compiled.
 
     The whole grid and the invariants at every sample in one compiled call, its samples
     checked after it (vectorised); if that call fails, :func:`_run_segments` recovers what
-    it can (the invariants are then left to the caller, None)."""
+    it can (the invariants are then left to the caller, None). ``"erk"`` takes at most
+    ``max_num_steps`` steps per output interval and, shared out evenly, ``max_total_steps``
+    in all: a stiff problem fails in a bounded time instead of grinding."""
     stats: dict[str, Any] = ({"method": method, "rtol": rtol, "atol": atol} if step_size is None
                              else {"method": method, "dt": step_size})
+    per = max(1, min(int(max_num_steps), math.ceil(max_total_steps / max(1, grid.size - 1))))
 
     def make(local: np.ndarray, compile: bool = True) -> Any:
+        # uncompiled (the bisection near a failure): a step costs ~0.1 ms, so fail fast
         ci = compiled_integrator(system.rhs, grid=local, t0=0.0, method=method,
-                                 rtol=rtol, atol=atol, step_size=step_size, compile=compile)
+                                 rtol=rtol, atol=atol, step_size=step_size, compile=compile,
+                                 max_num_steps=per if compile else min(per, _FINE_STEPS))
         if not compile:
             return lambda z, pp, out=None: ci.integrate(z, pp)
         stats["compiled"] = ci.compiled
@@ -211,11 +220,16 @@ def run_compiled(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.n
 
         return run
 
-    whole = _compiled_whole(system, z0, p, grid, method, rtol, atol, step_size, stats)
+    whole = _compiled_whole(system, z0, p, grid, method, rtol, atol, step_size, stats, per)
     if whole is None:
         # bisection near a failure: not worth compiling
-        return (*_run_segments(system, z0, p, grid, segments, max_norm, make, stats,
-                               lambda local: make(local, compile=False)), None)
+        ts, zs, status, msg, stats = _run_segments(system, z0, p, grid, segments, max_norm, make,
+                                                   stats, lambda local: make(local, compile=False))
+        if status == FAILED and step_size is None:
+            msg += (f" (at most {per} steps per output interval: if the problem is stiff, "
+                    "method='dopri5' switches to cvodes where it is, method='cvodes' is "
+                    "implicit)")
+        return ts, zs, status, msg, stats, None
     samples, inv = whole
     bad, status, msg = check_rows(system, grid[1:], samples[1:], p, max_norm)
     return grid[:bad + 1].copy(), samples[:bad + 1], status, msg, stats, inv[:, :bad + 1]
@@ -223,13 +237,13 @@ def run_compiled(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.n
 
 def _compiled_whole(system: NumericModel, z0: np.ndarray, p: np.ndarray,
                     grid: np.ndarray, method: str, rtol: float, atol: float,
-                    step_size: float | None, stats: dict[str, Any]
+                    step_size: float | None, stats: dict[str, Any], max_num_steps: int
                     ) -> tuple[np.ndarray, np.ndarray] | None:
     """(samples, invariants) of the whole grid from one call of the compiled integrator
     with the invariants as monitors (row ``k`` of ``invariants`` is output ``k`` of
     ``system.invariants`` at every sample), or None if the call failed."""
     ci, call = whole_grid_integrator(system.rhs, system.invariants, grid, method, rtol, atol,
-                                     step_size)
+                                     step_size, max_num_steps)
     stats["compiled"] = ci.compiled
     stats["cache_hit"] = ci.cache_hit
     samples = np.empty((grid.size, z0.size))  # the integrator writes rows 1.. in place

@@ -187,7 +187,11 @@ class Cvodes(Solver):
 @final
 @dataclass(frozen=True)
 class Erk(Solver):
-    """CasADi's adaptive explicit Runge–Kutta 5(4), compiled (``max_num_steps`` in batches)."""
+    """CasADi's adaptive explicit Runge–Kutta 5(4), compiled.
+
+    ``max_num_steps`` bounds the steps per output interval (in ``simulate`` also 5·10⁶ steps
+    in all, shared out evenly over the intervals: a stiff problem fails within seconds).
+    """
 
     rtol: float = ADAPTIVE_RTOL
     atol: float = ADAPTIVE_ATOL
@@ -203,7 +207,7 @@ class Erk(Solver):
     def integrate(self, model: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndarray,
                   max_norm: float, segments: int) -> Run:
         return runners.run_compiled(model, z0, p, grid, "erk", self.rtol, self.atol, None,
-                                    segments, max_norm)
+                                    segments, max_norm, self.max_num_steps)
 
 
 @final
