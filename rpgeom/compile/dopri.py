@@ -4,11 +4,10 @@ r"""A compiled Dormand–Prince 5(4) integrator with dense output and a stiffnes
 ``rhs(z, p)`` and of the monitors ``monitors(z, p) -> (m_1, ...)`` (scalars, e.g. the
 invariants), followed by the loop of :mod:`rpgeom.compile.dopri_c` (the method, its error
 control, dense output and stiffness test are described there). The library is compiled
-once into the compile cache (:func:`rpgeom.compile.cache.cache_directory`), named by the
-SHA-256 of the source, the flags, the CasADi version and the compiler's identity, with a
-digest beside it that is checked before a cached library is loaded (as in
-:mod:`rpgeom.compile.cache`), and called through :mod:`ctypes`: one call integrates the
-whole output grid and evaluates the monitors at every sample.
+once into the compile cache (:func:`rpgeom.compile.c_library.c_library`: named by the
+SHA-256 of the source, verified by its digest before it is loaded) and called through
+:mod:`ctypes`: one call integrates the whole output grid and evaluates the monitors at
+every sample.
 
 Why not CasADi's ``erk`` plugin (:mod:`rpgeom.compile.compiled`)?  It ends a step at every
 output time (a 1001-sample grid costs at least 1000 steps, however smooth the flow), it has
@@ -20,7 +19,6 @@ estimate) and the loop stops after 15 steps whose size stability, not accuracy, 
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -30,17 +28,9 @@ from typing import Any, final
 import casadi as ca
 import numpy as np
 
-from rpgeom.compile.cache import cache_directory, digest_path
+from rpgeom.compile.c_library import c_library, unchanged
 from rpgeom.compile.dopri_c import DOPRI_LOOP, STATUS_NAMES
-from rpgeom.compile.toolchain import (
-    DEFAULT_FLAGS,
-    build_shared,
-    check_flags,
-    compiler_identity,
-    find_compiler,
-    library_mode,
-)
-from rpgeom.core.files import atomic_write
+from rpgeom.compile.toolchain import DEFAULT_FLAGS
 
 __all__ = ["DopriLoop", "DopriRun", "dopri_loop", "dopri_source"]
 
@@ -161,41 +151,10 @@ class DopriLoop:
 #: loaded loops: key -> (rhs, monitors, loop, the library's path); the entry keeps the functions
 #: its key names by ``id`` alive
 _LOOPS: dict[tuple[Any, ...], tuple[Any, ...]] = {}
-_VERIFIED: dict[str, tuple[int, int, int]] = {}
 
 
-def _stamp(path: str | Path) -> tuple[int, int, int] | None:
-    try:
-        st = os.stat(path)
-    except OSError:
-        return None
-    return (st.st_ino, st.st_size, st.st_mtime_ns)
-
-
-def _sha256(data: bytes | str) -> str:
-    return hashlib.sha256(data.encode() if isinstance(data, str) else data).hexdigest()
-
-
-def _verified(library: Path) -> bool:
-    """Whether ``library`` is a regular file whose SHA-256 is its recorded digest."""
-    stamp = _stamp(library)
-    if stamp is None or library.is_symlink() or not library.is_file():
-        return False
-    if _VERIFIED.get(os.fspath(library)) == stamp:
-        return True
-    try:
-        recorded = digest_path(library).read_text(encoding="ascii").split()[0]
-    except (OSError, UnicodeDecodeError, IndexError):
-        return False
-    if _sha256(library.read_bytes()) != recorded:
-        return False
-    _VERIFIED[os.fspath(library)] = stamp
-    return True
-
-
-def _load(library: Path, name: str) -> Any:
-    lib = ctypes.CDLL(os.fspath(library))
-    entry = getattr(lib, name)
+def _entry(lib: ctypes.CDLL) -> Any:
+    entry = getattr(lib, _PREFIX)
     entry.restype = ctypes.c_int
     vp = ctypes.c_void_p
     entry.argtypes = [vp, vp, vp, ctypes.c_long, vp, vp, vp, vp]
@@ -205,7 +164,8 @@ def _load(library: Path, name: str) -> Any:
 def dopri_loop(rhs: ca.Function, monitors: ca.Function, *,
                cache_dir: str | os.PathLike[str] | None = None, compiler: str | None = None,
                flags: Sequence[str] = DEFAULT_FLAGS) -> DopriLoop | None:
-    """The compiled loop of ``rhs`` with ``monitors``, built once into the compile cache.
+    """The compiled loop of ``rhs`` with ``monitors``, built once into the compile cache
+    (:func:`rpgeom.compile.c_library.c_library`).
 
     A hit in the process costs a dict lookup and one ``stat`` (the library unchanged since
     it was verified). Returns None when there is no C compiler and no verified library of
@@ -222,34 +182,16 @@ def dopri_loop(rhs: ca.Function, monitors: ca.Function, *,
     where = os.fspath(cache_dir) if cache_dir else os.environ.get("RPGEOM_CACHE_DIR")
     key = (id(rhs), id(monitors), where, os.environ.get("HOME"), compiler, tuple(flags))
     hit = _LOOPS.get(key)
-    if (hit is not None and hit[0] is rhs and hit[1] is monitors
-            and _stamp(hit[3]) == _VERIFIED.get(hit[3])):
+    if hit is not None and hit[0] is rhs and hit[1] is monitors and unchanged(hit[3]):
         return hit[2]  # type: ignore[no-any-return]
-    flags = check_flags(flags)
-    source = dopri_source(rhs, monitors)
-    digest = _sha256("\0".join([source, *flags, ca.__version__]))[:32]  # type: ignore[attr-defined]
-    directory = Path(cache_dir).expanduser() if cache_dir else cache_directory()
-    cc = find_compiler(compiler)
-    if cc is None:
-        found = [lib for lib in sorted(directory.glob(f"{_PREFIX}_{digest}_*.so"))
-                 if _verified(lib)]
-        if not found:
-            return None
-        library, cache_hit = found[0], True
-    else:
-        library = directory / f"{_PREFIX}_{digest}_{_sha256(compiler_identity(cc))[:12]}.so"
-        cache_hit = _verified(library)
-        if not cache_hit:
-            directory.mkdir(parents=True, exist_ok=True)
-            data = build_shared({f"{_PREFIX}.c": source}, cc, flags=flags)
-            atomic_write(library, data, mode=library_mode())
-            atomic_write(digest_path(library), f"{_sha256(data)}  {library.name}\n")
-            if not _verified(library):
-                raise OSError(f"compile cache {library}: written but not verified")
-    loop = DopriLoop(library, cache_hit, rhs.numel_in(0), monitors.n_out(),
-                     _load(library, _PREFIX))
+    built = c_library(_PREFIX, dopri_source(rhs, monitors), cache_dir=cache_dir,
+                      compiler=compiler, flags=flags)
+    if built is None:
+        return None
+    lib, library, cache_hit = built
+    entry = _entry(lib)
     if len(_LOOPS) >= 256:
         _LOOPS.clear()
-    _LOOPS[key] = (rhs, monitors, DopriLoop(library, True, loop.dim, loop.n_monitors,
-                                            loop.entry), os.fspath(library))
-    return loop
+    _LOOPS[key] = (rhs, monitors, DopriLoop(library, True, rhs.numel_in(0), monitors.n_out(),
+                                            entry), os.fspath(library))
+    return DopriLoop(library, cache_hit, rhs.numel_in(0), monitors.n_out(), entry)

@@ -35,7 +35,7 @@ Isospectral midpoint (``"isospectral"``, :math:`s = 0` only; Viviani, Modin–Vi
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import ClassVar, final
 
@@ -45,7 +45,8 @@ import scipy.linalg
 from rpgeom.euler2d.zeitlin import ZeitlinModel
 
 __all__ = ["RelaxationError", "EntropyDecreaseError", "SolverError", "NonFiniteStateError",
-           "StepInfo", "midpoint_step", "isospectral_step", "FieldSolver", "FixedPointMidpoint",
+           "StepInfo", "midpoint_step", "isospectral_step", "predict", "cayley_conjugate",
+           "FieldSolver", "FixedPointMidpoint",
            "Isospectral", "FIELD_SOLVERS", "as_field_solver", "SOLVER_TOL",
            "MAX_ITERATIONS"]
 
@@ -72,13 +73,16 @@ class NonFiniteStateError(RelaxationError):
 
 
 @final
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class StepInfo:
-    """What one step did: solver iterations, the last relative change, the entropy change."""
+    """What one step did: solver iterations, the last relative change, the entropy change,
+    and the converged iterate (:math:`\bar W` or :math:`\tilde W`: the next steps
+    extrapolate their starting guess from these, see :func:`predict`)."""
 
     iterations: int
     residual: float
     entropy_change: float
+    iterate: np.ndarray | None = None
 
 
 def _skew(w: np.ndarray) -> np.ndarray:
@@ -180,23 +184,39 @@ def _anderson(values: list[np.ndarray], residuals: list[np.ndarray]) -> np.ndarr
     return out
 
 
-def _guess(w: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
-    r"""Start of the solve: the midpoint extrapolated from the last step,
-    :math:`W_n + \tfrac12(W_n - W_{n-1})` (error :math:`O(h^2)` instead of :math:`O(h)`;
-    measured at N = 64, it saves about half an iteration a step); :math:`W_n` without a
-    previous state. The converged result does not depend on it."""
+def predict(w: np.ndarray, previous: np.ndarray | None = None,
+            history: Sequence[np.ndarray] = ()) -> np.ndarray:
+    r"""Start of the solve of a step from :math:`W_n` (the converged result does not depend
+    on it, the number of iterations does).
+
+    With the converged iterates of the last steps of the same size (``history``, newest
+    first; the iterate of a midpoint-type step is a smooth function of the step's time),
+    their polynomial extrapolation: :math:`3x_1 - 3x_2 + x_3` (error :math:`O(h^3)`) from
+    three, :math:`2x_1 - x_2` from two. Else the midpoint extrapolated from the last step,
+    :math:`W_n + 	frac12(W_n - W_{n-1})` (error :math:`O(h^2)`), else :math:`W_n`.
+    Measured at N = 64, dt = 0.1, tolerance 1e-14: 7.9 iterations a step from the
+    two-state guess, 6.0 from three iterates.
+    """
+    if len(history) >= 3:
+        out = history[0] - history[1]
+        out *= 3.0
+        out += history[2]
+        return out
+    if len(history) == 2:
+        return 2.0 * history[0] - history[1]
     return w if previous is None else 1.5 * w - 0.5 * previous
 
 
 def midpoint_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = SOLVER_TOL,
-                  entropy_tol: float | None = None, previous: np.ndarray | None = None
-                  ) -> tuple[np.ndarray, StepInfo]:
+                  entropy_tol: float | None = None, previous: np.ndarray | None = None,
+                  history: Sequence[np.ndarray] = ()) -> tuple[np.ndarray, StepInfo]:
     r"""One implicit-midpoint step :math:`W_n \mapsto W_{n+1}` (module docstring).
 
     ``entropy_tol``: the largest entropy decrease accepted as rounding; default
     ``1e-12 * (|S(W_n)| + H(W_n))`` (rounding of the quadratic forms, with room for the
-    solver tolerance). ``previous``: :math:`W_{n-1}`, if known, for the
-    solver's starting guess.
+    solver tolerance). ``previous``: :math:`W_{n-1}`, if known, and ``history``: the
+    iterates of the last steps of this size (:attr:`StepInfo.iterate`, newest first), for
+    the solver's starting guess (:func:`predict`).
 
     Raises :class:`EntropyDecreaseError`, :class:`SolverError` or
     :class:`NonFiniteStateError`.
@@ -205,7 +225,7 @@ def midpoint_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = SOL
     def update(bar: np.ndarray) -> np.ndarray:
         return w + 0.5 * h * model.field(bar)
 
-    bar, iterations, change = _fixed_point(update, _guess(w, previous), tol,
+    bar, iterations, change = _fixed_point(update, predict(w, previous, history), tol,
                                            "implicit midpoint")
     new = _skew(2 * bar - w)
     s0, s1 = model.entropy(w), model.entropy(new)
@@ -213,17 +233,17 @@ def midpoint_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = SOL
     if s1 - s0 < -floor:
         raise EntropyDecreaseError(f"implicit midpoint: the entropy decreased by "
                                    f"{s0 - s1:.3g} (> tolerance {floor:.3g})")
-    return new, StepInfo(iterations, change, s1 - s0)
+    return new, StepInfo(iterations, change, s1 - s0, bar)
 
 
 def isospectral_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = SOLVER_TOL,
-                     entropy_tol: float | None = None, previous: np.ndarray | None = None
-                     ) -> tuple[np.ndarray, StepInfo]:
+                     entropy_tol: float | None = None, previous: np.ndarray | None = None,
+                     history: Sequence[np.ndarray] = ()) -> tuple[np.ndarray, StepInfo]:
     r"""One isospectral-midpoint step (module docstring); the model's scale must be 0.
 
     ``entropy_tol`` is accepted for a uniform signature; the entropy (a Casimir) is kept to
-    rounding by construction and its change is reported. ``previous``: :math:`W_{n-1}`, for
-    the solver's starting guess.
+    rounding by construction and its change is reported. ``previous``: :math:`W_{n-1}` and
+    ``history`` (as in :func:`midpoint_step`), for the solver's starting guess.
     """
     if model.scale != 0:
         raise ValueError("the isospectral midpoint integrates the Hamiltonian flow only "
@@ -244,18 +264,33 @@ def isospectral_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = 
     # plain iteration: the map contracts fast here, and Anderson mixing cost more than it
     # saved (measured, N = 64, dt = 0.1: 7.7 it, 5.5 ms/step mixed; 8.0 it, 3.7 ms/step
     # plain)
-    tilde, iterations, change = _contraction(update, _guess(w, previous), tol,
+    tilde, iterations, change = _contraction(update, predict(w, previous, history), tol,
                                              "isospectral midpoint")
-    # the update is an exact conjugation W_{n+1} = C W_n C^H by the Cayley transform
-    # C = A^H A^{-1} = 2A^{-1} - I (A^H = 2I - A), A = I - h/2 P~ with P~ of the returned
-    # image (the one whose error is within tol): C is unitary to rounding, so the
-    # Casimirs do not see the solver tolerance
-    eye = np.eye(model.n)
-    lu = scipy.linalg.lu_factor(eye - half * model.stream(tilde), check_finite=False)
-    cayley = scipy.linalg.lu_solve(lu, 2.0 * eye, check_finite=False)
-    cayley -= eye
-    new = _skew(cayley @ w @ cayley.conj().T)
-    return new, StepInfo(iterations, change, model.entropy(new) - model.entropy(w))
+    new = cayley_conjugate(w, half * model.stream(tilde))
+    return new, StepInfo(iterations, change, model.entropy(new) - model.entropy(w), tilde)
+
+
+def cayley_conjugate(w: np.ndarray, a: np.ndarray) -> np.ndarray:
+    r""":math:`CWC^\dagger` with the Cayley transform :math:`C = (I + A)(I - A)^{-1}` of the
+    skew-Hermitian :math:`A`: unitary, so the spectrum of :math:`W` is kept to rounding.
+
+    Written :math:`C = 2X - I`, :math:`X = (I - A)^{-1}`, and with :math:`W^\dagger = -W`:
+    :math:`Y = XW`, :math:`WX^\dagger = -Y^\dagger`, :math:`Z = XY^\dagger`,
+
+    .. math:: CWC^\dagger = 4XWX^\dagger - 2XW - 2WX^\dagger + W = W - 4Z - 2Y + 2Y^\dagger,
+
+    one LU factorization and two solves with :math:`N` right-hand sides
+    (:math:`\tfrac83N^3` multiply-adds) instead of forming :math:`C` and two products
+    (:math:`\tfrac{11}3N^3`). The result is projected on the skew-Hermitian matrices.
+    """
+    lu = scipy.linalg.lu_factor(np.eye(w.shape[0]) - a, check_finite=False)
+    y = scipy.linalg.lu_solve(lu, w, check_finite=False)
+    z = scipy.linalg.lu_solve(lu, y.conj().T, check_finite=False)
+    z *= -4.0
+    z += w
+    z -= 2.0 * y
+    z += 2.0 * y.conj().T
+    return _skew(z)
 
 
 class FieldSolver(ABC):
@@ -271,8 +306,10 @@ class FieldSolver(ABC):
 
     @abstractmethod
     def step(self, model: ZeitlinModel, w: np.ndarray, h: float,
-             previous: np.ndarray | None = None) -> tuple[np.ndarray, StepInfo]:
-        r"""One step :math:`W_n \mapsto W_{n+1}` of size ``h`` (``previous``: :math:`W_{n-1}`)."""
+             previous: np.ndarray | None = None, history: Sequence[np.ndarray] = ()
+             ) -> tuple[np.ndarray, StepInfo]:
+        r"""One step :math:`W_n \mapsto W_{n+1}` of size ``h`` (``previous``: :math:`W_{n-1}`;
+        ``history``: the iterates of the last steps of size ``h``, newest first)."""
 
 
 @final
@@ -290,8 +327,9 @@ class FixedPointMidpoint(FieldSolver):
                               "iteration (any scale s >= 0)")
 
     def step(self, model: ZeitlinModel, w: np.ndarray, h: float,
-             previous: np.ndarray | None = None) -> tuple[np.ndarray, StepInfo]:
-        return midpoint_step(model, w, h, self.tol, self.entropy_tol, previous)
+             previous: np.ndarray | None = None, history: Sequence[np.ndarray] = ()
+             ) -> tuple[np.ndarray, StepInfo]:
+        return midpoint_step(model, w, h, self.tol, self.entropy_tol, previous, history)
 
 
 @final
@@ -306,8 +344,9 @@ class Isospectral(FieldSolver):
                               "(Casimirs kept to rounding; pure Euler, s = 0)")
 
     def step(self, model: ZeitlinModel, w: np.ndarray, h: float,
-             previous: np.ndarray | None = None) -> tuple[np.ndarray, StepInfo]:
-        return isospectral_step(model, w, h, self.tol, None, previous)
+             previous: np.ndarray | None = None, history: Sequence[np.ndarray] = ()
+             ) -> tuple[np.ndarray, StepInfo]:
+        return isospectral_step(model, w, h, self.tol, None, previous, history)
 
 
 #: The field solvers by name (the ``--method`` of ``rpgeom euler2d``).
