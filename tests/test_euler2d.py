@@ -19,7 +19,13 @@ from rpgeom.euler2d.initial import (
     project_modes,
     random_vorticity,
 )
-from rpgeom.euler2d.integrators import EntropyDecreaseError, isospectral_step, midpoint_step
+from rpgeom.euler2d.integrators import (
+    EntropyDecreaseError,
+    cayley_conjugate,
+    isospectral_step,
+    midpoint_step,
+    predict,
+)
 from rpgeom.euler2d.render import sphere_grid, symbol
 from rpgeom.euler2d.zeitlin import ZeitlinModel, pairing
 
@@ -265,13 +271,29 @@ def test_entropy_decrease_is_an_error():
 
 
 # -- relaxation ---------------------------------------------------------------------------------
+def steady_state(n):
+    return 1j * spin_matrices(n)[2]
+
+
 def test_relax_records_and_stops_at_steady_state():
     n = 8
     m = _model(n, scale=5.0)
     run = evolve(m, random_vorticity(n, seed=4, modes=3), t_final=3.0, dt=0.1)
     assert run.steps == 30 and run.t[-1] == 3.0
     assert run.energy_drift() < 1e-10 and np.all(np.diff(run.entropy) >= 0)
-    assert run.casimirs.shape == (31, 4)
+    # recorded at the start and every RECORD_EVERY = 10 steps (the last included)
+    assert run.casimirs.shape == (4, 4)
+    np.testing.assert_allclose(run.t, [0.0, 1.0, 2.0, 3.0], rtol=1e-15)
+    every = evolve(m, random_vorticity(n, seed=4, modes=3), t_final=3.0, dt=0.1,
+                   record_every=1)
+    assert every.casimirs.shape == (31, 4) and every.steps == 30
+    # the same run, recorded more often: the rows it shares are the same numbers
+    np.testing.assert_array_equal(every.casimirs[::10], run.casimirs)
+    np.testing.assert_array_equal(every.final, run.final)
+    with pytest.raises(ValueError, match="record_every"):
+        evolve(m, steady_state(n), 1.0, 0.1, record_every=0)
+    run = evolve(m, random_vorticity(n, seed=4, modes=3), t_final=2.55, dt=0.1)
+    assert run.steps == 26 and run.t[-1] == 2.55 and run.t[-2] == pytest.approx(2.0)
     steady = 1j * spin_matrices(n)[2]  # l = 1: solid-body rotation, [P, W] = 0
     run = evolve(m, steady, t_final=10.0, dt=0.1, steady_tol=1e-10)
     assert run.converged and run.steps == 1
@@ -389,3 +411,60 @@ def test_laplacian_weighted_metric_matches_the_exact_tensors(n):
                          (op.metriplectic_field(a, b), exact.metriplectic_field(a, b))):
             ref = np.asarray(ref, dtype=float)
             assert np.abs(np.asarray(got) - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
+# -- the fast paths: compiled Poisson solve, Cayley conjugation, Casimirs, predictor ----------
+@pytest.mark.parametrize("n", [2, 3, 8, 64])
+def test_compiled_poisson_solve_is_the_laplacian_inverse(n):
+    m = _model(n, scale=0.0)
+    w = random_vorticity(n, seed=1, modes=min(4, n - 1))
+    p = m.stream(w)
+    np.testing.assert_allclose(p, m.laplacian.solve(w), rtol=0, atol=1e-13 * np.abs(p).max())
+    np.testing.assert_allclose(m.laplacian.apply(p), w, rtol=0, atol=1e-12 * np.abs(w).max())
+    assert abs(np.trace(p)) < 1e-13 * np.abs(p).max()
+    np.testing.assert_array_equal(p, -p.conj().T)  # the lower half is written from the upper
+    with pytest.raises(ValueError, match="expected an"):
+        m.stream(np.zeros((n + 1, n + 1), dtype=complex))
+
+
+def test_cayley_conjugation_is_the_unitary_conjugation():
+    n = 12
+    w = random_vorticity(n, seed=3, modes=4)
+    a = 0.05 * _model(n, scale=0.0).stream(random_vorticity(n, seed=5, modes=4))
+    eye = np.eye(n)
+    c = (eye + a) @ np.linalg.inv(eye - a)
+    np.testing.assert_allclose(c @ c.conj().T, eye, atol=1e-14)
+    want = c @ w @ c.conj().T
+    got = cayley_conjugate(w, a)
+    np.testing.assert_allclose(got, want, atol=1e-13 * np.abs(w).max())
+    np.testing.assert_allclose(np.linalg.eigvalsh(-1j * got), np.linalg.eigvalsh(-1j * w),
+                               atol=1e-13 * np.abs(w).max())
+
+
+def test_casimirs_from_the_spectrum_equal_the_traces_of_powers():
+    n = 10
+    m = _model(n, scale=0.0)
+    w = random_vorticity(n, seed=6, modes=4)
+    x = -1j * w
+    want = [np.trace(np.linalg.matrix_power(x, k)).real for k in range(2, 6)]
+    np.testing.assert_allclose(m.casimirs(w), want, rtol=1e-12, atol=1e-12 * abs(want[0]))
+
+
+def test_the_extrapolated_guess_saves_iterations_and_not_accuracy():
+    """The same steps started from the three-iterate extrapolation and from the two-state
+    guess converge to the same states (within the solver tolerance), in fewer iterations
+    (measured: 7.0 -> 6.0 a step at N = 64, dt = 0.1; none saved at N = 32)."""
+    n, dt = 64, 0.1
+    m = _model(n, scale=0.0)
+    w0 = random_vorticity(n, seed=0, modes=4)
+    counts, finals = {}, {}
+    for depth in (0, 3):
+        w, prev, hist, its = w0, None, [], 0
+        for _ in range(20):
+            new, info = isospectral_step(m, w, dt, previous=prev, history=hist[:depth])
+            prev, w, its = w, new, its + info.iterations
+            hist = [info.iterate, *hist][:3]
+        counts[depth], finals[depth] = its, w
+    assert counts[3] < counts[0]
+    np.testing.assert_allclose(finals[3], finals[0], atol=1e-12 * np.abs(w0).max())
+    np.testing.assert_allclose(predict(w0, None, [3 * w0, 2 * w0, w0]), 4 * w0)  # linear: exact

@@ -1,13 +1,14 @@
 r"""Run the Zeitlin model to a final time or to a steady state, recording the invariants.
 
 :func:`evolve` steps a :class:`~rpgeom.euler2d.zeitlin.ZeitlinModel` with a solver of
-:mod:`rpgeom.euler2d.integrators` and records, at every step, the time, the energy
+:mod:`rpgeom.euler2d.integrators` and records, every ``record_every`` steps (default
+:data:`RECORD_EVERY`) and at the last, the time, the energy
 :math:`H`, the entropy :math:`S`, the Casimirs :math:`c_2..c_K` and the steadiness
 :math:`\|[P, W]\|/(\|P\|\|W\|)`. It stops at ``t_final`` or, with ``steady_tol``, as soon as
-the steadiness is below it (a steady Euler flow: :math:`[P, W] = 0`, the relaxed state of
-selective decay). A non-finite state is an error (:class:`NonFiniteStateError`), never a
-result. The step budget is ``max_steps`` and the steps run with ``blas_threads`` BLAS
-threads (:class:`rpgeom.core.limits.Limits`).
+the steadiness (then computed after every step) is below it (a steady Euler flow:
+:math:`[P, W] = 0`, the relaxed state of selective decay). A non-finite state is an error
+(:class:`NonFiniteStateError`), never a result. The step budget is ``max_steps`` and the
+steps run with ``blas_threads`` BLAS threads (:class:`rpgeom.core.limits.Limits`).
 
 ``relax`` has one meaning in rpgeom, :func:`rpgeom.dynamics.stability.relax` (integrate,
 then polish to an :class:`~rpgeom.dynamics.stability.Equilibrium`); this module *evolves* a
@@ -30,7 +31,10 @@ from rpgeom.euler2d.initial import check_vorticity
 from rpgeom.euler2d.integrators import FieldSolver, NonFiniteStateError, as_field_solver
 from rpgeom.euler2d.zeitlin import ZeitlinModel
 
-__all__ = ["FieldRun", "evolve", "Progress", "blas_thread_limit"]
+__all__ = ["FieldRun", "evolve", "Progress", "blas_thread_limit", "RECORD_EVERY"]
+
+#: Default of ``evolve(record_every=...)``: the invariants every 10 steps.
+RECORD_EVERY = 10
 
 #: ``progress(step, n_steps, t, steadiness)`` called after every step.
 Progress = Callable[[int, int, float, float], None]
@@ -44,7 +48,7 @@ class FieldRun:
     Attributes
     ----------
     t, energy, entropy, steadiness : ndarray, shape (n,)
-        At the initial state and after every step.
+        At the initial state and after every ``record_every``-th step and the last.
     casimirs : ndarray, shape (n, K - 1)
         :math:`c_k = \\mathrm{tr}((-iW)^k)`, columns ``k = 2..K``.
     initial, final : ndarray, shape (N, N)
@@ -56,6 +60,8 @@ class FieldRun:
         Total solver iterations.
     min_entropy_change : float
         The smallest per-step change of S (>= minus the tolerance, by construction).
+    n_steps : int
+        The steps taken (-1: one per recorded row after the first).
     """
 
     t: np.ndarray
@@ -70,10 +76,12 @@ class FieldRun:
     method: str
     iterations: int
     min_entropy_change: float
+    n_steps: int = -1
 
     @property
     def steps(self) -> int:
-        return int(self.t.size - 1)
+        """The steps taken (the record has fewer rows when it was taken every k steps)."""
+        return int(self.t.size - 1) if self.n_steps < 0 else self.n_steps
 
     def relative_changes(self) -> dict[str, float]:
         """Final minus initial over ``|initial|`` of H, S and each :math:`c_k`."""
@@ -136,7 +144,7 @@ def _check_times(t_final: float, dt: float) -> int:
 
 def evolve(model: ZeitlinModel, w0: np.ndarray, t_final: float, dt: float,
           method: FieldSolver | str = "midpoint", steady_tol: float | None = None,
-          progress: Progress | None = None) -> FieldRun:
+          progress: Progress | None = None, record_every: int = RECORD_EVERY) -> FieldRun:
     """Step from ``w0`` to ``t_final`` (the last step shortened to land on it) or to steadiness.
 
     Parameters
@@ -150,9 +158,15 @@ def evolve(model: ZeitlinModel, w0: np.ndarray, t_final: float, dt: float,
         A field solver of :mod:`rpgeom.euler2d.integrators` (``FixedPointMidpoint(tol)``,
         ``Isospectral(tol)``) or its name.
     steady_tol : float, optional
-        Stop once :math:`\\|[P, W]\\|/(\\|P\\|\\|W\\|)` < ``steady_tol``.
+        Stop once :math:`\\|[P, W]\\|/(\\|P\\|\\|W\\|)` < ``steady_tol`` (tested after every
+        step).
     progress : callable, optional
-        ``progress(step, n_steps, t, steadiness)`` after every step.
+        ``progress(step, n_steps, t, steadiness)`` after every recorded step.
+    record_every : int >= 1
+        H, S, the Casimirs and the steadiness are recorded at the start, every
+        ``record_every`` steps and at the last step (the record costs about a quarter of an
+        isospectral step: recorded every step, it would be most of the overhead of a run
+        over its steps).
 
     Raises
     ------
@@ -162,42 +176,62 @@ def evolve(model: ZeitlinModel, w0: np.ndarray, t_final: float, dt: float,
     solver = as_field_solver(method)
     if steady_tol is not None and not (math.isfinite(steady_tol) and steady_tol > 0):
         raise ValueError(f"steady_tol must be a finite number > 0, got {steady_tol}")
+    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
+        raise ValueError(f"record_every must be an integer >= 1, got {record_every!r}")
     n_steps = _check_times(t_final, dt)
-    step = solver.step
     w = check_vorticity(w0, "initial vorticity")
     if w.shape[0] != model.n:
         raise ValueError(f"initial vorticity is {w.shape[0]} x {w.shape[0]}, the model has "
                          f"N = {model.n}")
-    iterations, min_ds, t, converged = 0, math.inf, 0.0, False
-    previous: np.ndarray | None = None
     with blas_thread_limit():
-        rows = [_record(model, w, 0.0)]
-        for k in range(1, n_steps + 1):
-            h = min(dt, t_final - t) if k == n_steps else dt
-            # the extrapolated starting guess assumes equal steps (the last one may be shorter)
-            new, info = step(model, w, h, previous=previous if h == dt else None)
-            previous, w = w, new
-            if not np.all(np.isfinite(w)):
-                raise NonFiniteStateError(f"step {k} (t = {t + h:.6g}): the state has "
-                                          "non-finite entries")
-            t = t_final if k == n_steps else k * dt
-            iterations += info.iterations
-            min_ds = min(min_ds, info.entropy_change)
-            rows.append(_record(model, w, t))
+        return _run(model, solver, w, np.array(w0), t_final, dt, n_steps, steady_tol,
+                    progress, record_every)
+
+
+def _run(model: ZeitlinModel, solver: FieldSolver, w: np.ndarray, w0: np.ndarray,
+         t_final: float, dt: float, n_steps: int, steady_tol: float | None,
+         progress: Progress | None, every: int) -> FieldRun:
+    """The step loop of :func:`evolve` (its arguments checked)."""
+    step = solver.step
+    iterations, min_ds, t, converged, k = 0, math.inf, 0.0, False, 0
+    previous: np.ndarray | None = None
+    history: list[np.ndarray] = []  # the iterates of the last steps of size dt, newest first
+    rows = [_record(model, w, 0.0)]
+    for k in range(1, n_steps + 1):
+        h = min(dt, t_final - t) if k == n_steps else dt
+        # the extrapolated starting guesses assume equal steps (the last one may be shorter)
+        same = h == dt
+        new, info = step(model, w, h, previous=previous if same else None,
+                         history=history if same else ())
+        previous, w = w, new
+        if not np.all(np.isfinite(w)):
+            raise NonFiniteStateError(f"step {k} (t = {t + h:.6g}): the state has "
+                                      "non-finite entries")
+        if info.iterate is not None and same:
+            history.insert(0, info.iterate)
+            del history[3:]
+        t = t_final if k == n_steps else k * dt
+        iterations += info.iterations
+        min_ds = min(min_ds, info.entropy_change)
+        steady = None if steady_tol is None else model.steadiness(w)
+        converged = steady is not None and steady < steady_tol
+        if k % every == 0 or k == n_steps or converged:
+            rows.append(_record(model, w, t, steady))
             if progress is not None:
                 progress(k, n_steps, t, rows[-1][-1])
-            if steady_tol is not None and rows[-1][-1] < steady_tol:
-                converged = True
-                break
+        if converged:
+            break
     data = np.array(rows)
     return FieldRun(t=data[:, 0], energy=data[:, 1], entropy=data[:, 2],
-                      casimirs=data[:, 3:-1], steadiness=data[:, -1], initial=np.array(w0),
-                      final=w, converged=converged, steady_tol=steady_tol, method=solver.name,
-                      iterations=iterations, min_entropy_change=float(min_ds))
+                    casimirs=data[:, 3:-1], steadiness=data[:, -1], initial=w0, final=w,
+                    converged=converged, steady_tol=steady_tol, method=solver.name,
+                    iterations=iterations, min_entropy_change=float(min_ds), n_steps=k)
 
 
-def _record(model: ZeitlinModel, w: np.ndarray, t: float) -> list[float]:
-    row = [t, model.energy(w), model.entropy(w), *model.casimirs(w), model.steadiness(w)]
+def _record(model: ZeitlinModel, w: np.ndarray, t: float,
+            steady: float | None = None) -> list[float]:
+    row = [t, model.energy(w), model.entropy(w), *model.casimirs(w),
+           model.steadiness(w) if steady is None else steady]
     if not all(math.isfinite(x) for x in row):
         raise NonFiniteStateError(f"t = {t:.6g}: non-finite invariants")
     return row

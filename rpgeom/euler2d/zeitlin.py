@@ -26,16 +26,15 @@ flows), and the other Casimirs are *not* conserved:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import final
 
 import numpy as np
 
-from rpgeom.algebras.matrix_family import MatrixRepresentation
 from rpgeom.euler2d.dissipation import MatrixField
 from rpgeom.euler2d.hoppe_yau import HoppeYauLaplacian
-
-_bracket = MatrixRepresentation.bracket  # the commutator AB - BA
+from rpgeom.euler2d.poisson import poisson_solver
 
 __all__ = ["ZeitlinModel", "pairing"]
 
@@ -43,6 +42,16 @@ __all__ = ["ZeitlinModel", "pairing"]
 def pairing(x: np.ndarray, y: np.ndarray) -> float:
     r""":math:`\langle X, Y\rangle = \mathrm{Re\,tr}(X^\dagger Y)` (skew-Hermitian: ``-tr(XY)``)."""
     return float(np.vdot(x, y).real)
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    return 0.5 * (w - w.conj().T)
+
+
+def _commutator(p: np.ndarray, w: np.ndarray) -> np.ndarray:
+    r""":math:`[P, W] = PW - (PW)^\dagger` for skew-Hermitian :math:`P, W` (one product)."""
+    pw = p @ w
+    return pw - pw.conj().T
 
 
 @final
@@ -71,6 +80,7 @@ class ZeitlinModel:
     casimir_orders: int = 5
     source: str = ""
     laplacian: HoppeYauLaplacian = field(init=False, repr=False)
+    poisson: Callable[[np.ndarray], np.ndarray] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.scale) and self.scale >= 0):
@@ -80,10 +90,12 @@ class ZeitlinModel:
             raise ValueError(f"casimir_orders must be between 2 and 12, got "
                              f"{self.casimir_orders}")
         object.__setattr__(self, "laplacian", HoppeYauLaplacian(self.n))
+        # the compiled solve (rpgeom.euler2d.poisson): the same numbers as laplacian.solve
+        object.__setattr__(self, "poisson", poisson_solver(self.laplacian))
 
     def stream(self, w: np.ndarray) -> np.ndarray:
         r"""The stream matrix :math:`P = \Delta_N^{-1}W` (traceless)."""
-        return self.laplacian.solve(w)
+        return self.poisson(w)
 
     def energy(self, w: np.ndarray) -> float:
         r""":math:`H = \tfrac12\langle W, -P\rangle \ge 0`."""
@@ -94,17 +106,21 @@ class ZeitlinModel:
         return -0.5 * pairing(w, w)
 
     def casimirs(self, w: np.ndarray) -> np.ndarray:
-        r""":math:`c_k = \mathrm{tr}((-iW)^k)` for :math:`k = 2..K` (real; shape ``(K-1,)``)."""
-        x = -1j * w
-        power, out = x, []
-        for _ in range(2, self.casimir_orders + 1):
-            power = power @ x
-            out.append(np.trace(power).real)
-        return np.array(out)
+        r""":math:`c_k = \mathrm{tr}((-iW)^k)` for :math:`k = 2..K` (real; shape ``(K-1,)``).
+
+        From one eigendecomposition: :math:`c_k = \sum_j \lambda_j^k` with :math:`\lambda_j`
+        the eigenvalues of the Hermitian :math:`-iW` (one ``eigvalsh`` instead of
+        :math:`K - 1` products); :math:`c_2 = \|W\|_F^2` directly.
+        """
+        lam = np.linalg.eigvalsh(-1j * _skew(w))
+        powers = np.power.outer(lam, np.arange(3, self.casimir_orders + 1)).sum(axis=0)
+        return np.concatenate([[pairing(w, w)], powers])
 
     def hamiltonian_field(self, w: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
-        """Euler's field :math:`[P, W]` (``p`` the stream matrix, if already known)."""
-        return _bracket(self.stream(w) if p is None else p, w)
+        r"""Euler's field :math:`[P, W]` (``p`` the stream matrix, if already known).
+
+        One product: for skew-Hermitian :math:`P, W`, :math:`WP = (PW)^\dagger`."""
+        return _commutator(self.stream(w) if p is None else p, w)
 
     def dissipative_field(self, w: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
         r""":math:`s\,M(D_H, D_S)` with :math:`D_H = -P`, :math:`D_S = -W`."""
@@ -149,4 +165,4 @@ class ZeitlinModel:
         denom = float(np.linalg.norm(p) * np.linalg.norm(w))
         if denom == 0:
             raise ValueError("the zero vorticity has no steadiness measure")
-        return float(np.linalg.norm(_bracket(p, w))) / denom
+        return float(np.linalg.norm(_commutator(p, w))) / denom
