@@ -214,7 +214,7 @@ def _run(model: ZeitlinModel, solver: FieldSolver, w: np.ndarray, w0: np.ndarray
         iterations += info.iterations
         min_ds = min(min_ds, info.entropy_change)
         steady = None if steady_tol is None else model.steadiness(w)
-        converged = steady is not None and steady < steady_tol
+        converged = steady is not None and steady_tol is not None and steady < steady_tol
         if k % every == 0 or k == n_steps or converged:
             rows.append(_record(model, w, t, steady))
             if progress is not None:
