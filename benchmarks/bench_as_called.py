@@ -6,16 +6,21 @@ table is measured in the same process, interleaved, best of ``REPEAT`` runs.
 Part 1, the figure-1 trajectory: the heavy top from ``rpgeom_systems`` (C = lam x,
 lam = 0.1), z0 = L(1, 0, 4.2), Gamma(1, 0, 2.8), t in [0, 200], the default output grid
 (1001 samples), rtol 1e-10 / atol 1e-12.  Rows: ``top.simulate(...)`` as called (state
-check, compiled-integrator lookup, integration, sample checks, invariants, the
-Trajectory, the entropy monitor) for the default method (cvodes), ``erk`` and
-``midpoint`` (for ``erk`` and ``midpoint`` the invariants are evaluated inside the same
-compiled call as the integration); the integrators alone on the same grid (the bare
-CasADi integrator: no checks, no invariants, no lookup, the result left as CasADi's DM,
-not converted to numpy);
-scipy DOP853 with a numpy RHS; numba Dormand-Prince 5(4) (same error test) and numba RK4
-(dt 0.02, the midpoint's step).  Errors: largest deviation on the grid from scipy
-DOP853 at rtol 1e-13.  The numba rows are skipped, with the reason printed, when numba
-is not installed (``pip install rpgeom[bench]``).
+check, compiled-loop lookup, integration, sample checks, invariants, the Trajectory, the
+entropy monitor) for the default method (``dopri5``: the compiled Dormand-Prince 5(4)
+loop with dense output and the stiffness switch, the invariants evaluated in the same
+call), ``cvodes``, ``erk`` and ``midpoint``; the integrators alone on the same grid (the
+compiled dopri5 loop: no checks, no invariants, no lookup; the bare CasADi integrators,
+the result left as CasADi's DM, not converted to numpy); scipy DOP853 with a numpy RHS;
+numba Dormand-Prince 5(4) (the same pair; its error test is the max norm and it ends a
+step at every sample, where dopri5 uses DOPRI5's RMS norm and interpolates) and numba RK4
+(dt 0.02, the midpoint's step).  Errors: largest deviation on the grid from scipy DOP853
+at rtol 1e-13.  The numba rows are skipped, with the reason printed, when numba is not
+installed (``pip install rpgeom[bench]``).
+
+Part 1b, the stiff heavy top (lam = 1e8, t = 10): ``simulate()`` with defaults (Hairer's
+stiffness test switches to CVODES BDF, stats say where), ``method='cvodes'``, and
+``method='erk'`` (no stiffness test: it fails at its step budget), each timed once, warm.
 
 Part 2, the right-hand side ``rpgeom codegen`` writes (``top.rhs``: the system's own SX
 function) against the hand-written C RHS, both in the C loop of ``bench_rhs.py``.
@@ -23,6 +28,7 @@ function) against the hand-written C RHS, both in the C loop of ``bench_rhs.py``
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -38,6 +44,7 @@ import bench_rhs  # noqa: E402
 
 from rpgeom import systems  # noqa: E402
 from rpgeom.compile.compiled import compiled_integrator  # noqa: E402
+from rpgeom.compile.dopri import dopri_loop  # noqa: E402
 
 REPEAT = 7
 Z0 = np.array([1.0, 0.0, 4.2, 1.0, 0.0, 2.8])
@@ -148,8 +155,12 @@ def _rows(top):
                                         "linear_multistep_method": "adams",
                                         "max_num_steps": 100_000})
 
+    loop = dopri_loop(top.rhs, top.invariants)
     rows = {
-        "simulate() default (cvodes), as called": lambda: top.simulate(Z0, T_END).z,
+        "simulate() default (dopri5), as called": lambda: top.simulate(Z0, T_END).z,
+        "compiled dopri5 loop alone": lambda: loop.run(Z0, p, GRID, RTOL, ATOL).samples,
+        "simulate(method='cvodes'), as called":
+            lambda: top.simulate(Z0, T_END, method="cvodes").z,
         "CVODES integrator alone": lambda: cv(x0=Z0, p=p)["xf"],
         "simulate(method='erk'), as called": lambda: top.simulate(Z0, T_END, method="erk").z,
         "compiled erk integrator alone": lambda: ci.function(x0=Z0, p=p)["xf"],
@@ -180,7 +191,7 @@ def part1() -> dict[str, float]:
             fn()
             best[k] = min(best[k], time.perf_counter() - t0)
     print("Figure-1 trajectory as called, t = 200, 1001 samples, rtol 1e-10 / atol 1e-12")
-    print(f"  {'work':<44}{'time [ms]':>11}{'max error on grid':>19}")
+    print(f"  {'work':<44}{'time [ms]':>11}{'max error on grid':>19}   (target <= 1e-8)")
     for k, fn in rows.items():
         got = fn()  # the integrators alone give CasADi's DM (not converted in the timing)
         got = np.vstack([Z0, np.asarray(got).T]) if isinstance(got, ca.DM) else got
@@ -190,20 +201,47 @@ def part1() -> dict[str, float]:
     mid = top.simulate(Z0, T_END, method="midpoint")
     drifts = {n: mid.drift(n, relative=True) for n in ("H", "Gamma^2")}
     b = best
+    dflt, alone = b["simulate() default (dopri5), as called"], b["compiled dopri5 loop alone"]
+    erk = b["simulate(method='erk'), as called"]
     print("  ratios:")
-    print(f"    simulate default / CVODES alone          {b[list(b)[0]] / b[list(b)[1]]:6.2f}"
-          "   (target <= 1.5)")
-    print(f"    simulate erk / compiled erk alone         {b[list(b)[2]] / b[list(b)[3]]:6.2f}"
-          "   (target <= 1.5)")
-    print(f"    scipy DOP853+numpy / simulate erk         {b[list(b)[5]] / b[list(b)[2]]:6.0f}"
-          "   (target >= 100)")
-    print(f"    simulate midpoint / simulate erk          {b[list(b)[4]] / b[list(b)[2]]:6.2f}"
-          f"   (target <= 3); midpoint drifts H {drifts['H']:.1e}, |Gamma|^2 "
-          f"{drifts['Gamma^2']:.1e} (target <= 1e-12)")
+    _ratio("simulate default / compiled dopri5 loop alone", dflt / alone, 1.5)
+    _ratio("simulate cvodes / CVODES alone", b["simulate(method='cvodes'), as called"]
+           / b["CVODES integrator alone"], 1.5)
+    _ratio("simulate erk / compiled erk alone", erk / b["compiled erk integrator alone"], 1.5)
+    print(f"    {'scipy DOP853+numpy / simulate default':<46}"
+          f"{b['scipy DOP853 + numpy RHS'] / dflt:6.0f}   (target >= 100)")
+    _ratio("simulate midpoint / simulate erk",
+           b["simulate(method='midpoint'), as called"] / erk, 3.0,
+           f"; midpoint drifts H {drifts['H']:.1e}, |Gamma|^2 {drifts['Gamma^2']:.1e} "
+           "(target <= 1e-12)")
     if numba is not None:
-        print(f"    simulate erk / numba DP5(4)               "
-              f"{b[list(b)[2]] / b['numba Dormand-Prince 5(4)']:6.2f}   (target <= 3)")
+        peer = b["numba Dormand-Prince 5(4)"]
+        _ratio("simulate default / numba DP5(4)", dflt / peer, 1.0)
+        _ratio("compiled dopri5 loop alone / numba DP5(4)", alone / peer, 0.8)
+        _ratio("simulate erk / numba DP5(4)", erk / peer, 3.0)
     return best
+
+
+def _ratio(label: str, value: float, target: float, tail: str = "") -> None:
+    verdict = "met" if value <= target else f"missed by {100 * (value / target - 1):.0f} %"
+    print(f"    {label:<46}{value:6.2f}   (target <= {target:g}: {verdict}){tail}")
+
+
+def part1b() -> None:
+    stiff = systems.get("heavy_top", lam=1e8)
+    print("\nStiff heavy top, lam = 1e8, t = 10 (each run once, warm)")
+    for label, kwargs in (("simulate() default (dopri5)", {}),
+                          ("simulate(method='cvodes')", {"method": "cvodes"}),
+                          ("simulate(method='erk')", {"method": "erk"})):
+        stiff.simulate(Z0, 10.0, **kwargs)  # compile, load, the gate's proofs
+        t0 = time.perf_counter()
+        traj = stiff.simulate(Z0, 10.0, **kwargs)
+        took = time.perf_counter() - t0
+        switch = traj.stats.get("stiff_switch")
+        note = (f"; switched to {switch['to']} at t = {switch['t']:.3g} after "
+                f"{traj.stats['n_steps']} steps" if switch else "")
+        print(f"  {label:<30}{took * 1e3:9.1f} ms  {traj.status}{note}"
+              f"{'' if traj.ok else ': ' + traj.message[:90]}")
 
 
 def part2() -> None:
@@ -219,10 +257,12 @@ def part2() -> None:
 
 def main() -> None:
     t0 = time.perf_counter()
+    print(f"load {os.getloadavg()[0]:.2f} (1-minute average) at the start")
     part1()
+    part1b()
     part2()
-    print(f"\n(total benchmark time {time.perf_counter() - t0:.1f} s; machine shared, "
-          "ratios measured in one run)")
+    print(f"\n(total benchmark time {time.perf_counter() - t0:.1f} s, load "
+          f"{os.getloadavg()[0]:.2f} at the end; machine shared, ratios measured in one run)")
 
 
 if __name__ == "__main__":

@@ -17,14 +17,16 @@ Peer section (optional): with ``RPGEOM_QUFLOW_PATH`` pointing at a checkout of M
 Viviani's quflow (github klasmodin/quflow; not on PyPI, not a dependency of rpgeom, it needs
 numba and ducc0), the pure-Euler isospectral midpoint of rpgeom is run beside quflow's
 ``isomp`` from the same W0 (``--peer-n``, default 64 and 128; ``--peer-steps`` steps of
-``--euler-dt``, default 200 x 0.1 = the pure-Euler row's t = 20). Conventions (checked
+``--euler-dt``, default 200 x 0.1 = the pure-Euler row's t = 20). An installed quflow
+(importable without the variable) is used too. Conventions (checked
 at run time): quflow's tridiagonal Laplacian is rpgeom's ``HoppeYauLaplacian`` entry for
 entry (same sign, no scaling), quflow integrates ``dW_q/dt = [P_q, W_q]/hbar`` with
 ``hbar = 2/sqrt(N^2-1)`` and its ``dt`` is rpgeom's time,
 so quflow is given ``W_q = hbar W0`` and the same ``dt`` and its result is divided by hbar.
 Rows: rpgeom's ``evolve(..., method="isospectral")`` (what a user calls: it also records H,
-S, c_2..c_5 and the steadiness at every step), a bare loop of
-``integrators.isospectral_step`` (the step alone), quflow's ``isomp`` with its default
+S, c_2..c_5 and the steadiness every 10 steps), a bare loop of
+``integrators.isospectral_step`` (the step alone, started from the same extrapolated
+guesses as in ``evolve``), quflow's ``isomp`` with its default
 tolerance (``tol="auto"``: sqrt(eps) dt/hbar |W_q|_inf in the inf-norm, at most 10
 iterations) and with a tight tolerance (1e-14 |W_q|_inf, at most 50). quflow is timed warm:
 a one-step call first compiles its numba kernels and that time is excluded (printed
@@ -84,17 +86,20 @@ def _table(rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
+def _verdict(ratio: float, target: float) -> str:
+    return "met" if ratio <= target else f"missed by {100 * (ratio / target - 1):.0f} %"
+
+
 def _import_quflow() -> tuple[object | None, str]:
     """quflow from ``RPGEOM_QUFLOW_PATH`` (prepended to sys.path), or None and the reason."""
     path = os.environ.get("RPGEOM_QUFLOW_PATH")
-    if not path:
-        return None, "RPGEOM_QUFLOW_PATH is not set"
-    if path not in sys.path:
+    if path and path not in sys.path:
         sys.path.insert(0, path)
     try:
         import quflow  # type: ignore[import-not-found]
     except Exception as exc:  # any import failure means: no peer
-        return None, f"import failed ({type(exc).__name__}: {exc})"
+        where = "" if path else "; RPGEOM_QUFLOW_PATH is not set"
+        return None, f"import failed ({type(exc).__name__}: {exc}{where})"
     return quflow, str(getattr(quflow, "__version__", "?"))
 
 
@@ -128,11 +133,12 @@ def _peer(qf: object, n: int, seed: int, modes: int, dt: float, steps: int) -> l
     results.append(("rpgeom evolve(isospectral)", wall / run.steps, run.iterations / run.steps,
                     run.final))
 
-    w, previous, its = w0.copy(), None, 0
+    w, previous, its, history = w0.copy(), None, 0, []
     start = time.perf_counter()
-    for _ in range(steps):
-        new, info = isospectral_step(model, w, dt, previous=previous)
+    for _ in range(steps):  # the steps as evolve takes them: the same starting guesses
+        new, info = isospectral_step(model, w, dt, previous=previous, history=history)
         previous, w = w, new
+        history = [info.iterate, *history][:3]
         its += info.iterations
     wall = time.perf_counter() - start
     results.append(("rpgeom isospectral_step loop", wall / steps, its / steps, w))
@@ -169,10 +175,11 @@ def _peer(qf: object, n: int, seed: int, modes: int, dt: float, steps: int) -> l
     lines += [" | ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
     t = {name: per_step for name, per_step, _, _ in results}
     step = t["rpgeom isospectral_step loop"]
+    tight, relax = step / results[3][1], t["rpgeom evolve(isospectral)"] / step
     lines.append("  time ratios (this run): rpgeom step / quflow auto = "
-                 f"{step / results[2][1]:.2f}, rpgeom step / quflow tight = "
-                 f"{step / results[3][1]:.2f}, rpgeom relax / rpgeom step = "
-                 f"{t['rpgeom evolve(isospectral)'] / step:.2f}")
+                 f"{step / results[2][1]:.2f}; rpgeom step / quflow tight = {tight:.2f} "
+                 f"(target <= 1.0: {_verdict(tight, 1.0)}); rpgeom evolve / rpgeom step = "
+                 f"{relax:.2f} (target <= 1.15: {_verdict(relax, 1.15)})")
     return lines
 
 
@@ -204,13 +211,16 @@ def main(argv: list[str] | None = None) -> int:
     model = ZeitlinModel(a.n, field, scale=a.scale, source=source)
     start = time.perf_counter()
     run = evolve(model, w0, a.t_final, a.dt, steady_tol=a.steady_tol)
+    relax_wall = time.perf_counter() - start
     rows.append(_row(f"midpoint s={a.scale:g} dt={a.dt:g} tol={a.steady_tol:g}", run,
-                     time.perf_counter() - start))
+                     relax_wall))
     euler = ZeitlinModel(a.n, field, scale=0.0, source=source)
     start = time.perf_counter()
     run0 = evolve(euler, w0, a.euler_t, a.euler_dt, method="isospectral")
     rows.append(_row(f"isospectral s=0 dt={a.euler_dt:g}", run0, time.perf_counter() - start))
     print(_table(rows))
+    print(f"metriplectic relaxation: {relax_wall:.1f} s at load {os.getloadavg()[0]:.2f} "
+          f"(target at N = 64 <= 60 s: {_verdict(relax_wall / 60, 1.0)})", flush=True)
     _peer_section(a)
     return 0 if run.converged else 1
 
@@ -220,7 +230,7 @@ def _peer_section(a: argparse.Namespace) -> None:
     if qf is None:
         print(f"quflow not available: skipped ({why})")
         return
-    print(f"\nPeer: quflow {why} from {os.environ['RPGEOM_QUFLOW_PATH']}, "
+    print(f"\nPeer: quflow {why} from {os.environ.get('RPGEOM_QUFLOW_PATH', 'site-packages')}, "
           f"NUMBA_NUM_THREADS={os.environ['NUMBA_NUM_THREADS']}, "
           f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}, "
           f"load {os.getloadavg()[0]:.2f}", flush=True)

@@ -168,8 +168,9 @@ def dopri_loop(rhs: ca.Function, monitors: ca.Function, *,
     (:func:`rpgeom.compile.c_library.c_library`).
 
     A hit in the process costs a dict lookup and one ``stat`` (the library unchanged since
-    it was verified). Returns None when there is no C compiler and no verified library of
-    this source (the caller uses an uncompiled method).
+    it was verified), the key being the arguments (see the comment on it). Returns None
+    when there is no C compiler and no verified library of this source (the caller uses
+    an uncompiled method).
 
     Raises
     ------
@@ -179,8 +180,10 @@ def dopri_loop(rhs: ca.Function, monitors: ca.Function, *,
     rpgeom.compile.toolchain.CompilationError
         If the compiler fails.
     """
-    where = os.fspath(cache_dir) if cache_dir else os.environ.get("RPGEOM_CACHE_DIR")
-    key = (id(rhs), id(monitors), where, os.environ.get("HOME"), compiler, tuple(flags))
+    # a key of the arguments alone (an ``os.environ`` lookup costs more than the rest): a
+    # process keeps using a loop it has loaded and verified when RPGEOM_CACHE_DIR changes
+    # (the same code; the directory only decides where a library is compiled or looked up)
+    key = (id(rhs), id(monitors), cache_dir, compiler, tuple(flags))
     hit = _LOOPS.get(key)
     if hit is not None and hit[0] is rhs and hit[1] is monitors and unchanged(hit[3]):
         return hit[2]  # type: ignore[no-any-return]

@@ -253,7 +253,8 @@ def isospectral_step(model: ZeitlinModel, w: np.ndarray, h: float, tol: float = 
     def update(tilde: np.ndarray) -> np.ndarray:
         # W~ = W_n + h/2 [P~, W~] + h^2/4 P~ W~ P~ (W_n = A W~ A^H expanded, A = I - h/2 P~):
         # two products; W~P~ = (P~W~)^H since both are skew-Hermitian
-        p = half * model.stream(tilde)
+        p = model.stream(tilde)
+        p *= half
         pw = p @ tilde
         out = pw @ p
         out += pw
