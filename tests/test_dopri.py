@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from rpgeom import systems
-from rpgeom.compile.dopri import dopri_loop, dopri_source
+from rpgeom.compile.dopri import MAX_DIM, dopri_loop, dopri_source
 from rpgeom.dynamics.sample_checks import evaluate_rows
 from rpgeom.dynamics.solvers import Cvodes, Dopri5
 
@@ -159,3 +159,10 @@ def test_loop_is_cached(top):
     b = dopri_loop(top.rhs, top.invariants)
     assert b is a or b.library == a.library
     assert b.cache_hit and math.isfinite(b.dim)
+
+
+def test_the_loop_refuses_more_states_than_its_stack_holds():
+    z, p = ca.SX.sym("z", MAX_DIM + 1), ca.SX.sym("p", 1)
+    big = ca.Function("big", [z, p], [-z])
+    with pytest.raises(ValueError, match="at most"):
+        dopri_source(big, ca.Function("m", [z, p], [ca.sum1(z)]))

@@ -32,9 +32,12 @@ from rpgeom.compile.c_library import c_library, unchanged
 from rpgeom.compile.dopri_c import DOPRI_LOOP, STATUS_NAMES
 from rpgeom.compile.toolchain import DEFAULT_FLAGS
 
-__all__ = ["DopriLoop", "DopriRun", "dopri_loop", "dopri_source"]
+__all__ = ["DopriLoop", "DopriRun", "dopri_loop", "dopri_source", "MAX_DIM"]
 
 _PREFIX = "rpgeom_dopri5"
+#: The largest state dimension of the loop (its vectors live on the C stack: 14 x 8 bytes
+#: each, 2.2 MB at this size).
+MAX_DIM = 20_000
 _INFO = 6  # the scalar entries of the loop's ``info`` before the state reached
 
 
@@ -54,6 +57,9 @@ def dopri_source(rhs: ca.Function, monitors: ca.Function, name: str = _PREFIX) -
         ``monitors`` not ``(z, p) -> scalars``.
     """
     n = rhs.numel_in(0)
+    if n > MAX_DIM:
+        raise ValueError(f"the loop keeps 14 state vectors on the stack: at most {MAX_DIM} "
+                         f"states, got {n}")
     if rhs.n_in() != 2 or rhs.n_out() < 1 or rhs.numel_out(0) != n or rhs.size2_in(0) != 1:
         raise ValueError("rhs must be a casadi.Function rhs(z, p) -> zdot, zdot of z's size")
     if monitors.n_in() != 2 or any(monitors.numel_out(k) != 1 for k in range(monitors.n_out())):

@@ -7,7 +7,9 @@ the loop's stiffness test fires (Hairer's estimate of :math:`h|\lambda|` along t
 steps, see :mod:`rpgeom.compile.dopri_c`), the rest of the grid is integrated by CVODES
 with BDF from the last sample, and the trajectory's stats say so
 (``stiff_switch``: the time and the estimate). Without a C compiler (and no cached
-library) the whole run is CVODES (``stats["fallback"]``).
+library), for a right-hand side CasADi cannot write as C, or above
+:data:`~rpgeom.compile.dopri.MAX_DIM` states, the whole run is CVODES
+(``stats["fallback"]`` says why).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rpgeom.compile.dopri import DopriRun, dopri_loop
+from rpgeom.compile.dopri import MAX_DIM, DopriRun, dopri_loop
 from rpgeom.dynamics.runners import run_cvodes
 from rpgeom.dynamics.sample_checks import check_rows, classify_stop
 from rpgeom.dynamics.status import COMPLETED, FAILED
@@ -44,10 +46,16 @@ def run_dopri(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.ndar
     """``"dopri5"`` over ``grid``; ``switch``: continue with CVODES (BDF) where stiff, else
     stop there (status ``failed``). See the module docstring."""
     stats: dict[str, Any] = {"method": "dopri5", "rtol": rtol, "atol": atol}
-    loop = dopri_loop(system.rhs, system.invariants)
+    try:
+        loop = dopri_loop(system.rhs, system.invariants) if system.dim <= MAX_DIM else None
+    except RuntimeError as err:  # CasADi cannot generate this RHS as C, or gcc failed on it
+        loop, why = None, f"cannot compile the loop ({str(err).strip().splitlines()[-1]})"
+    else:
+        why = "no C compiler" if system.dim <= MAX_DIM else f"more than {MAX_DIM} states"
     if loop is None:
-        stats["fallback"] = "no C compiler: cvodes"
-        return run_cvodes(system, z0, p, grid, rtol, atol, max_num_steps, segments, max_norm)
+        ts, zs, status, msg, rest, inv = run_cvodes(system, z0, p, grid, rtol, atol,
+                                                    max_num_steps, segments, max_norm)
+        return ts, zs, status, msg, {**rest, "fallback": f"dopri5: {why}: cvodes"}, inv
     run = loop.run(z0, p, grid, rtol, atol, max_steps=max_num_steps,
                    max_total_steps=max_total_steps, max_norm=max_norm)
     stats.update(run.stats, compiled=True, cache_hit=loop.cache_hit)
