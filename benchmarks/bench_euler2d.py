@@ -127,21 +127,27 @@ def _peer(qf: object, n: int, seed: int, modes: int, dt: float, steps: int) -> l
     inv0 = invariants(w0)
     results: list[tuple[str, float, float, np.ndarray]] = []
 
-    start = time.perf_counter()
-    run = evolve(model, w0, steps * dt, dt, method="isospectral")
-    wall = time.perf_counter() - start
-    results.append(("rpgeom evolve(isospectral)", wall / run.steps, run.iterations / run.steps,
-                    run.final))
+    def stepped() -> tuple[np.ndarray, int]:
+        w, previous, its, history = w0.copy(), None, 0, []
+        for _ in range(steps):  # the steps as evolve takes them: the same starting guesses
+            new, info = isospectral_step(model, w, dt, previous=previous, history=history)
+            previous, w = w, new
+            history = [info.iterate, *history][:3]
+            its += info.iterations
+        return w, its
 
-    w, previous, its, history = w0.copy(), None, 0, []
-    start = time.perf_counter()
-    for _ in range(steps):  # the steps as evolve takes them: the same starting guesses
-        new, info = isospectral_step(model, w, dt, previous=previous, history=history)
-        previous, w = w, new
-        history = [info.iterate, *history][:3]
-        its += info.iterations
-    wall = time.perf_counter() - start
-    results.append(("rpgeom isospectral_step loop", wall / steps, its / steps, w))
+    # the two rpgeom rows interleaved, best of two each: the load moves while they run
+    walls: dict[str, float] = {"evolve": np.inf, "loop": np.inf}
+    for _ in range(2):
+        start = time.perf_counter()
+        run = evolve(model, w0, steps * dt, dt, method="isospectral")
+        walls["evolve"] = min(walls["evolve"], time.perf_counter() - start)
+        start = time.perf_counter()
+        w, its = stepped()
+        walls["loop"] = min(walls["loop"], time.perf_counter() - start)
+    results.append(("rpgeom evolve(isospectral)", walls["evolve"] / run.steps,
+                    run.iterations / run.steps, run.final))
+    results.append(("rpgeom isospectral_step loop", walls["loop"] / steps, its / steps, w))
     w_ref = w
 
     start = time.perf_counter()
