@@ -136,36 +136,39 @@ def _peer(qf: object, n: int, seed: int, modes: int, dt: float, steps: int) -> l
             its += info.iterations
         return w, its
 
-    # the two rpgeom rows interleaved, best of two each: the load moves while they run
-    walls: dict[str, float] = {"evolve": np.inf, "loop": np.inf}
-    for _ in range(2):
-        start = time.perf_counter()
-        run = evolve(model, w0, steps * dt, dt, method="isospectral")
-        walls["evolve"] = min(walls["evolve"], time.perf_counter() - start)
-        start = time.perf_counter()
-        w, its = stepped()
-        walls["loop"] = min(walls["loop"], time.perf_counter() - start)
-    results.append(("rpgeom evolve(isospectral)", walls["evolve"] / run.steps,
-                    run.iterations / run.steps, run.final))
-    results.append(("rpgeom isospectral_step loop", walls["loop"] / steps, its / steps, w))
-    w_ref = w
-
     start = time.perf_counter()
     qf.isomp(hb * w0, dt, steps=1)  # type: ignore[attr-defined]  # numba compilation
     jit = time.perf_counter() - start
     wq0 = hb * w0
     inf = float(np.linalg.norm(wq0, np.inf))
-    for name, kwargs in (("quflow isomp (tol auto, maxit 10)", {}),
-                         ("quflow isomp (tol 1e-14|W|inf, maxit 50)",
-                          {"tol": 1e-14 * inf, "maxit": 50})):
+
+    def quflow(**kwargs: float) -> tuple[np.ndarray, float]:
         stats = {"iterations": 0.0}
-        wq = wq0.copy()
-        start = time.perf_counter()
-        wq = qf.isomp(wq, dt, steps=steps, stats=stats, **kwargs)  # type: ignore[attr-defined]
-        wall = time.perf_counter() - start
-        results.append((name, wall / steps, float(stats["iterations"]), np.array(wq) / hb))
+        wq = qf.isomp(wq0.copy(), dt, steps=steps, stats=stats, **kwargs)  # type: ignore[attr-defined]
+        return np.array(wq) / hb, float(stats["iterations"])
+
+    def evolved() -> tuple[np.ndarray, float]:
+        run = evolve(model, w0, steps * dt, dt, method="isospectral")
+        return run.final, run.iterations / run.steps
+
+    rows = {"rpgeom evolve(isospectral)": evolved,
+            "rpgeom isospectral_step loop": lambda: (lambda r: (r[0], r[1] / steps))(stepped()),
+            "quflow isomp (tol auto, maxit 10)": quflow,
+            "quflow isomp (tol 1e-14|W|inf, maxit 50)":
+                lambda: quflow(tol=1e-14 * inf, maxit=50)}
+    # all four rows interleaved, best of two each: the load moves while they run
+    walls = dict.fromkeys(rows, np.inf)
+    outs: dict[str, tuple[np.ndarray, float]] = {}
+    for _ in range(2):
+        for name, fn in rows.items():
+            start = time.perf_counter()
+            outs[name] = fn()
+            walls[name] = min(walls[name], time.perf_counter() - start)
+    for name in rows:
+        results.append((name, walls[name] / steps, outs[name][1], outs[name][0]))
+    w_ref = outs["rpgeom isospectral_step loop"][0]
     lines.append(f"  quflow warm-up call (one step; numba compilation at the first N), "
-                 f"excluded: {jit:.2f} s")
+                 f"excluded: {jit:.2f} s; rows interleaved, best of two")
 
     head = ["run", "ms/step", "it/step", "dc2/|c2|", "dc3/|c3|", "dc4/|c4|", "dc5/|c5|",
             "dH/H", "|W-W_rp|/|W_rp|"]

@@ -14,7 +14,8 @@ code ``DOPRI5``:
 * dense output: DOPRI5's order-4 continuous extension, so an output grid never shortens a
   step (the outputs between two step points are interpolated, the last one is the step);
 * stiffness: Hairer's test :math:`h\lambda \approx h\,|k_7 - k_6| / |y_1 - y_6|`
-  (:math:`y_6` the argument of :math:`k_6`): 15 accepted steps with
+  (:math:`y_6` the argument of :math:`k_6`), every 64 accepted steps and at every step
+  once it has fired: 15 accepted steps with
   :math:`h\lambda > 3.25`, not interrupted by 6 without, mean the step size is bounded by
   stability (the problem is stiff); when the rest of the span would then take more than
   ``stiff horizon`` steps of that size, the loop stops there with ``DP_STIFF`` (near a
@@ -189,7 +190,9 @@ CASADI_SYMBOL_EXPORT int @NAME@(const double* z0, const double* p, const double*
     hnew = h / fac;
     lfacold = fmax(lerr, -13.287712379549449);  /* log2(max(err, 1e-4)) */
     nacc++;
-    if (stiff_test) {
+    /* the test every 64 accepted steps, and at every step once it has fired (as DOPRI5
+       with NSTIFF = 64): it costs about a tenth of a step */
+    if (stiff_test && (iasti > 0 || nacc % 64 == 1)) {
       double num = 0, den = 0;
       for (i = 0; i < n; ++i) {
         num += (k7[i] - k6[i]) * (k7[i] - k6[i]); den += (y1[i] - ys[i]) * (y1[i] - ys[i]);
