@@ -98,3 +98,18 @@ def test_batches_take_the_same_objects(top):
     s = BatchSettings(solver=RK4(dt=0.02))
     from dataclasses import replace
     assert replace(s, solver=None, method="erk").solver == Erk()
+
+
+def test_erk_on_the_stiff_heavy_top_fails_fast_with_a_hint():
+    """Issue 24, defect 3: erk has no stiffness test; its step budget (5e6 steps in all,
+    shared over the intervals) makes it fail within seconds, naming the way out."""
+    import time
+
+    stiff = systems.get("heavy_top", lam=1e8)
+    stiff.simulate(Z0, 10.0, method="erk")  # compile, load, the gate's proofs
+    t0 = time.perf_counter()
+    traj = stiff.simulate(Z0, 10.0, method="erk")
+    assert time.perf_counter() - t0 < 10.0
+    assert traj.status == "failed"
+    assert "steps per output interval" in traj.message and "dopri5" in traj.message
+    assert np.all(np.isfinite(traj.z))

@@ -195,10 +195,18 @@ def test_without_a_domain_the_crossing_is_caught_by_the_entropy_turning_nan(tmp_
     # "completed"; past the line log(-x1) is NaN, so the run now stops there
     s = load_system(write(tmp_path, BIANCHI_IV.split("[domain]")[0]))
     assert s.state_constraints == ()
-    traj = s.simulate([-1.0, 0.5, 0.3], 5.0, n_out=100, allow_indefinite=True)
+    # CVODES steps over the line: the first sample past it has S = NaN
+    traj = s.simulate([-1.0, 0.5, 0.3], 5.0, n_out=100, allow_indefinite=True,
+                      method="cvodes")
     assert traj.status == "left_domain"
     assert traj.message.startswith("the invariant S is not finite (S = nan) at t = ")
     assert np.all(traj.z[:, 0] < 0) and np.all(np.isfinite(traj.invariants["S"]))
+    # the default (dopri5) does not step over: its step size collapses at the singular
+    # line (x1 -> 0 at t ~ 0.49), and the run stops there, never "completed"
+    traj = s.simulate([-1.0, 0.5, 0.3], 5.0, n_out=100, allow_indefinite=True)
+    assert traj.status == "failed" and "step size too small" in traj.message
+    assert np.all(traj.z[:, 0] < 0) and -1e-3 < traj.z[-1, 0]
+    assert np.all(np.isfinite(traj.invariants["S"]))
 
 
 def test_domain_constraint_may_be_a_subtable(tmp_path):
