@@ -18,6 +18,10 @@ step at every sample, where dopri5 uses DOPRI5's RMS norm and interpolates) and 
 at rtol 1e-13.  The numba rows are skipped, with the reason printed, when numba is not
 installed (``pip install rpgeom[bench]``).
 
+Part 1, warm: the default ``simulate``, its loop alone and numba DP5(4) again, each call
+repeated 100 times in a row (three interleaved rounds, best): the cost in a user's loop,
+where the interleaved rows above start every call with cold caches.
+
 Part 1b, the stiff heavy top (lam = 1e8, t = 10): ``simulate()`` with defaults (Hairer's
 stiffness test switches to CVODES BDF, stats say where), ``method='cvodes'``, and
 ``method='erk'`` (no stiffness test: it fails at its step budget), each timed once, warm.
@@ -222,6 +226,33 @@ def part1() -> dict[str, float]:
     return best
 
 
+def part1_warm(top) -> None:
+    """The default path, its loop and numba DP5(4), each call repeated (warm caches)."""
+    if numba is None:
+        return
+    p = top.parameter_vector
+    loop = dopri_loop(top.rhs, top.invariants)
+    dp54, _ = _numba_integrators()
+    rows = {"simulate() default (dopri5), as called": lambda: top.simulate(Z0, T_END),
+            "compiled dopri5 loop alone": lambda: loop.run(Z0, p, GRID, RTOL, ATOL),
+            "numba Dormand-Prince 5(4)": lambda: dp54(Z0, GRID, RTOL, ATOL)}
+    best = dict.fromkeys(rows, np.inf)
+    for _ in range(3):  # rounds interleaved; inside a round one row repeated 100 times
+        for k, fn in rows.items():
+            for _ in range(100):
+                t0 = time.perf_counter()
+                fn()
+                best[k] = min(best[k], time.perf_counter() - t0)
+    print("\nThe same, each call repeated (warm caches: a user's loop), best of 300")
+    for k, v in best.items():
+        print(f"  {k:<44}{v * 1e3:>11.3f}")
+    peer = best["numba Dormand-Prince 5(4)"]
+    _ratio("simulate default / numba DP5(4), warm",
+           best["simulate() default (dopri5), as called"] / peer, 1.0)
+    _ratio("compiled dopri5 loop alone / numba DP5(4), warm",
+           best["compiled dopri5 loop alone"] / peer, 0.8)
+
+
 def _ratio(label: str, value: float, target: float, tail: str = "") -> None:
     verdict = "met" if value <= target else f"missed by {100 * (value / target - 1):.0f} %"
     print(f"    {label:<46}{value:6.2f}   (target <= {target:g}: {verdict}){tail}")
@@ -259,6 +290,7 @@ def main() -> None:
     t0 = time.perf_counter()
     print(f"load {os.getloadavg()[0]:.2f} (1-minute average) at the start")
     part1()
+    part1_warm(systems.get("heavy_top", entropy="linear", I1=1, I3=2, xi=1, lam=0.1))
     part1b()
     part2()
     print(f"\n(total benchmark time {time.perf_counter() - t0:.1f} s, load "
