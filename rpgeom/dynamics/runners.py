@@ -142,13 +142,15 @@ def run_cvodes(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.nda
     """SUNDIALS CVODES (``multistep``: ``"adams"``, Adams–Moulton, or ``"bdf"``) over the
     whole grid, segments on failure.
 
-    CVODES' own diagnostics ("t + h = t", "mxstep steps taken") are not printed: the
-    failure reaches the status message through the exception CasADi raises.
+    CVODES' own diagnostics ("t + h = t", "mxstep steps taken") and CasADi's warnings of a
+    non-finite right-hand side ("Inf detected for output ode", once per failed attempt) are
+    not printed: the failure reaches the status message through the exception CasADi raises.
     """
     # max_num_steps per output interval: far above what a regular trajectory needs, and it
     # keeps a run into a singularity from grinding for seconds
     opts = {"abstol": atol, "reltol": rtol, "linear_multistep_method": multistep,
-            "max_num_steps": int(max_num_steps), "disable_internal_warnings": True}
+            "max_num_steps": int(max_num_steps), "disable_internal_warnings": True,
+            "show_eval_warnings": False}
     stats: dict[str, Any] = {"method": "cvodes", "rtol": rtol, "atol": atol}
     if multistep != "adams":
         stats["multistep"] = multistep
