@@ -229,8 +229,8 @@ def run_compiled(system: NumericModel, z0: np.ndarray, p: np.ndarray, grid: np.n
                                                    stats, lambda local: make(local, compile=False))
         if status == FAILED and step_size is None:
             msg += (f" (at most {per} steps per output interval: if the problem is stiff, "
-                    "method='dopri5' switches to cvodes where it is, method='cvodes' is "
-                    "implicit)")
+                    "the dopri5 solver (the default; --method dopri5) switches to cvodes where "
+                    "it is, and cvodes (--method cvodes) is implicit)")
         return ts, zs, status, msg, stats, None
     samples, inv = whole
     bad, status, msg = check_rows(system, grid[1:], samples[1:], p, max_norm)
