@@ -5,8 +5,13 @@ row-major keys :math:`p = \sum_m x_m s_m` (strides :math:`s_m = \prod_{m' > m} n
 and integer values. These functions know nothing about denominators; exact rational
 tensors (:class:`~rpgeom.core.sparse_rational.SparseRational`) are built on them.
 
-Overflow is never silent: every integer an operation could form is bounded *before* it
-is formed, and :class:`OverflowError` is raised if the bound reaches :data:`LIMIT`.
+Values never overflow: every integer an operation could form is bounded *before* it is
+formed; below :data:`LIMIT` the values are int64 arrays, at or above it they are Python ints
+in ``object`` arrays (:func:`widened`) and a contraction is the multi-modular product of
+:mod:`rpgeom.core.multimodular`. Results whose values fit int64 again are narrowed back
+(:func:`narrowed`), so large intermediate numbers cost only where they occur. Only the
+flat *keys* (index ranges, not data) raise :class:`OverflowError` if they could reach
+:data:`LIMIT`.
 """
 
 from __future__ import annotations
@@ -18,8 +23,10 @@ import numpy as np
 import scipy.sparse as sp
 import sympy
 
-__all__ = ["LIMIT", "checked", "flat_size", "strides", "digits", "combine", "sort_order",
-           "coalesce", "rationals", "contract"]
+from rpgeom.core.multimodular import sparse_product
+
+__all__ = ["LIMIT", "checked", "fits", "widened", "narrowed", "flat_size", "strides", "digits",
+           "combine", "sort_order", "coalesce", "rationals", "contract"]
 
 #: Bound on every integer the fast path forms (headroom below int64's 2**63).
 LIMIT = 2**62
@@ -30,6 +37,25 @@ def checked(bound: int, what: str) -> int:
     if bound >= LIMIT:
         raise OverflowError(f"{what} overflows the integer fast path")
     return bound
+
+
+def fits(bound: int) -> bool:
+    """Whether integers bounded by ``bound`` fit the int64 arrays (below :data:`LIMIT`)."""
+    return bound < LIMIT
+
+
+def widened(values: np.ndarray) -> np.ndarray:
+    """``values`` as Python ints in an ``object`` array (unchanged if they already are)."""
+    return values if values.dtype == object else values.astype(object)
+
+
+def narrowed(values: np.ndarray, bound: int | None = None) -> np.ndarray:
+    """``values`` as int64 when they fit (``bound``: a known bound of their magnitude)."""
+    if values.dtype != object:
+        return values
+    if bound is None:
+        bound = int(np.abs(values).max()) if values.size else 0
+    return values.astype(np.int64) if fits(bound) else values
 
 
 def flat_size(shape: Sequence[int]) -> int:
@@ -91,7 +117,7 @@ def _sorted_pairs(keys: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.
     """
     vmax = max(int(values.max()), -int(values.min()))
     vbits = (2 * vmax).bit_length()
-    if int(keys.max()).bit_length() + vbits <= 62:
+    if values.dtype != object and int(keys.max()).bit_length() + vbits <= 62:
         # in place where possible: at this size each fresh array costs its page faults
         packed = keys << vbits
         packed |= values + vmax
@@ -135,17 +161,19 @@ def rationals(nums: np.ndarray, den: int) -> list[sympy.Rational]:
     lo, hi = int(nums.min()), int(nums.max())
     if hi - lo < 4 * nums.size + 64:  # a table over the value range: no sort
         present = np.zeros(hi - lo + 1, dtype=bool)
-        present[nums - lo] = True
+        offsets = (nums - lo).astype(np.int64)  # small even when the values are not
+        present[offsets] = True
         table = [sympy.Rational(v + lo, den) if f else None
                  for v, f in enumerate(present.tolist())]
-        return list(map(table.__getitem__, (nums - lo).tolist()))
+        return list(map(table.__getitem__, offsets.tolist()))
     distinct, which = np.unique(nums, return_inverse=True)
     values = [sympy.Rational(v, den) for v in distinct.tolist()]
     return list(map(values.__getitem__, which.reshape(-1).tolist()))
 
 
 # -- contraction ---------------------------------------------------------------------
-#: A tensor as the kernels see it: (shape, distinct keys, int64 values, bound of |values|).
+#: A tensor as the kernels see it: (shape, distinct keys, values, bound of |values|); the
+#: values are int64, or Python ints (object) when the bound is not below LIMIT.
 Coo = tuple[tuple[int, ...], np.ndarray, np.ndarray, int]
 
 
@@ -167,7 +195,7 @@ def _diagonal(t: Coo) -> np.ndarray | None:
     shape, keys, vals, _ = t
     if len(shape) != 2 or shape[0] != shape[1] or (keys % (shape[0] + 1)).any():
         return None
-    diag = np.zeros(shape[0], dtype=np.int64)
+    diag = np.zeros(shape[0], dtype=vals.dtype)
     diag[keys // (shape[0] + 1)] = vals
     return diag
 
@@ -179,7 +207,9 @@ def _by_diagonal(t: Coo, axis: int, diag: np.ndarray, first: bool) -> Coo:
     values are multiplied by :math:`d_b` (bounded first).
     """
     shape, keys, vals, bound = t
-    bound = checked(bound * int(np.abs(diag).max()), "the contraction")
+    bound *= int(np.abs(diag).max())
+    if not fits(bound):
+        vals, diag = widened(vals), widened(diag)
     free = [m for m in range(len(shape)) if m != axis]
     order = [axis, *free] if first else [*free, axis]
     out_shape = tuple(shape[m] for m in order)
@@ -202,8 +232,9 @@ def contract(a: Coo, b: Coo, ax_a: Sequence[int], ax_b: Sequence[int]) -> Coo:
     :func:`numpy.tensordot`); both inputs have distinct keys and so has the result.
     A diagonal rank-2 operand is applied by scaling; otherwise the product is one int64
     :mod:`scipy.sparse` matrix product over the occurring (or a small dense range of)
-    rows, inner indices and columns, guarded by
-    :math:`|(AB)_{rc}| \le \max_r \operatorname{nnz}(A_r)\,\max|A|\,\max|B|`.
+    rows, inner indices and columns when the bound
+    :math:`|(AB)_{rc}| \le \max_r \operatorname{nnz}(A_r)\,\max|A|\,\max|B|` fits int64, and
+    the multi-modular product (:func:`~rpgeom.core.multimodular.sparse_product`) otherwise.
     """
     (sha, ka, va, bnd_a), (shb, kb, vb, bnd_b) = a, b
     fa = [m for m in range(len(sha)) if m not in ax_a]
@@ -227,13 +258,25 @@ def contract(a: Coo, b: Coo, ax_a: Sequence[int], ax_b: Sequence[int]) -> Coo:
     _, inner_of, ninner = _number(np.concatenate([
         combine([da[m] for m in ax_a], inner, ka.size),
         combine([db[m] for m in ax_b], inner, kb.size)]), math.prod(inner))
-    ma = sp.csr_matrix((va, (row_of, inner_of[:ka.size])), shape=(nrows, ninner))
-    mb = sp.csr_matrix((vb, (inner_of[ka.size:], col_of)), shape=(ninner, ncols))
-    checked(int(np.diff(ma.indptr).max()) * bnd_a * bnd_b, "the contraction")
-    c = (ma @ mb).tocoo()
-    keep = c.data != 0  # cancellations leave explicit zeros
-    r, q = c.row[keep].astype(np.int64), c.col[keep].astype(np.int64)
+    r, q, v = _product((row_of, inner_of[:ka.size], va), (inner_of[ka.size:], col_of, vb),
+                       (nrows, ninner, ncols), bnd_a * bnd_b)
     r = rows[r] if rows is not None else r
     q = cols[q] if cols is not None else q
-    v = c.data[keep].astype(np.int64)
-    return out_shape, r * math.prod(sb) + q, v, int(np.abs(v).max()) if v.size else 0
+    bound = int(np.abs(v).max()) if v.size else 0
+    return out_shape, r * math.prod(sb) + q, narrowed(v, bound), bound
+
+
+def _product(a: tuple[np.ndarray, np.ndarray, np.ndarray],
+             b: tuple[np.ndarray, np.ndarray, np.ndarray], shape: tuple[int, int, int],
+             entry_bound: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(rows, cols, values)`` of the exact product of two COO integer matrices: int64
+    :mod:`scipy.sparse` when ``width * entry_bound`` fits, multi-modular otherwise."""
+    width = int(np.bincount(a[0], minlength=1).max())
+    if a[2].dtype == object or b[2].dtype == object or not fits(width * entry_bound):
+        return sparse_product(a, b, shape, width * entry_bound)
+    ma = sp.csr_matrix((a[2], (a[0], a[1])), shape=shape[:2])
+    mb = sp.csr_matrix((b[2], (b[0], b[1])), shape=shape[1:])
+    c = (ma @ mb).tocoo()
+    keep = c.data != 0  # cancellations leave explicit zeros
+    return (c.row[keep].astype(np.int64), c.col[keep].astype(np.int64),
+            c.data[keep].astype(np.int64))

@@ -1,6 +1,6 @@
 r"""Sparse exact rational tensors on integer arrays: the engine of the fast paths.
 
-A tensor :math:`T` of shape :math:`(n_0, \dots, n_{r-1})` is stored as int64 numerators
+A tensor :math:`T` of shape :math:`(n_0, \dots, n_{r-1})` is stored as integer numerators
 :math:`N_p` at flat (row-major) keys :math:`p = \sum_m x_m s_m` over one common positive
 denominator :math:`D`: :math:`T[x] = N_{p(x)} / D`. The rational scale factor
 :math:`1/D` is pulled out of every operation, so
@@ -11,11 +11,14 @@ denominator :math:`D`: :math:`T[x] = N_{p(x)} / D`. The rational scale factor
   denominator is the product of the two,
 * a permutation of axes is integer arithmetic on the keys (no sort).
 
-Every product and sum is guarded *before* it is formed: an upper bound of the result's
-magnitude is checked against :math:`2^{62}`, and :class:`OverflowError` is raised if it
-could be exceeded (callers fall back to the exact symbolic path) — never a silently
-wrapped value. sympy objects are built only by :meth:`SparseRational.to_dict` and, lazily,
-by :class:`RationalView`; :meth:`SparseRational.coo` gives the exact integers.
+Every product and sum is bounded *before* it is formed: while the bound of the result's
+magnitude is below :math:`2^{62}` the numerators are int64 arrays; above it they are
+arbitrary-precision Python ints (``object`` arrays, contractions by the multi-modular
+product of :mod:`rpgeom.core.multimodular`) — never a silently wrapped value, and never a
+detour through sympy arithmetic, whatever the size of the entries. A reduced result whose
+numerators fit int64 again is narrowed back to int64. sympy objects are built only by
+:meth:`SparseRational.to_dict` and, lazily, by :class:`RationalView`;
+:meth:`SparseRational.coo` gives the exact integers.
 """
 
 from __future__ import annotations
@@ -32,14 +35,16 @@ import numpy as np
 import sympy
 
 from rpgeom.core.integer_coo import (
-    checked,
     coalesce,
     combine,
     contract,
     digits,
+    fits,
     flat_size,
+    narrowed,
     rationals,
     strides,
+    widened,
 )
 
 __all__ = ["SparseRational", "ExactArrays", "RationalView"]
@@ -64,12 +69,15 @@ class ExactArrays(NamedTuple):
     ``numerators[p] / denominator`` (the common denominator is positive)."""
 
     indices: np.ndarray  # (nnz, rank) int64
-    numerators: np.ndarray  # (nnz,) int64
+    numerators: np.ndarray  # (nnz,) int64, or Python ints (object) beyond int64
     denominator: int
 
     def floats(self) -> np.ndarray:
-        """The values as float64 (``numerators / denominator``)."""
-        return self.numerators / self.denominator
+        """The values as float64 (``numerators / denominator``, correctly rounded)."""
+        if self.numerators.dtype != object and self.denominator < 2**53:
+            return self.numerators / self.denominator
+        # Python's int / int rounds correctly at any size (float(n) could overflow)
+        return np.array([n / self.denominator for n in self.numerators.tolist()], dtype=float)
 
 
 @final
@@ -82,8 +90,9 @@ class SparseRational:
     shape : tuple of int
     raw_keys : ndarray of int64, shape (m,)
         Flat row-major indices; may repeat (repeats are summed) unless ``unique``.
-    raw_values : ndarray of int64, shape (m,)
-        Integer numerators.
+    raw_values : ndarray, shape (m,)
+        Integer numerators: int64, or Python ints (``object``) when ``bound`` is not below
+        :data:`~rpgeom.core.integer_coo.LIMIT`.
     denominator : int
         Common positive denominator :math:`D`.
     bound : int
@@ -107,9 +116,11 @@ class SparseRational:
         shape = tuple(shape)
         flat_size(shape)
         coords = np.asarray(coords, dtype=np.int64).reshape(-1, len(shape))
-        vals = np.asarray(values, dtype=np.int64)
+        vals = np.asarray(values)
+        vals = vals if vals.dtype == object else vals.astype(np.int64)
         keys = combine(list(coords.T), shape, coords.shape[0])
-        bound = checked(int(np.abs(vals).sum()) if vals.size else 0, "the entries")
+        bound = int(np.abs(vals).sum()) if vals.size else 0
+        vals = widened(vals) if not fits(bound) else narrowed(vals, bound)
         return SparseRational(shape, keys, vals, int(denominator), bound)
 
     @staticmethod
@@ -125,10 +136,10 @@ class SparseRational:
         fr = [(k, p, q) for k, (p, q) in pq if p != 0]
         den = math.lcm(*[q for _, _, q in fr]) if fr else 1
         nums = [p * (den // q) for _, p, q in fr]
-        checked(max(map(abs, nums), default=0), "the rational entries")
+        big = not fits(max(map(abs, nums), default=0))
         coords = np.array([k for k, _, _ in fr], dtype=np.int64).reshape(len(fr), len(shape))
-        return SparseRational.from_coords(shape, coords, np.array(nums, dtype=np.int64),
-                                          den).reduced
+        values = np.array(nums, dtype=object if big else np.int64)
+        return SparseRational.from_coords(shape, coords, values, den).reduced
 
     @cached_property
     def reduced(self) -> SparseRational:
@@ -145,7 +156,7 @@ class SparseRational:
         else:
             den = 1
         bound = int(np.abs(vals).max()) if vals.size else 0
-        out = SparseRational(self.shape, keys, vals, den, bound, True)
+        out = SparseRational(self.shape, keys, narrowed(vals, bound), den, bound, True)
         out.__dict__["sorted"] = True  # the cached property, known without a pass
         return out
 
@@ -162,7 +173,8 @@ class SparseRational:
 
     @property
     def values(self) -> np.ndarray:
-        """int64 numerators of the nonzero entries, in the order of :attr:`keys`."""
+        """Integer numerators of the nonzero entries (int64, or Python ints beyond it), in
+        the order of :attr:`keys`."""
         return self.reduced.raw_values
 
     @property
@@ -239,8 +251,8 @@ class SparseRational:
         if f == 0:
             return SparseRational.empty(self.shape)
         num = abs(f.numerator)
-        checked(self.bound * num, "scaling")
-        vals = self.raw_values * f.numerator if f.numerator != 1 else self.raw_values
+        vals = self.raw_values if fits(self.bound * num) else widened(self.raw_values)
+        vals = vals * f.numerator if f.numerator != 1 else vals
         return SparseRational(self.shape, self.raw_keys, vals,
                               self.denominator * f.denominator, self.bound * num,
                               self.unique).reduced
@@ -250,8 +262,9 @@ class SparseRational:
         mult = den // self.denominator
         if mult == 1:
             return self.raw_values, self.bound
-        bound = checked(self.bound * mult, "the common denominator")
-        return self.raw_values * mult, bound
+        bound = self.bound * mult
+        vals = self.raw_values if fits(bound) else widened(self.raw_values)
+        return vals * mult, bound
 
     def __add__(self, other: SparseRational) -> SparseRational:
         """Lazy exact sum: keys and numerators concatenated over the lcm of the denominators."""
@@ -263,7 +276,8 @@ class SparseRational:
             return other
         den = math.lcm(self.denominator, other.denominator)
         (a, ba), (b, bb) = self._over(den), other._over(den)
-        checked(ba + bb, "the sum")
+        if not fits(ba + bb):  # the repeats are summed later: in Python ints
+            a, b = widened(a), widened(b)
         return SparseRational(self.shape, np.concatenate([self.raw_keys, other.raw_keys]),
                               np.concatenate([a, b]), den, ba + bb)
 

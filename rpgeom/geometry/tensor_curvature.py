@@ -66,9 +66,9 @@ class TensorCurvature(Curvature):
         vecs = [np.asarray(x) for x in (alpha, beta, gamma)]
         numeric = all(v.dtype.kind in "fc" for v in vecs)
         if numeric and self.connection.backend.sparse:
-            idx, nums, den = self.endomorphism_arrays()
-            i, j, k, l = idx.T
-            w = nums * vecs[0][i] * vecs[1][j] * vecs[2][k] / den
+            arrays = self.endomorphism_arrays()
+            i, j, k, l = arrays.indices.T
+            w = arrays.floats() * vecs[0][i] * vecs[1][j] * vecs[2][k]
             out = np.zeros(self.dim, dtype=w.dtype)
             np.add.at(out, l, w)
             return out
