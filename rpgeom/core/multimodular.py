@@ -98,20 +98,20 @@ def sparse_product(a: tuple[np.ndarray, np.ndarray, np.ndarray],
     nrows, ninner, ncols = shape
     width = int(np.bincount(a[0], minlength=1).max()) if a[0].size else 0
     primes = _moduli(width, bound)
-    keys, res = [], []
+    # the structural pattern (positive entries: no cancellation) holds every nonzero
+    ones_a = sp.csr_matrix((np.ones(a[0].size, dtype=np.int64), (a[0], a[1])),
+                           shape=(nrows, ninner))
+    ones_b = sp.csr_matrix((np.ones(b[0].size, dtype=np.int64), (b[0], b[1])),
+                           shape=(ninner, ncols))
+    pattern = (ones_a @ ones_b).tocoo()
+    union = np.sort(pattern.row.astype(np.int64) * ncols + pattern.col.astype(np.int64))
+    aligned = []
     for p in primes:
         ma = sp.csr_matrix((_residues(a[2], p), (a[0], a[1])), shape=(nrows, ninner))
         mb = sp.csr_matrix((_residues(b[2], p), (b[0], b[1])), shape=(ninner, ncols))
         c = (ma @ mb).tocoo()
-        v = c.data % p
-        keep = v != 0
-        keys.append(c.row[keep].astype(np.int64) * ncols + c.col[keep].astype(np.int64))
-        res.append(v[keep].astype(np.int64))
-    union = np.unique(np.concatenate(keys))
-    aligned = []
-    for k, v in zip(keys, res, strict=True):
         full = np.zeros(union.size, dtype=np.int64)
-        full[np.searchsorted(union, k)] = v
+        full[np.searchsorted(union, c.row.astype(np.int64) * ncols + c.col)] = c.data % p
         aligned.append(full)
     values = _reconstruct(primes, aligned) if union.size else np.zeros(0, dtype=object)
     keep = values != 0

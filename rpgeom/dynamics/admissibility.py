@@ -40,10 +40,12 @@ from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from typing import TYPE_CHECKING, Any
 
+import flint
 import numpy as np
 import sympy
 
 from rpgeom.core.exact import is_zero
+from rpgeom.core.exact_linalg import fmpq_matrix, is_positive_semidefinite, to_fmpq
 from rpgeom.core.verdict import CERTIFIED, UNDECIDED, VIOLATED, Verdict
 from rpgeom.dynamics.status import COMPLETED, ENTROPY_DECREASED
 from rpgeom.geometry.brackets import KulkarniNomizuBracket
@@ -133,29 +135,13 @@ class Admissibility:
 def ldl_positive_semidefinite(matrix: Sequence[Sequence[Any]]) -> bool:
     r"""Exact test of positive semi-definiteness of a symmetric rational matrix.
 
-    Symmetric Gaussian elimination (:math:`LDL^T` with diagonal pivoting) in
-    :class:`fractions.Fraction`: a negative pivot, or a zero pivot with a nonzero row,
-    proves the matrix is not PSD; reaching the end with pivots :math:`\ge 0` proves it is.
+    The matrix is converted exactly to a :class:`flint.fmpq_mat` (entries as for
+    ``Fraction(str(x))``: a non-rational entry raises the same error) and decided by
+    FLINT's exact characteristic polynomial (:func:`rpgeom.core.exact_linalg.
+    is_positive_semidefinite`): the same verdict as symmetric :math:`LDL^T` elimination
+    with diagonal pivoting, the certificate's name, with the arithmetic in the library.
     """
-    a = [[Fraction(str(x)) if not isinstance(x, Fraction) else x for x in row] for row in matrix]
-    n = len(a)
-    active = list(range(n))
-    while active:
-        p = max(active, key=lambda i: a[i][i])
-        piv = a[p][p]
-        if piv < 0:
-            return False
-        active.remove(p)
-        if piv == 0:
-            if any(a[p][j] != 0 for j in active):
-                return False
-            continue
-        for i in active:
-            f = a[i][p] / piv
-            if f:
-                for j in active:
-                    a[i][j] -= f * a[p][j]
-    return True
+    return is_positive_semidefinite(fmpq_matrix(matrix))
 
 
 def _rational(x: Any) -> sympy.Rational:
@@ -248,19 +234,25 @@ def _gradient_span(grad: list[sympy.Expr], coords: Sequence[sympy.Symbol]) -> sy
 
 
 def _certify(comp: Mapping[Any, Any], basis: sympy.Matrix, n: int) -> bool | None:
-    """PSD of :math:`Q_{(ia),(kb)} = R^{ijkl}B_{ja}B_{lb}` (None: Q vanishes, M = 0)."""
+    """PSD of :math:`Q_{(ia),(kb)} = R^{ijkl}B_{ja}B_{lb}` (None: Q vanishes, M = 0).
+
+    Q (the curvature operator on the planes through the span of dH) is accumulated in
+    exact fmpq entries and decided by FLINT.
+    """
     m = basis.shape[1]
-    q = [[sympy.Integer(0)] * (n * m) for _ in range(n * m)]
+    b = [[to_fmpq(basis[j, a]) for a in range(m)] for j in range(n)]
+    q = flint.fmpq_mat(n * m, n * m)
     for (i, j, k, l), v in comp.items():
+        fv = to_fmpq(v)
         for a in range(m):
-            if basis[j, a] == 0:
+            if b[j][a] == 0:
                 continue
-            for b in range(m):
-                if basis[l, b] != 0:
-                    q[i * m + a][k * m + b] += v * basis[j, a] * basis[l, b]
-    if all(x == 0 for row in q for x in row):
+            for c in range(m):
+                if b[l][c] != 0:
+                    q[i * m + a, k * m + c] += fv * b[j][a] * b[l][c]
+    if all(x == 0 for x in q.entries()):
         return None
-    return ldl_positive_semidefinite([[sympy.Rational(x) for x in row] for row in q])
+    return is_positive_semidefinite(q)
 
 
 def _samples(system: MetriplecticSystem, subs: Mapping[Any, Any]) -> list[np.ndarray]:

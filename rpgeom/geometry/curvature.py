@@ -200,8 +200,13 @@ class Curvature(ABC):
         = g_{il}R^{ijlk}`, an ``(n, n)`` sympy Matrix (on covectors: ``Ric(dz^j, dz^k)``).
 
         Milnor's principal Ricci curvature of a g-orthonormal covector :math:`\epsilon` is
-        :math:`\mathrm{Ric}(\epsilon, \epsilon)`.
+        :math:`\mathrm{Ric}(\epsilon, \epsilon)`. Computed once per curvature object (a
+        copy of the cached matrix is returned: sympy matrices are mutable).
         """
+        return self._ricci.copy()
+
+    @cached_property
+    def _ricci(self) -> sympy.Matrix:
         n = self.dim
         unit = [np.array([sympy.Integer(int(a == b)) for a in range(n)], dtype=object)
                 for b in range(n)]
@@ -210,7 +215,11 @@ class Curvature(ABC):
     def scalar_curvature(self) -> Any:
         r"""The exact scalar curvature :math:`\mathrm{scal} = g_{jk}\,\mathrm{Ric}^{jk}`
         (:math:`g_{jk}` the inverse of the cometric); :math:`\tfrac32` for so3, Euclidean,
-        twice the Gaussian curvature in dimension 2."""
+        twice the Gaussian curvature in dimension 2. Computed once per curvature object."""
+        return self._scalar
+
+    @cached_property
+    def _scalar(self) -> Any:
         ric = self.ricci_matrix()
         inv = self.metric.inverse()
         n = self.dim

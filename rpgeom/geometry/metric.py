@@ -17,6 +17,7 @@ import sympy
 
 from rpgeom.algebras.lie_algebra import LieAlgebra
 from rpgeom.core.exact import is_zero, to_exact
+from rpgeom.core.exact_linalg import is_rational_matrix, rational_determinant, rational_inverse
 from rpgeom.geometry.metric_operator import CoordinateMetric
 
 __all__ = ["Metric", "EuclideanMetric", "ConstantMetric", "KillingMetric", "MetricField"]
@@ -51,7 +52,10 @@ class Metric(ABC):
 
     @cached_property
     def _inverse(self) -> sympy.Matrix:
+        # cached on the metric (frozen dataclasses keep cached_property values in __dict__)
         m = self.matrix()
+        if is_rational_matrix(m):
+            return rational_inverse(m)  # FLINT's exact rational inverse
         inv = m.inv() if self.is_constant() else m.inv(method="LU")
         return inv.applyfunc(sympy.cancel) if not self.is_constant() else inv
 
@@ -102,7 +106,8 @@ def _validated(m: sympy.Matrix, what: str) -> sympy.Matrix:
             if not is_zero(m[i, j] - m[j, i]):
                 raise ValueError(f"{what} is not symmetric: g[{i},{j}] = {m[i, j]} but "
                                  f"g[{j},{i}] = {m[j, i]}")
-    if is_zero(m.det(method="berkowitz")):
+    det = rational_determinant(m) if is_rational_matrix(m) else m.det(method="berkowitz")
+    if is_zero(det):
         raise ValueError(f"{what} is singular (determinant 0): a metric must be nondegenerate")
     return m
 

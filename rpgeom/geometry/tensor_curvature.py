@@ -98,6 +98,29 @@ class TensorCurvature(Curvature):
         t, b = self._exact("endomorphism")
         return b.arrays(t)
 
+    def ricci_matrix(self) -> sympy.Matrix:
+        r"""The exact :math:`\mathrm{Ric}^{jk} = R^{ijk}_i` (as :meth:`Curvature.ricci_matrix`).
+
+        On the sparse backend it is the trace of the endomorphism's integer arrays (the
+        entries with :math:`i = l`, summed by :math:`(j, k)`, exact at any size); cached.
+        """
+        if not self.connection.backend.sparse:
+            return super().ricci_matrix()
+        return self._ricci_of_arrays.copy()
+
+    @cached_property
+    def _ricci_of_arrays(self) -> sympy.Matrix:
+        arrays = self.endomorphism_arrays()
+        i, j, k, l = arrays.indices.T
+        trace = i == l
+        n = self.dim
+        sums: dict[tuple[int, int], int] = {}
+        for jj, kk, v in zip(j[trace].tolist(), k[trace].tolist(),
+                             arrays.numerators[trace].tolist(), strict=True):
+            sums[(jj, kk)] = sums.get((jj, kk), 0) + int(v)
+        den = arrays.denominator
+        return sympy.Matrix(n, n, lambda a, b: sympy.Rational(sums.get((a, b), 0), den))
+
     # -- components --------------------------------------------------------------------
     def endomorphism_components(self) -> dict[Index4, Any]:
         """Nonzero :math:`R^{ijk}_l` as ``{(i, j, k, l): exact value}``."""
