@@ -34,14 +34,22 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, final
 
-__all__ = ["Limits", "LimitsError", "limits", "scoped_limits", "limits_from_environ",
-           "environment_variable"]
+__all__ = ["Limits", "LimitsError", "ExactWorkBudgetError", "limits", "scoped_limits",
+           "limits_from_environ", "environment_variable", "check_work"]
 
 _PREFIX = "RPGEOM_"
 
 
 class LimitsError(ValueError):
     """A limit of a bad value: not an integer, or below its minimum (names the variable)."""
+
+
+class ExactWorkBudgetError(ValueError):
+    """Estimated exact or symbolic work above its budget, refused before it starts.
+
+    The message is one line naming the work, the estimate, the budget and its environment
+    variable (and, for an exact curvature, the operator curvature as the alternative).
+    """
 
 
 def _limit(default: int, meaning: str, minimum: int = 1) -> Any:
@@ -108,6 +116,14 @@ class Limits:
     max_exact_curvature_dim: int = _limit(
         120, "dimension up to which an operator curvature builds the exact Lie-Poisson "
         "structure and metric")
+    max_exact_work: int = _limit(
+        300_000_000, "estimated operations of one exact computation, checked before it "
+        "starts: the products of an exact curvature's contractions (weighted by the word "
+        "size of the numbers), the elimination of an algebra description")
+    max_symbolic_work: int = _limit(
+        2_000_000, "estimated size of a symbolic derivation, checked before it starts: "
+        "monomials x derivatives of the 4-bracket's dissipation matrix (polynomial degree "
+        "and dimension), or the expression-tree size after differentiation")
     max_cometric_dim: int = _limit(
         2048, "dimension up to which a coordinate cometric matrix g^ij (dim^2 numbers) is "
         "formed")
@@ -207,6 +223,23 @@ def limits() -> Limits:
     """
     scoped = _scoped.get()
     return _environment_limits() if scoped is None else scoped
+
+
+def check_work(name: str, estimate: int, what: str, alternative: str = "") -> None:
+    """Refuse ``what`` if its ``estimate`` exceeds the limit ``name`` (one line).
+
+    Raises
+    ------
+    ExactWorkBudgetError
+        Naming ``what``, the estimate, the budget, its environment variable and the
+        ``alternative`` (if given).
+    """
+    budget = getattr(limits(), name)
+    if estimate > budget:
+        tail = f"; {alternative}" if alternative else ""
+        raise ExactWorkBudgetError(
+            f"{what}: estimated {estimate:.3g} operations, above the budget {name} = "
+            f"{budget:.3g} (raise it with {environment_variable(name)}){tail}")
 
 
 @contextmanager

@@ -38,6 +38,7 @@ from rpgeom.core.checks import CheckResult
 from rpgeom.core.sparse_rational import SparseRational
 from rpgeom.geometry import tensor_formulas as tf
 from rpgeom.geometry.backend import TensorBackend, select_backend
+from rpgeom.geometry.exact_cost import check_exact_work, christoffel_work, curvature_work
 from rpgeom.geometry.metric import Metric
 from rpgeom.geometry.operator_curvature import OperatorCurvature
 from rpgeom.geometry.poisson import PoissonStructure
@@ -89,9 +90,17 @@ class ContravariantConnection(ABC):
         """An exact tensor (``"christoffel"``, ``"endomorphism"``, ``"lowered"``,
         ``"derivative"``) in :attr:`backend`.
 
-        If the sparse backend overflows its integers, every quantity is recomputed in the
-        symbolic backend (decided here, once, for all of them).
+        On the sparse backend the estimated work is checked first (:meth:`check_exact_work`).
+        Its numbers never overflow (int64, then arbitrary-precision integers); only a flat
+        index range that int64 cannot hold would raise :class:`OverflowError`, and then
+        every quantity is recomputed in the symbolic backend (decided here, once).
+
+        Raises
+        ------
+        rpgeom.core.limits.ExactWorkBudgetError
+            If the estimate is above ``max_exact_work`` (``RPGEOM_MAX_EXACT_WORK``).
         """
+        self.check_exact_work(quantity)
         try:
             t = getattr(self._tensors, quantity)
             # a sparse tensor's sums are lazy: add them up here, where an overflow can still
@@ -102,6 +111,30 @@ class ContravariantConnection(ABC):
                 raise
         self._fall_back()
         return getattr(self._tensors, quantity)
+
+    def check_exact_work(self, quantity: str, per_component: int = 0) -> None:
+        """Refuse the exact ``quantity`` (and what it needs) before starting it if its
+        estimated cost (:mod:`rpgeom.geometry.exact_cost`) is above ``max_exact_work``.
+
+        Γ is built first when a curvature is asked for (its own cost checked): the
+        curvature's estimate is read from Γ's pattern. Nothing is checked on the
+        symbolic backend or for a quantity already computed. ``per_component``: operations
+        a caller will spend on each curvature component (printing, serialising), added to
+        the estimate over the bound on their number.
+        """
+        tensors = self._tensors
+        b = tensors.backend
+        if not b.sparse or quantity in vars(tensors) or self.metric is None:
+            return
+        dj = b.poisson_derivative()
+        if "christoffel" not in vars(tensors):
+            check_exact_work("christoffel", christoffel_work(dj, b.metric(), b.inverse_metric()),
+                             self.dim)
+            if quantity == "christoffel":
+                return
+        gam = tensors.christoffel
+        work = curvature_work(quantity, gam, dj, b.metric(), per_component)
+        check_exact_work(quantity, work, self.dim)
 
     def evaluate(self, quantity: str, fn: Callable[[Any, TensorBackend], Any]) -> Any:
         """``fn(tensor, backend)`` of the exact ``quantity``, with the same overflow rule as
