@@ -49,6 +49,7 @@ import networkx as nx
 import sympy
 
 from rpgeom.algebras.lie_algebra import LieAlgebra
+from rpgeom.core.limits import check_work
 
 __all__ = ["bracket_graph", "ideal_graph", "direct_summands", "coordinate_ideals", "centre",
            "derived_algebra", "AlgebraDescription", "describe"]
@@ -161,7 +162,16 @@ class AlgebraDescription:
 
 
 def describe(alg: LieAlgebra) -> AlgebraDescription:
-    """Centre, derived algebra, coordinate ideals, direct summands, semisimplicity (exact)."""
+    """Centre, derived algebra, coordinate ideals, direct summands, semisimplicity (exact).
+
+    Refused before it starts (:class:`~rpgeom.core.limits.ExactWorkBudgetError`) if the
+    estimated work is above ``max_exact_work``: the two exact eliminations (rows x dim^2
+    each) and the Killing form (dim x nnz(C) sympy products, ~30 operations each).
+    """
+    n = alg.dim
+    rows = len(alg.constants)
+    check_work("max_exact_work", 2 * rows * n * n + 30 * n * rows,
+               f"the exact description of a {n}-dimensional algebra")
     def names(idx: tuple[int, ...]) -> tuple[str, ...]:
         return tuple(alg.basis[i] for i in idx)
     return AlgebraDescription(

@@ -79,9 +79,9 @@ def cmd_curvature(args: argparse.Namespace) -> None:
         poisson = LiePoisson(alg)
         conn = ContravariantLeviCivita(poisson, metric_from_spec(args.metric, alg.dim, alg))
         name, metric_name = args.algebra, args.metric
-    # refused before any exact work: Bianchi II below needs DR, and each component printed
-    # costs about 50 us of sympy printing (~500 operations of the estimate)
-    conn.check_exact_work("derivative", per_component=500)
+    # refused before any exact work: Bianchi II below needs DR, and each component costs
+    # about 90 us of sympy printing, orbits and output (measured: ~1000 operations)
+    conn.check_exact_work("derivative", per_component=1000)
     curv = conn.curvature()
     comps = curv.components()
     checks = [conn.check_torsion_free(), conn.check_metric_compatibility(),

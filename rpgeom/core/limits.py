@@ -121,9 +121,9 @@ class Limits:
         "starts: the products of an exact curvature's contractions (weighted by the word "
         "size of the numbers), the elimination of an algebra description")
     max_symbolic_work: int = _limit(
-        2_000_000, "estimated size of a symbolic derivation, checked before it starts: "
-        "monomials x derivatives of the 4-bracket's dissipation matrix (polynomial degree "
-        "and dimension), or the expression-tree size after differentiation")
+        50_000_000, "estimated size of a symbolic derivation, checked before it starts: "
+        "the dissipation matrix M = R(., dH, ., dH) from H's polynomial degree and terms, or "
+        "from the size and depth of its expression tree")
     max_cometric_dim: int = _limit(
         2048, "dimension up to which a coordinate cometric matrix g^ij (dim^2 numbers) is "
         "formed")

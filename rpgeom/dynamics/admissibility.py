@@ -44,6 +44,7 @@ import flint
 import numpy as np
 import sympy
 
+from rpgeom.core.certified import certified_sign
 from rpgeom.core.exact import is_zero
 from rpgeom.core.exact_linalg import fmpq_matrix, is_positive_semidefinite, to_fmpq
 from rpgeom.core.verdict import CERTIFIED, UNDECIDED, VIOLATED, Verdict
@@ -70,14 +71,16 @@ ENTROPY_TOL = 1e-8
 class Witness:
     r"""An exact certificate of indefiniteness: :math:`\alpha^T M(z)\alpha =` ``value`` < 0.
 
-    ``entropy_state``/``entropy_rate``: a rational state where :math:`\dot S < 0` (or None).
+    ``entropy_state``/``entropy_rate``: a rational state where :math:`\dot S < 0` (or None);
+    the rate is exact, a rational or a constant such as :math:`-\tfrac{375}{64}\cos(49/8)^2`
+    (its sign certified by ball arithmetic, :mod:`rpgeom.core.certified`).
     """
 
     state: tuple[sympy.Rational, ...]
     covector: tuple[sympy.Rational, ...]
     value: sympy.Rational
     entropy_state: tuple[sympy.Rational, ...] | None = None
-    entropy_rate: sympy.Rational | None = None
+    entropy_rate: sympy.Expr | None = None
 
     def describe(self, names: Sequence[str]) -> str:
         def show(v: Sequence[Any]) -> str:
@@ -302,15 +305,17 @@ def _search(system: MetriplecticSystem, comp: Mapping[Any, Any],
 
 
 def _entropy_witness(system: MetriplecticSystem, subs: Mapping[Any, Any]
-                     ) -> tuple[tuple[sympy.Rational, ...], sympy.Rational] | None:
+                     ) -> tuple[tuple[sympy.Rational, ...], sympy.Expr] | None:
     rate = sympy.sympify(system.entropy_production).subs(subs)
     f = sympy.lambdify(system.coords, rate)
     for z in _samples(system, subs):
         if float(f(*z)) < 0:
             zq = tuple(_rational(x) for x in z)
             value = rate.subs(dict(zip(system.coords, zq, strict=True)))
-            if value < 0:
-                return zq, sympy.Rational(value)
+            # an exact constant, rational or not (cos(49/8)): its sign certified by arb
+            # balls, never read from a float or forced into a Rational
+            if certified_sign(value) == -1:
+                return zq, value
     return None
 
 

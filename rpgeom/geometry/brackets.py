@@ -25,6 +25,7 @@ import sympy
 from rpgeom.core import display
 from rpgeom.core.checks import CheckResult
 from rpgeom.core.exact import is_zero
+from rpgeom.core.symbolic_cost import check_derivation
 from rpgeom.geometry.tensor_curvature import TensorCurvature
 
 __all__ = ["FourBracket", "CurvatureFourBracket", "KulkarniNomizuBracket", "MetriplecticBracket"]
@@ -165,6 +166,7 @@ class MetriplecticBracket:
         """
         z = self.coords
         n = len(z)
+        check_derivation(self.hamiltonian, z)  # before differentiating: refused in one line
         dh = [sympy.diff(self.hamiltonian, x) for x in z]
         m = sympy.zeros(n, n)
         for (i, j, k, l), v in self.bracket.components().items():
