@@ -155,3 +155,16 @@ def test_check_reports_and_codegen_gets_past_with_allow_indefinite(tmp_path: Pat
     ok = _run("codegen", "--file", str(path), "--allow-indefinite", "--out", "o2", cwd=tmp_path)
     assert ok.returncode == 0, ok.stderr
     assert (tmp_path / "o2" / "p.c").exists()
+
+
+def test_validation_lists_every_budget_in_one_table() -> None:
+    from dataclasses import fields
+
+    from rpgeom.core.limits import Limits, environment_variable
+
+    text = (ROOT / "docs" / "validation.rst").read_text(encoding="utf-8")
+    table = text.split("Every budget, in one table", 1)[1].split("\n\n", 3)[2]
+    for f in fields(Limits):
+        var = environment_variable(f.name)
+        row = f"   * - ``{f.name}``\n     - ``{var}``\n     - {f.default:,}"
+        assert row in table, f.name
