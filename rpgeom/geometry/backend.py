@@ -18,13 +18,16 @@ Two backends implement it, and :func:`select_backend` chooses between them by on
   rational function field :math:`\mathbb{Q}(z, \text{parameters})` when every input is a
   rational function, or are sympy expressions brought to a canonical form otherwise.
 
-Sparse tensors are int64 numerators over one common denominator and their products are
-int64 :mod:`scipy.sparse` products (:mod:`rpgeom.core.integer_coo`); sympy objects are made
-only by :meth:`TensorBackend.components` and :meth:`TensorBackend.view`, never in the
-arithmetic (:meth:`TensorBackend.arrays` gives the exact integers). A sparse computation
-whose integers could exceed :math:`2^{62}` raises :class:`OverflowError` before forming
-them; the connection then redoes the work in the symbolic backend (one place:
-:meth:`rpgeom.geometry.connection.ContravariantConnection.exact`).
+Sparse tensors are integer numerators over one common denominator: int64 arrays and int64
+:mod:`scipy.sparse` products while a bound of the result fits, arbitrary-precision Python
+ints and the multi-modular product (:mod:`rpgeom.core.multimodular`) beyond, so rational
+data stays on this backend whatever the size of its entries (:mod:`rpgeom.core.integer_coo`);
+sympy objects are made only by :meth:`TensorBackend.components` and
+:meth:`TensorBackend.view`, never in the arithmetic (:meth:`TensorBackend.arrays` gives the
+exact integers). Only flat index ranges that int64 cannot hold raise :class:`OverflowError`
+(the connection then redoes the work in the symbolic backend, in one place:
+:meth:`rpgeom.geometry.connection.ContravariantConnection.exact`); the cost of the work is
+bounded first by ``max_exact_work`` (:mod:`rpgeom.geometry.exact_cost`).
 """
 
 from __future__ import annotations
@@ -111,7 +114,8 @@ class TensorBackend(ABC):
         ValueError
             If an entry is not a rational number (a symbolic backend's field entries).
         OverflowError
-            If the numerators over the common denominator do not fit the int64 arrays.
+            If the flat index range of the tensor does not fit int64 (never for the values:
+            numerators beyond int64 are Python ints).
         """
         comps = self.components(t)
         rank = np.ndim(t)
@@ -302,7 +306,8 @@ def select_backend(poisson: PoissonStructure, metric: Metric | None, *,
                    sparse: bool = True) -> TensorBackend:
     """The exact backend for ``poisson`` and ``metric``; ``sparse=False`` forces the symbolic one.
 
-    Falls back to the symbolic backend if even the inputs overflow the sparse integers.
+    Falls back to the symbolic backend only if the flat index range overflows int64 (the
+    numbers themselves never do).
     """
     if sparse and sparse_applies(poisson, metric):
         try:

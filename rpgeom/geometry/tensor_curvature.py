@@ -6,8 +6,8 @@ Lie–Poisson structure with a constant rational metric, rational functions othe
 
 Two views of the same exact components: :meth:`TensorCurvature.components` (a read-only
 mapping of sympy values, lazy on the sparse backend: nothing is built until an entry is
-asked for) and :meth:`TensorCurvature.component_arrays` (int64 indices and numerators over
-one denominator, no sympy objects). On the sparse backend the library's own numerical
+asked for) and :meth:`TensorCurvature.component_arrays` (int64 indices, and numerators over
+one denominator: int64, or Python ints when they exceed it; no sympy objects). On the sparse backend the library's own numerical
 uses (float :meth:`~TensorCurvature.action`, orbit counts, the symmetry checks) work on
 the integer arrays; a Python dict of a large tensor costs more than its arithmetic.
 """
@@ -82,7 +82,8 @@ class TensorCurvature(Curvature):
         r"""Nonzero :math:`R^{ijkl}` (4-bracket convention) as exact integer arrays.
 
         ``indices[p] = (i, j, k, l)`` holds :math:`R^{ijkl}` = ``numerators[p] /
-        denominator``; sorted row-major. No sympy objects are built on the sparse backend
+        denominator`` (int64 numerators, or an ``object`` array of Python ints when they
+        exceed int64); sorted row-major. No sympy objects are built on the sparse backend
         (the cheap view for numerical callers; :meth:`components` gives sympy Rationals).
 
         Raises
