@@ -126,12 +126,14 @@ def _coo(keys, vals, shape):
     return tuple(shape), k, v, int(np.abs(v).max())
 
 
-def test_guard_raises_before_a_product_could_wrap():
-    # two terms of 2**31 * 2**31 would be 2**63: int64 would wrap, the guard refuses first
+def test_a_product_beyond_int64_is_exact_not_wrapped():
+    # two terms of 2**31 * 2**31 would be 2**63: int64 would wrap; the sum is formed in
+    # Python ints instead (the multi-modular product), exactly
     a = _coo([0, 1], [2**31, 2**31], (1, 2))
     b = _coo([0, 1], [2**31, 2**31], (2, 1))
-    with pytest.raises(OverflowError):
-        contract(a, b, [1], [0])
+    _, keys, vals, bound = contract(a, b, [1], [0])
+    assert keys.tolist() == [0] and vals.tolist() == [2**63] and bound == 2**63
+    assert vals.dtype == object
     # just inside the bound the product is exact
     a = _coo([0, 1], [2**30, 2**30], (1, 2))
     b = _coo([0, 1], [2**30, -(2**30 - 1)], (2, 1))
@@ -140,27 +142,24 @@ def test_guard_raises_before_a_product_could_wrap():
     assert 2 * 2**30 * 2**30 < LIMIT
 
 
-def test_guard_on_sums_scaling_and_denominators():
+def test_sums_scaling_and_denominators_beyond_int64_are_exact():
     big = SparseRational.from_dict({(0,): 2**61, (1,): 1}, (2,))
-    with pytest.raises(OverflowError):
-        big + big  # 2**62
-    with pytest.raises(OverflowError):
-        big.scaled(2)
-    with pytest.raises(OverflowError):
-        big + SparseRational.from_dict({(0,): sympy.Rational(1, 3)}, (2,))  # 3 * 2**61
-    with pytest.raises(OverflowError):
-        SparseRational.from_dict({(0,): 2**62}, (1,))
+    assert (big + big).to_dict() == {(0,): 2**62, (1,): 2}
+    assert big.scaled(2).to_dict() == {(0,): 2**62, (1,): 2}
+    third = big + SparseRational.from_dict({(0,): sympy.Rational(1, 3)}, (2,))  # 3 * 2**61
+    assert third.to_dict() == {(0,): 2**61 + sympy.Rational(1, 3), (1,): 1}
+    assert SparseRational.from_dict({(0,): 2**62}, (1,)).to_dict() == {(0,): 2**62}
 
 
-def test_overflowing_metric_falls_back_to_the_exact_symbolic_path():
-    # g = diag(2**40, 1, 1) on so3: R's numerators over its common denominator exceed the
-    # int64 guard, so the connection recomputes symbolically; the result stays exact
+def test_a_metric_beyond_int64_stays_on_the_sparse_path():
+    # g = diag(2**40, 1, 1) on so3: R's numerators over its common denominator exceed
+    # int64; they are Python ints on the sparse backend (no symbolic fallback), exactly
     p = LiePoisson(algebras.get("so3"))
     metric = ConstantMetric(sympy.diag(2**40, 1, 1))
     curv = ContravariantLeviCivita(p, metric).curvature()
     slow = ContravariantLeviCivita(p, metric, fast=False).curvature()
     assert curv.components() == slow.components()
-    assert not curv.connection.backend.sparse
+    assert curv.connection.backend.sparse
 
 
 @pytest.mark.parametrize("scale", [1, 2**40])  # packed key-value sort, and the fallback
@@ -197,11 +196,11 @@ def test_components_view_is_the_components_dict(name):
     assert _as_dict((idx, nums, den)) == comps
 
 
-def test_overflow_inside_an_identity_check_falls_back_to_the_symbolic_path():
+def test_an_identity_check_beyond_int64_stays_exact_on_the_sparse_path():
     """An algebra and metric (found by the thorough hypothesis profile) whose Bianchi II
-    residual overflows the int64 sum bound although the tensors themselves fit: every
+    residual exceeds the int64 sum bound although the tensors themselves fit: every
     identity still holds (they hold for any Levi-Civita connection of a Poisson tensor),
-    computed in the symbolic backend."""
+    computed on the sparse backend in Python ints."""
     half = sympy.Rational(1, 2)
     rows = {(0, 1): (9, -9 * half, 9), (0, 2): (18, -9, 18), (1, 2): (-6, 3, -6),
             (3, 1): (3, -3 * half, 3), (3, 2): (6, -3, 6)}
@@ -218,3 +217,4 @@ def test_overflow_inside_an_identity_check_falls_back_to_the_symbolic_path():
                   curv.check_antisymmetry, curv.check_pair_symmetry,
                   conn.check_torsion_free, conn.check_metric_compatibility):
         assert check().holds, check.__name__
+    assert conn.backend.sparse
