@@ -30,14 +30,17 @@ __all__ = ["primes_below", "sparse_product"]
 
 
 @cache
+def _primes(bits: int) -> list[int]:
+    """The primes below :math:`2^{bits}` found so far, in decreasing order (grown on use)."""
+    return []
+
+
 def primes_below(bits: int, count: int) -> tuple[int, ...]:
     """The ``count`` largest primes below :math:`2^{bits}`, in decreasing order."""
-    out: list[int] = []
-    p = 1 << bits
-    while len(out) < count:
-        p = int(sympy.prevprime(p))
-        out.append(p)
-    return tuple(out)
+    found = _primes(bits)
+    while len(found) < count:
+        found.append(int(sympy.prevprime(found[-1] if found else 1 << bits)))
+    return tuple(found[:count])
 
 
 def _residues(values: np.ndarray, p: int) -> np.ndarray:
@@ -52,11 +55,12 @@ def _moduli(width: int, bound: int) -> tuple[int, ...]:
     bits = (62 - max(width, 1).bit_length()) // 2
     if bits < 8:
         raise OverflowError(f"a row of {width} entries is too wide for the modular product")
-    count, product = 0, 1
-    while product <= 2 * bound:
-        count += 1
-        product *= primes_below(bits, count)[-1]
-    return primes_below(bits, max(count, 1))
+    # each prime exceeds 2**(bits - 1): enough of them for a product above 2 * bound
+    count = max(1, -(-(2 * bound + 1).bit_length() // (bits - 1)))
+    primes = primes_below(bits, count)
+    if primes[-1] < 1 << (bits - 1):  # only for absurd widths: too few primes that large
+        raise OverflowError(f"a row of {width} entries is too wide for the modular product")
+    return primes
 
 
 def _reconstruct(primes: tuple[int, ...], residues: list[np.ndarray]) -> np.ndarray:
