@@ -8,8 +8,8 @@ Two views of the same exact components: :meth:`TensorCurvature.components` (a re
 mapping of sympy values, lazy on the sparse backend: nothing is built until an entry is
 asked for) and :meth:`TensorCurvature.component_arrays` (int64 indices, and numerators over
 one denominator: int64, or Python ints when they exceed it; no sympy objects). On the
-sparse backend the library's own numerical uses (float :meth:`~TensorCurvature.action`, orbit counts, the symmetry checks) work on
-the integer arrays; a Python dict of a large tensor costs more than its arithmetic.
+sparse backend the library's own numerical uses (float :meth:`~TensorCurvature.action`,
+orbit counts, the symmetry checks) work on the integer arrays; a Python dict of a large tensor costs more than its arithmetic.
 """
 
 from __future__ import annotations
