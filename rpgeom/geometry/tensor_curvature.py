@@ -9,7 +9,8 @@ mapping of sympy values, lazy on the sparse backend: nothing is built until an e
 asked for) and :meth:`TensorCurvature.component_arrays` (int64 indices, and numerators over
 one denominator: int64, or Python ints when they exceed it; no sympy objects). On the
 sparse backend the library's own numerical uses (float :meth:`~TensorCurvature.action`,
-orbit counts, the symmetry checks) work on the integer arrays; a Python dict of a large tensor costs more than its arithmetic.
+orbit counts, the symmetry checks) work on the integer arrays; a Python dict of a large
+tensor costs more than its arithmetic.
 """
 
 from __future__ import annotations
