@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from rpgeom.app.cli_support import UsageError, emit, system_from_args
@@ -81,7 +82,11 @@ def cmd_curvature(args: argparse.Namespace) -> None:
         name, metric_name = args.algebra, args.metric
     # refused before any exact work: Bianchi II below needs DR, and each component costs
     # about 90 us of sympy printing, orbits and output (measured: ~1000 operations)
-    conn.check_exact_work("derivative", per_component=1000)
+    work = conn.check_exact_work("derivative", per_component=1000)
+    if work > 30_000_000:  # a few seconds or more: say so before starting (about 1e7 a second)
+        print(f"rpgeom: curvature: exact work estimated at {work:.2g} operations (about "
+              f"{work / 1e7:.0f} s on one core); RPGEOM_MAX_EXACT_WORK bounds it",
+              file=sys.stderr, flush=True)
     curv = conn.curvature()
     comps = curv.components()
     checks = [conn.check_torsion_free(), conn.check_metric_compatibility(),

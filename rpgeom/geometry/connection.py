@@ -112,7 +112,7 @@ class ContravariantConnection(ABC):
         self._fall_back()
         return getattr(self._tensors, quantity)
 
-    def check_exact_work(self, quantity: str, per_component: int = 0) -> None:
+    def check_exact_work(self, quantity: str, per_component: int = 0) -> int:
         """Refuse the exact ``quantity`` (and what it needs) before starting it if its
         estimated cost (:mod:`rpgeom.geometry.exact_cost`) is above ``max_exact_work``.
 
@@ -120,21 +120,23 @@ class ContravariantConnection(ABC):
         curvature's estimate is read from Γ's pattern. Nothing is checked on the
         symbolic backend or for a quantity already computed. ``per_component``: operations
         a caller will spend on each curvature component (printing, serialising), added to
-        the estimate over the bound on their number.
+        the estimate over the bound on their number. Returns the estimate checked (0 when
+        nothing was).
         """
         tensors = self._tensors
         b = tensors.backend
         if not b.sparse or quantity in vars(tensors) or self.metric is None:
-            return
+            return 0
         dj = b.poisson_derivative()
         if "christoffel" not in vars(tensors):
-            check_exact_work("christoffel", christoffel_work(dj, b.metric(), b.inverse_metric()),
-                             self.dim)
+            work = christoffel_work(dj, b.metric(), b.inverse_metric())
+            check_exact_work("christoffel", work, self.dim)
             if quantity == "christoffel":
-                return
+                return work
         gam = tensors.christoffel
         work = curvature_work(quantity, gam, dj, b.metric(), per_component)
         check_exact_work(quantity, work, self.dim)
+        return work
 
     def evaluate(self, quantity: str, fn: Callable[[Any, TensorBackend], Any]) -> Any:
         """``fn(tensor, backend)`` of the exact ``quantity``, with the same overflow rule as
