@@ -15,10 +15,10 @@ run, its baseline:
    against dim. Targets: so(6) <= 10 s, so(7) <= 60 s. No baseline is run here: the
    symbolic path took about 300 s at dim 15 (the issue's figure).
 3. so(25) (dim 300) with the diagonal metric 2^40 (1 + i mod 3) against 1 + i mod 3:
-   ``endomorphism_arrays()``, and their ratio. Target: within 2x.
+   ``endomorphism_arrays()`` (interleaved, best of 2), and their ratio. Target: within 2x.
 
 Times are wall-clock (``time.perf_counter``) with CPU time beside them (less sensitive to
-other load on a shared machine); one run each (the baselines take minutes).
+other load on a shared machine); one run each (the baselines take minutes) except item 3.
 """
 
 from __future__ import annotations
@@ -90,13 +90,17 @@ def dense_scaling() -> None:
 def large_entries() -> None:
     alg = algebras.get("so", n=25)
     poisson = LiePoisson(alg)
-    walls = {}
-    for label, scale in (("small", 1), ("2^40", 2**40)):
-        metric = ConstantMetric(sympy.diag(*[scale * (1 + i % 3) for i in range(alg.dim)]))
-        conn = ContravariantLeviCivita(poisson, metric)
-        arrays, wall, cpu = _timed(lambda c=conn: c.curvature().endomorphism_arrays())
-        walls[label] = wall
-        ratio = "" if label == "small" else f"ratio {wall / walls['small']:.2f}x"
+    cases = {label: ConstantMetric(sympy.diag(*[scale * (1 + i % 3) for i in range(alg.dim)]))
+             for label, scale in (("small", 1), ("2^40", 2**40))}
+    best: dict[str, tuple[float, float, Any]] = {}
+    for _ in range(2):  # interleaved, best of 2: the machine may be shared
+        for label, metric in cases.items():
+            conn = ContravariantLeviCivita(poisson, metric)
+            arrays, wall, cpu = _timed(lambda c=conn: c.curvature().endomorphism_arrays())
+            if label not in best or wall < best[label][0]:
+                best[label] = (wall, cpu, arrays)
+    for label, (wall, cpu, arrays) in best.items():
+        ratio = "" if label == "small" else f"ratio {wall / best['small'][0]:.2f}x"
         _row(f"so(25) diag {label}, dim {alg.dim}", wall, cpu,
              "-" if label == "small" else "<= 2x", "-",
              f"nnz {arrays.numerators.size}, {arrays.numerators.dtype} {ratio}")
