@@ -6,10 +6,11 @@ Lie–Poisson structure with a constant rational metric, rational functions othe
 
 Two views of the same exact components: :meth:`TensorCurvature.components` (a read-only
 mapping of sympy values, lazy on the sparse backend: nothing is built until an entry is
-asked for) and :meth:`TensorCurvature.component_arrays` (int64 indices and numerators over
-one denominator, no sympy objects). On the sparse backend the library's own numerical
-uses (float :meth:`~TensorCurvature.action`, orbit counts, the symmetry checks) work on
-the integer arrays; a Python dict of a large tensor costs more than its arithmetic.
+asked for) and :meth:`TensorCurvature.component_arrays` (int64 indices, and numerators over
+one denominator: int64, or Python ints when they exceed it; no sympy objects). On the
+sparse backend the library's own numerical uses (float :meth:`~TensorCurvature.action`,
+orbit counts, the symmetry checks) work on the integer arrays; a Python dict of a large
+tensor costs more than its arithmetic.
 """
 
 from __future__ import annotations
@@ -66,9 +67,9 @@ class TensorCurvature(Curvature):
         vecs = [np.asarray(x) for x in (alpha, beta, gamma)]
         numeric = all(v.dtype.kind in "fc" for v in vecs)
         if numeric and self.connection.backend.sparse:
-            idx, nums, den = self.endomorphism_arrays()
-            i, j, k, l = idx.T
-            w = nums * vecs[0][i] * vecs[1][j] * vecs[2][k] / den
+            arrays = self.endomorphism_arrays()
+            i, j, k, l = arrays.indices.T
+            w = arrays.floats() * vecs[0][i] * vecs[1][j] * vecs[2][k]
             out = np.zeros(self.dim, dtype=w.dtype)
             np.add.at(out, l, w)
             return out
@@ -82,7 +83,8 @@ class TensorCurvature(Curvature):
         r"""Nonzero :math:`R^{ijkl}` (4-bracket convention) as exact integer arrays.
 
         ``indices[p] = (i, j, k, l)`` holds :math:`R^{ijkl}` = ``numerators[p] /
-        denominator``; sorted row-major. No sympy objects are built on the sparse backend
+        denominator`` (int64 numerators, or an ``object`` array of Python ints when they
+        exceed int64); sorted row-major. No sympy objects are built on the sparse backend
         (the cheap view for numerical callers; :meth:`components` gives sympy Rationals).
 
         Raises
@@ -97,6 +99,29 @@ class TensorCurvature(Curvature):
         """Nonzero :math:`R^{ijk}_l` as exact integer arrays (as :meth:`component_arrays`)."""
         t, b = self._exact("endomorphism")
         return b.arrays(t)
+
+    def ricci_matrix(self) -> sympy.Matrix:
+        r"""The exact :math:`\mathrm{Ric}^{jk} = R^{ijk}_i` (as :meth:`Curvature.ricci_matrix`).
+
+        On the sparse backend it is the trace of the endomorphism's integer arrays (the
+        entries with :math:`i = l`, summed by :math:`(j, k)`, exact at any size); cached.
+        """
+        if not self.connection.backend.sparse:
+            return super().ricci_matrix()
+        return self._ricci_of_arrays.copy()
+
+    @cached_property
+    def _ricci_of_arrays(self) -> sympy.Matrix:
+        arrays = self.endomorphism_arrays()
+        i, j, k, l = arrays.indices.T
+        trace = i == l
+        n = self.dim
+        sums: dict[tuple[int, int], int] = {}
+        for jj, kk, v in zip(j[trace].tolist(), k[trace].tolist(),
+                             arrays.numerators[trace].tolist(), strict=True):
+            sums[(jj, kk)] = sums.get((jj, kk), 0) + int(v)
+        den = arrays.denominator
+        return sympy.Matrix(n, n, lambda a, b: sympy.Rational(sums.get((a, b), 0), den))
 
     # -- components --------------------------------------------------------------------
     def endomorphism_components(self) -> dict[Index4, Any]:
