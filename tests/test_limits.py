@@ -304,12 +304,13 @@ def test_relax_refuses_too_many_steps_and_runs_with_the_blas_threads_limit():
     with threadpool_limits(limits=2, user_api="blas"):
         outside = _blas_threads()  # 2 where the machine has 2 cores or more
         run = evolve(model, w0, 0.3, 0.1, progress=lambda *_: seen.append(_blas_threads()))
-        assert run.steps == 3 and seen == [1, 1, 1]
+        # progress is reported at each record (every 10 steps and at the end): each sees 1
+        assert run.steps == 3 and seen and set(seen) == {1}
         assert _blas_threads() == outside  # restored
         with scoped_limits(blas_threads=0):  # 0: BLAS as it is
             seen.clear()
             evolve(model, w0, 0.2, 0.1, progress=lambda *_: seen.append(_blas_threads()))
-            assert seen == [outside, outside]
+            assert seen and set(seen) == {outside}
 
 
 # -- the one table of docs/limits.rst -----------------------------------------------------------
