@@ -257,7 +257,8 @@ def test_module_source_has_no_eval_exec_or_sympify():
         imports = set(re.findall(r"^(?:from|import) ([\w.]+)", source, flags=re.M))
         assert imports <= {"__future__", "ast", "keyword", "os", "re", "unicodedata",
                            "collections.abc",
-                           "sympy", "rpgeom.io.expression_limits", "rpgeom.core.limits"}
+                           "sympy", "rpgeom.io.expression_limits", "rpgeom.core.limits",
+                           "rpgeom.io.lookalikes"}
 
 
 def test_expansion_and_call_budgets_refuse_before_expanding():

@@ -84,13 +84,13 @@ from __future__ import annotations
 import ast
 import keyword
 import re
-import unicodedata
 from collections.abc import Mapping
 
 import sympy
 
 from rpgeom.core.limits import limits
 from rpgeom.io.expression_limits import ExpressionError, expanded_terms, shorten
+from rpgeom.io.lookalikes import folded_identifiers
 
 __all__ = [
     "CONSTANTS",
@@ -140,24 +140,6 @@ _FORBIDDEN = {
 _FLOAT = re.compile(r"(?P<mant>[0-9_]*\.?[0-9_]*)(?:[eE](?P<exp>[+-]?[0-9_]+))?")
 _UNDEFINED = (sympy.zoo, sympy.nan, sympy.oo, -sympy.oo)
 
-
-
-def _identifiers(text: str) -> list[tuple[int, str]]:
-    """The runs of identifier characters in ``text`` as Python's tokenizer groups them (a
-    start character, then continuation characters, combining marks included), with their
-    offsets; a run that starts with a digit is a number, not an identifier."""
-    runs, i = [], 0
-    while i < len(text):
-        if not ("a" + text[i]).isidentifier():
-            i += 1
-            continue
-        j = i + 1
-        while j < len(text) and ("a" + text[j]).isidentifier():
-            j += 1
-        if text[i].isidentifier():
-            runs.append((i, text[i:j]))
-        i = j
-    return runs
 
 
 class _Converter:
@@ -230,16 +212,14 @@ class _Converter:
 
     def refuse_folded_identifiers(self):
         """Refuse an identifier that NFKC normalisation would change (see the module doc)."""
-        for start, word in _identifiers(self.stripped):
-            folded = unicodedata.normalize("NFKC", word)
-            if folded != word:
-                head = self.stripped[:start]
-                lineno = head.count("\n") + 1
-                column = start - (head.rfind("\n") + 1) + 1
-                raise self.error(f"identifier {shorten(word, 30)} is not plain text: Python "
-                                 f"would read it as {shorten(folded, 30)} (look-alike "
-                                 "characters are not folded; type the name as declared)",
-                                 lineno, column)
+        for start, word, folded in folded_identifiers(self.stripped):
+            head = self.stripped[:start]
+            lineno = head.count("\n") + 1
+            column = start - (head.rfind("\n") + 1) + 1
+            raise self.error(f"identifier {shorten(word, 30)} is not plain text: Python "
+                             f"would read it as {shorten(folded, 30)} (look-alike "
+                             "characters are not folded; type the name as declared)",
+                             lineno, column)
 
     def syntax_error(self, exc):
         reason = f"syntax error ({exc.msg})"
