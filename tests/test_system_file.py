@@ -666,3 +666,17 @@ def test_fifo_and_device_are_refused_without_blocking(tmp_path):
 def test_deeply_nested_toml_is_one_error(tmp_path):
     with pytest.raises(SystemFileError, match="nested too deeply"):
         load_system(write(tmp_path, "x = " + "[" * 100000 + "]" * 100000 + "\n"))
+
+
+def test_a_hamiltonian_that_is_complex_somewhere_is_refused_naming_the_state(tmp_path, capsys):
+    """L1**L2 at L1 < 0 and non-integer L2 is complex: the refusal says where and what to
+    do, instead of sympy's "Cannot convert complex to float" (issue 24, defect 8)."""
+    path = tmp_path / "power.toml"
+    path.write_text('name = "power"\nalgebra = "so3"\ncoordinates = ["L1", "L2", "L3"]\n'
+                    '[expressions]\nhamiltonian = "L1**L2**L3**L1"\n'
+                    'entropy = "(L1**2 + L2**2 + L3**2)/2"\n[metric]\nkind = "euclidean"\n',
+                    encoding="utf-8")
+    assert cli_main(["check", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "is not real at the sampled state L1 = " in err[0]
+    assert "declare a [domain]" in err[0] and "complex to float" not in err[0]

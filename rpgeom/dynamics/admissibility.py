@@ -180,8 +180,9 @@ def check_entropy(system: MetriplecticSystem, allow_non_casimir: bool = False) -
     terms = non_casimir_entropy_terms(system)
     if terms and not allow_non_casimir:
         raise ValueError(f"system {system.name!r}: the entropy {system.entropy} is not a Casimir "
-                         f"(J dS has components {terms}); pass allow_non_casimir_entropy=True "
-                         "to build it anyway (it is then not metriplectic)")
+                         f"(J dS has components {terms}); to build it anyway (it is then not "
+                         "metriplectic) pass allow_non_casimir_entropy=True, or set "
+                         "allow_non_casimir_entropy = true in a system file")
 
 
 def admit(system: MetriplecticSystem) -> Admissibility:
@@ -279,12 +280,23 @@ def _search(system: MetriplecticSystem, comp: Mapping[Any, Any],
     dh = [sympy.diff(system.hamiltonian, z).subs(subs) for z in coords]
     items = [(idx, sympy.sympify(v).subs(subs)) for idx, v in comp.items()]
 
+    def real(e: Any, point: Mapping[Any, Any], what: str) -> float:
+        try:
+            return float(e.subs(point))
+        except TypeError:  # sympy: "Cannot convert complex to float"
+            at = ", ".join(f"{c} = {float(v):.4g}" for c, v in point.items())
+            raise ValueError(f"{what} is not real at the sampled state {at} (e.g. a power "
+                             "of a negative number with a non-integer exponent): the system "
+                             "is not defined there; declare a [domain] that excludes such "
+                             "states") from None
+
     def matrix(z: Any, exact: bool) -> Any:
         point = dict(zip(coords, z, strict=True))
-        g = [e.subs(point) if exact else float(e.subs(point)) for e in dh]
+        g = [e.subs(point) if exact else real(e, point, "the gradient of the Hamiltonian")
+             for e in dh]
         m = sympy.zeros(n, n) if exact else np.zeros((n, n))
         for (i, j, k, l), v in items:
-            vv = v.subs(point) if exact else float(v.subs(point))
+            vv = v.subs(point) if exact else real(v, point, "the curvature")
             m[i, k] += vv * g[j] * g[l]
         return m
 
