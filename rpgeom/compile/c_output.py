@@ -119,12 +119,33 @@ def _float_literal(m: re.Match) -> str:
     return m.group("num") + "f"
 
 
+#: The C99 ``<math.h>`` functions CasADi's output can call, renamed to their ``float``
+#: versions (``sin`` -> ``sinf``) for a single-precision export. ``<tgmath.h>`` would do
+#: the same by type, but newlib's ``<tgmath.h>`` names complex long-double functions
+#: (``csinl``...) its ``<complex.h>`` does not declare, so it cannot be used on a
+#: microcontroller.
+LIBM_FUNCTIONS = (
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh",
+    "acosh", "atanh", "exp", "expm1", "exp2", "log", "log1p", "log2", "log10", "sqrt", "cbrt",
+    "pow", "fabs", "floor", "ceil", "fmod", "erf", "erfc", "hypot", "fmin", "fmax",
+    "copysign", "round", "trunc", "tgamma", "lgamma", "remainder",
+)
+_LIBM_CALL = re.compile(r'/\*.*?\*/|//[^\n]*|"(?:\\.|[^"\\\n])*"'
+                        r"|(?<![\w.])(?:" + "|".join(LIBM_FUNCTIONS) + r")(?=\s*\()", re.S)
+
+
+def _float_math(text: str) -> str:
+    """``sin(`` -> ``sinf(`` for every libm call outside comments and strings."""
+    return _LIBM_CALL.sub(
+        lambda m: m.group(0) if m.group(0).startswith(("/", '"')) else m.group(0) + "f", text)
+
+
 def _single_precision(text: str) -> str:
-    """Make floating literals float and math calls type-generic (``sqrt`` -> ``sqrtf``)."""
+    """Make floating literals float and math calls single precision (``sqrt`` -> ``sqrtf``)."""
     text = _FLOAT_TOKEN.sub(_float_literal, text)
     if "#include <math.h>" not in text:
         raise RuntimeError("unexpected CasADi output: no #include <math.h>")
-    return text.replace("#include <math.h>", "#include <tgmath.h>", 1)
+    return _float_math(text)
 
 
 def casadi_version() -> str:

@@ -55,6 +55,7 @@ import hashlib
 import json
 import os
 import re
+import warnings
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -73,7 +74,9 @@ from rpgeom.compile.c_output import (
     prepare_function,
     size_macros,
 )
+from rpgeom.compile.float_error import uncovered_outputs
 from rpgeom.compile.identifiers import CASADI_API, c_identifier, check_suffixes
+from rpgeom.compile.rewrite import cancellation_rewrites
 from rpgeom.compile.target import Target, get_target, measure
 from rpgeom.compile.toolchain import (
     DEFAULT_FLAGS,
@@ -235,7 +238,13 @@ def export_c(
         raise ValueError(f"metadata keys {clash} are reserved for the generator")
     suffixes = list(functions)
     check_suffixes(suffixes)
-    funs = [(s, prepare_function(f"{cname}_{s}", functions[s])) for s in suffixes]
+    funs, accuracy = [], {}
+    for s in suffixes:
+        f, rewrites = cancellation_rewrites(prepare_function(f"{cname}_{s}", functions[s]))
+        funs.append((s, f))
+        accuracy[f.name()] = {"rewrites": rewrites, "error_bound_uncovered": (
+            uncovered_outputs(f) if f.is_a("SXFunction")
+            else {f.name_out(i): ["MX function"] for i in range(f.n_out())})}
     for _, f in funs:
         for key, io_name in (("state", "z"), ("parameters", "p")):
             if key in metadata and io_name in f.name_in():
@@ -254,15 +263,21 @@ def export_c(
                 f"function suffix {s!r} clashes with CasADi's internal symbol {cname}_{s}"
             )
     work = {f.name(): c_work_sizes(c_raw, f.name()) for _, f in funs}
+    described_work = {k: {**v, **accuracy[k]} for k, v in work.items()}
     c_text = postprocess_c(c_raw, cname, precision)
     h_text = postprocess_h(h_raw, cname, precision, size_macros(cname, funs, work, metadata))
     sources = [(f"{cname}.c", c_text), (f"{cname}.h", h_text)]
     described: dict[str, Any] = {"name": tgt.name, "description": tgt.description,
                                  "compiler": tgt.compiler, "cflags": list(tgt.cflags)}
     if tgt.name != "host":
+        described["ldflags"] = list(tgt.ldflags)
         described["measured"] = measure(c_text, h_text, cname, [f.name() for _, f in funs], tgt)
-    manifest = _manifest(name, cname, funs, work, {**metadata, "target": described}, precision,
-                         sources)
+        if "skipped" in described["measured"]:
+            warnings.warn(f"{cname}: the files were not compiled for {tgt.name} "
+                          f"({described['measured']['skipped']}): whether they build is "
+                          "unchecked and the manifest has no measured sizes", stacklevel=2)
+    manifest = _manifest(name, cname, funs, described_work, {**metadata, "target": described},
+                         precision, sources)
     files = sources + [("manifest.json", manifest)]
 
     out = Path(out_dir)

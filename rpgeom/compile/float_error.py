@@ -15,6 +15,13 @@ statement per instruction) in double precision and carries, for every intermedia
 * :math:`\sqrt a`: :math:`e_a / (\sqrt{a - e_a} + \sqrt a) + u\sqrt a`;
 * integer powers :math:`a^m` (libm ``powf``): :math:`|m| (|a| + e_a)^{m-1} e_a (1 + 2|m|u)
   + 2u|a^m|`;
+* a libm function :math:`f` (``sinf``, ``expf``, ``logf``, ``log1pf``, ``powf``, ...):
+  :math:`|f'(a)| e_a + 4u|f(a)|`, i.e. the propagated input error plus
+  :data:`LIBM_ULPS` = 2 ulps of the library's own rounding (newlib's single-precision
+  functions, from fdlibm, are documented within 1 ulp; the factor 2 is margin), infinite
+  where the interval :math:`[a - e_a, a + e_a]` meets a singularity or leaves the domain
+  (``log`` at 0, ``tan`` at a pole, ``acos`` outside :math:`[-1, 1]`); likewise
+  :math:`a^b` and ``atan2``; ``fmin``/``fmax`` carry the larger input error;
 * negation, doubling, assignment and :math:`|a|` are exact;
 * a bound that comes out NaN (an infinite bound times a zero) is infinite: undetermined.
 
@@ -31,10 +38,13 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
-__all__ = ["running_error_bound", "SINGLE_ROUNDOFF"]
+__all__ = ["running_error_bound", "uncovered_outputs", "SINGLE_ROUNDOFF", "LIBM_ULPS"]
 
 #: Unit roundoff of IEEE-754 single precision (round to nearest): :math:`2^{-24}`.
 SINGLE_ROUNDOFF = 2.0 ** -24
+#: Accuracy assumed of each libm call, in ulps of its result (an ulp is at most
+#: :math:`2u|v|`).
+LIBM_ULPS = 2
 
 
 def _rounding(x: float) -> float:
@@ -57,6 +67,25 @@ def _binary(op: int, a: float, ea: float, b: float, eb: float, u: float) -> tupl
         if m < 1:
             return v, np.inf
         return v, abs(m) * (abs(a) + ea) ** (m - 1) * ea * (1 + 2 * abs(m) * u) + 2 * u * abs(v)
+    return _libm_binary(op, a, ea, b, eb, u)
+
+
+def _libm_binary(op: int, a: float, ea: float, b: float, eb: float,
+                 u: float) -> tuple[float, float]:
+    lib = 2 * LIBM_ULPS * u
+    if op in (ca.OP_POW, ca.OP_CONSTPOW):
+        if a - ea <= 0:  # a real power of a possibly non-positive base: not determined
+            return float(a ** b) if a > 0 else np.nan, np.inf
+        v = float(a ** b)
+        return v, abs(b * v / a) * ea + abs(v * np.log(a)) * eb + lib * abs(v)
+    if op in (ca.OP_FMIN, ca.OP_FMAX):
+        return (min(a, b) if op == ca.OP_FMIN else max(a, b)), max(ea, eb)
+    if op == ca.OP_ATAN2:  # d atan2(a, b) = (b da - a db) / (a^2 + b^2)
+        r2 = a * a + b * b
+        if np.sqrt(r2) <= ea + eb:
+            return float(np.arctan2(a, b)), np.inf
+        v = float(np.arctan2(a, b))
+        return v, (abs(b) * ea + abs(a) * eb) / (np.sqrt(r2) - ea - eb) ** 2 + lib * abs(v)
     raise NotImplementedError(f"running error bound: CasADi operation {op} is not covered")
 
 
@@ -78,7 +107,67 @@ def _unary(op: int, a: float, ea: float, u: float) -> tuple[float, float]:
     if op == ca.OP_SQRT:
         v = float(np.sqrt(a))
         return v, (ea / (np.sqrt(max(a - ea, 0.0)) + v) + u * v if v > 0 else float(np.sqrt(ea)))
+    if op in _LIBM_UNARY:
+        f, df, domain = _LIBM_UNARY[op]
+        v = float(f(a))
+        if not domain(a - ea, a + ea):
+            return v, np.inf
+        # |f'| at the far end of the interval: first order, like the rest of the bound
+        slope = max(abs(float(df(a - ea))), abs(float(df(a + ea))))
+        return v, slope * ea + 2 * LIBM_ULPS * u * abs(v)
     raise NotImplementedError(f"running error bound: CasADi operation {op} is not covered")
+
+
+def _everywhere(lo: float, hi: float) -> bool:
+    return True
+
+
+def _no_pole(lo: float, hi: float) -> bool:  # tan: no odd multiple of pi/2 in [lo, hi]
+    return bool(np.floor(lo / np.pi - 0.5) == np.floor(hi / np.pi - 0.5))
+
+
+#: ``op: (f, f', domain check of the interval)`` for the covered libm functions.
+_LIBM_UNARY = {
+    ca.OP_SIN: (np.sin, np.cos, _everywhere),
+    ca.OP_COS: (np.cos, lambda x: -np.sin(x), _everywhere),
+    ca.OP_TAN: (np.tan, lambda x: 1 / np.cos(x) ** 2, _no_pole),
+    ca.OP_EXP: (np.exp, np.exp, _everywhere),
+    ca.OP_EXPM1: (np.expm1, np.exp, _everywhere),
+    ca.OP_LOG: (np.log, lambda x: 1 / x, lambda lo, hi: lo > 0),
+    ca.OP_LOG1P: (np.log1p, lambda x: 1 / (1 + x), lambda lo, hi: lo > -1),
+    ca.OP_SINH: (np.sinh, np.cosh, _everywhere),
+    ca.OP_COSH: (np.cosh, np.sinh, _everywhere),
+    ca.OP_TANH: (np.tanh, lambda x: 1 / np.cosh(x) ** 2, _everywhere),
+    ca.OP_ATAN: (np.arctan, lambda x: 1 / (1 + x * x), _everywhere),
+    ca.OP_ASIN: (np.arcsin, lambda x: 1 / np.sqrt(1 - x * x), lambda lo, hi: -1 < lo and hi < 1),
+    ca.OP_ACOS: (np.arccos, lambda x: -1 / np.sqrt(1 - x * x), lambda lo, hi: -1 < lo and hi < 1),
+}
+_COVERED = frozenset({ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST, ca.OP_ADD, ca.OP_SUB, ca.OP_MUL,
+                      ca.OP_DIV, ca.OP_CONSTPOW, ca.OP_POW, ca.OP_FMIN, ca.OP_FMAX, ca.OP_ATAN2,
+                      ca.OP_ASSIGN, ca.OP_NEG, ca.OP_TWICE, ca.OP_FABS, ca.OP_SQ, ca.OP_INV,
+                      ca.OP_SQRT, *_LIBM_UNARY})
+_OP_NAMES = {getattr(ca, n): n[3:].lower() for n in dir(ca) if n.startswith("OP_")}
+
+
+def uncovered_outputs(fun: ca.Function) -> dict[str, list[str]]:
+    """``{output name: [operations]}`` for the outputs the bound does not cover.
+
+    An output is not covered when it depends on an operation the running bound has no
+    rule for (``erf``, ``floor``...); every other output is. Empty when all are covered.
+    """
+    taint: dict[int, frozenset[str]] = {}
+    found: dict[str, set[str]] = {}
+    for k in range(fun.n_instructions()):
+        op = fun.instruction_id(k)
+        i, o = fun.instruction_input(k), fun.instruction_output(k)
+        if op == ca.OP_OUTPUT:
+            if taint.get(i[0]):
+                found.setdefault(fun.name_out(o[0]), set()).update(taint[i[0]])
+            continue
+        deps = frozenset() if op in (ca.OP_INPUT, ca.OP_CONST) else frozenset().union(
+            *(taint.get(j, frozenset()) for j in i))
+        taint[o[0]] = deps if op in _COVERED else deps | {_OP_NAMES.get(op, str(op))}
+    return {name: sorted(ops) for name, ops in sorted(found.items())}
 
 
 def running_error_bound(fun: ca.Function, args: Sequence[Sequence[float] | np.ndarray],
@@ -102,8 +191,8 @@ def running_error_bound(fun: ca.Function, args: Sequence[Sequence[float] | np.nd
     Raises
     ------
     NotImplementedError
-        For an operation the bound does not cover (e.g. ``log``, ``exp``): the caller
-        must then compare some other way, not silently pass.
+        For an operation the bound does not cover (see :func:`uncovered_outputs`, e.g.
+        ``erf``): the caller must then compare some other way, not silently pass.
     """
     ins = [np.ravel(np.asarray(a, dtype=float), order="F") for a in args]
     val: dict[int, float] = {}

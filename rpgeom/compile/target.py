@@ -17,9 +17,10 @@ rewritten instruction list.
 
 from __future__ import annotations
 
-import re
+import math
 import shutil
 import subprocess
+import sys
 import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -28,10 +29,11 @@ from typing import Any, final
 
 import casadi as ca
 
+from rpgeom.compile.measure import binutil, first_error, measure_image
 from rpgeom.compile.toolchain import CompilationError
 
 __all__ = ["Target", "TARGETS", "get_target", "bake_parameters", "fold_constant_divisions",
-           "measure", "worst_case_stack"]
+           "measure", "TargetCompileError"]
 
 
 @final
@@ -53,6 +55,9 @@ class Target:
         The C compiler the target is checked with.
     cflags : tuple of str
         The flags the export must compile with, without a warning, on that compiler.
+    ldflags : tuple of str
+        The flags a firmware links the export with (the manifest's figures are measured
+        on an image linked with them).
     """
 
     name: str
@@ -62,6 +67,7 @@ class Target:
     compiler: str
     cflags: tuple[str, ...]
     description: str = ""
+    ldflags: tuple[str, ...] = ()
 
 
 _M4F_CPU = ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16")
@@ -73,9 +79,11 @@ TARGETS: dict[str, Target] = {
                    ("-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"),
                    "the machine rpgeom runs on: double precision, parameters at run time"),
     "cortex-m4f": Target("cortex-m4f", "single", "int", True, "arm-none-eabi-gcc",
-                         (*_M4F_CPU, "-Os", *_STRICT, "-fno-math-errno"),
+                         (*_M4F_CPU, "-Os", *_STRICT, "-fno-math-errno", "-ffunction-sections",
+                          "-fdata-sections"),
                          "Arm Cortex-M4 with the single-precision FPU (fpv4-sp-d16): "
-                         "float, parameters baked in, int indices"),
+                         "float, parameters baked in, int indices",
+                         ("--specs=nano.specs", "-Wl,--gc-sections")),
 }
 
 
@@ -91,12 +99,50 @@ def _sx_inputs(fun: ca.Function) -> list[ca.SX]:
     return [ca.SX.sym(fun.name_in(i), fun.sparsity_in(i)) for i in range(fun.n_in())]
 
 
-def bake_parameters(fun: ca.Function, values: Mapping[str, Sequence[float]]) -> ca.Function:
+def _nonfinite_constant(fun: ca.Function) -> bool:
+    return any(fun.instruction_id(k) == ca.OP_CONST
+               and not math.isfinite(float(fun.instruction_constant(k)))
+               for k in range(fun.n_instructions()))
+
+
+def _baking_culprit(fun: ca.Function, values: Mapping[str, Sequence[float]],
+                    names: Mapping[str, Sequence[str]]) -> str:
+    """The parameter whose value makes baking non-finite: with it set to 1, all is finite."""
+    for key, vals in values.items():
+        labels = list(names.get(key, [f"{key}[{j}]" for j in range(len(vals))]))
+        for j, v in enumerate(vals):
+            trial = {**values, key: [*vals[:j], 1.0, *vals[j + 1:]]}
+            if not _nonfinite_constant(_bake(fun, trial)):
+                return f"{labels[j]} = {float(v)!r}"
+    return ", ".join(f"{key} = {list(v)!r}" for key, v in values.items())
+
+
+def bake_parameters(fun: ca.Function, values: Mapping[str, Sequence[float]],
+                    names: Mapping[str, Sequence[str]] | None = None) -> ca.Function:
     """``fun`` with the inputs named in ``values`` replaced by those constants.
 
     The other inputs keep their names and order; the outputs are unchanged. Raises
-    ``ValueError`` if a value has the wrong length.
+    ``ValueError`` if a value has the wrong length, is not finite or is subnormal, or if
+    folding the constants gives an infinite or NaN one (``1/I1`` for ``I1 = 1e-320``):
+    generated C must never compute with a baked ``inf``. ``names`` (``{"p": [...]}``)
+    lets the message name the parameter.
     """
+    names = names or {}
+    for key, vals in values.items():
+        labels = list(names.get(key, [f"{key}[{j}]" for j in range(len(vals))]))
+        for label, v in zip(labels, vals, strict=False):
+            if not math.isfinite(v) or (v != 0 and abs(v) < sys.float_info.min):
+                raise ValueError(f"cannot bake parameter {label} = {float(v)!r}: "
+                                 f"{'not finite' if not math.isfinite(v) else 'subnormal'}")
+    baked = _bake(fun, values)
+    if _nonfinite_constant(baked):
+        raise ValueError(f"cannot bake {_baking_culprit(fun, values, names)} into "
+                         f"{fun.name()}: a constant of the exported code would be infinite "
+                         "or NaN; rescale the parameter or export with --no-bake")
+    return baked
+
+
+def _bake(fun: ca.Function, values: Mapping[str, Sequence[float]]) -> ca.Function:
     syms = _sx_inputs(fun)
     call: list[ca.SX | ca.DM] = []
     for i, sym in enumerate(syms):
@@ -145,105 +191,55 @@ def fold_constant_divisions(fun: ca.Function) -> ca.Function:
     return ca.Function(fun.name(), ins, outs, fun.name_in(), fun.name_out())
 
 
-def _binutil(compiler: str, tool: str) -> str | None:
-    """``arm-none-eabi-gcc`` -> ``arm-none-eabi-nm``; ``gcc`` -> ``nm``."""
-    prefix = compiler[: -len("gcc")] if compiler.endswith("gcc") else ""
-    return shutil.which(prefix + tool)
+class TargetCompileError(ValueError):
+    """The export does not compile (or link) for its target: a one-line reason.
 
-
-def _call_graph(ci_text: str) -> tuple[dict[str, int], dict[str, set[str]]]:
-    """Frame sizes and call edges from GCC's ``-fcallgraph-info=su`` (VCG) output."""
-    frames = {m.group(1): int(m.group(2)) for m in re.finditer(
-        r'node: \{ title: "([^"]+)" label: "[^"]*\\n(\d+) bytes', ci_text)}
-    calls: dict[str, set[str]] = {}
-    for m in re.finditer(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', ci_text):
-        calls.setdefault(m.group(1), set()).add(m.group(2))
-    return frames, calls
-
-
-def _reachable(root: str, calls: Mapping[str, set[str]]) -> set[str]:
-    seen: set[str] = set()
-    todo = [root]
-    while todo:
-        f = todo.pop()
-        if f not in seen:
-            seen.add(f)
-            todo.extend(calls.get(f, ()))
-    return seen
-
-
-def worst_case_stack(root: str, frames: Mapping[str, int],
-                     calls: Mapping[str, set[str]]) -> int | None:
-    """Largest sum of frame sizes along a call chain from ``root``; None if recursive.
-
-    Callees outside the object (libm) count 0 here; the manifest lists them.
+    A ``ValueError``: what the user asked for (this system, this target) cannot be built,
+    so the command line reports it as a refusal, and nothing is written.
     """
-    best: dict[str, int] = {}
-    active: set[str] = set()
-
-    def visit(f: str) -> int | None:
-        if f in best:
-            return best[f]
-        if f in active:
-            return None
-        active.add(f)
-        deepest = 0
-        for g in calls.get(f, ()):
-            d = visit(g)
-            if d is None:
-                return None
-            deepest = max(deepest, d)
-        active.discard(f)
-        best[f] = frames.get(f, 0) + deepest
-        return best[f]
-
-    return visit(root)
 
 
 def measure(c_text: str, h_text: str, cname: str, function_names: Sequence[str],
             target: Target) -> dict[str, Any]:
-    """Compile the export for ``target`` and read code size and stack use per function.
+    """Compile the export for ``target``, link each function alone and measure it.
 
-    Returns a JSON-ready dict: ``compiler`` (its ``--version`` line), ``functions``
-    (``{name: {"code_bytes", "stack_bytes"}}``, the stack being the worst case over the
-    call graph from ``-fcallgraph-info=su``), ``undefined_symbols`` (what the object needs
-    from the C library, e.g. ``sqrtf``), ``double_precision_helpers`` (``__aeabi_d*`` and
-    the like: must be empty for a single-precision target) and ``recursive`` (functions
-    whose call graph has a cycle). ``{"skipped": reason}`` if the compiler is missing.
+    Returns a JSON-ready dict: ``compiler`` (its ``--version`` line), ``flags`` and
+    ``ldflags`` (as compiled and linked), ``functions`` (per function ``code_bytes``
+    (``.text`` + ``.rodata``), ``data_bytes`` (``.data`` + ``.bss``), ``stack_bytes``
+    (worst case over the call graph) and ``library_symbols``, all measured on the image
+    linked for that function alone, see :mod:`rpgeom.compile.measure`), ``library``
+    (each library symbol's size), ``undefined_symbols`` (what the object needs from the C
+    library), ``double_precision_helpers`` (``__aeabi_d*``: must be empty for a
+    single-precision target), ``recursive`` and ``indirect_calls``. ``{"skipped":
+    reason}`` if the compiler is missing (the caller warns).
+
+    Raises
+    ------
+    TargetCompileError
+        If the export does not compile or link with the target's flags.
     """
     cc = shutil.which(target.compiler)
-    nm = _binutil(target.compiler, "nm")
+    nm = binutil(target.compiler, "nm")
     if cc is None or nm is None:
-        return {"skipped": f"{target.compiler} (and its nm) not on PATH"}
+        return {"skipped": f"{target.compiler} (and its binutils) not on PATH"}
     with tempfile.TemporaryDirectory(prefix="rpgeom-measure-") as tmp:
         d = Path(tmp)
         (d / f"{cname}.c").write_text(c_text)
         (d / f"{cname}.h").write_text(h_text)
-        cmd = [cc, *target.cflags, "-ffunction-sections", "-fstack-usage",
-               "-fcallgraph-info=su", "-c", f"{cname}.c", "-o", f"{cname}.o"]
+        cmd = [cc, *target.cflags, "-fstack-usage", "-c", f"{cname}.c", "-o", f"{cname}.o"]
         run = subprocess.run(cmd, cwd=d, capture_output=True, text=True)
         if run.returncode != 0:
-            raise CompilationError(f"{' '.join(cmd)} failed:\n{run.stderr}")
-        frames, calls = _call_graph((d / f"{cname}.ci").read_text())
-        sizes = {}
-        for line in subprocess.run([nm, "-S", "--defined-only", f"{cname}.o"], cwd=d,
-                                   capture_output=True, text=True, check=True).stdout.splitlines():
-            parts = line.split()
-            if len(parts) == 4:
-                sizes[parts[3]] = int(parts[1], 16)
+            raise TargetCompileError(f"the export of {cname} does not compile for "
+                                     f"{target.name}: {first_error(run.stderr)}")
+        try:
+            image = measure_image(cc, target.cflags, target.ldflags, d, d / f"{cname}.o",
+                                  function_names)
+        except CompilationError as err:
+            raise TargetCompileError(f"the export of {cname} for {target.name}: {err}") from None
         undefined = sorted(subprocess.run([nm, "-u", f"{cname}.o"], cwd=d, capture_output=True,
                                           text=True, check=True).stdout.split()[1::2])
         version = subprocess.run([cc, "--version"], capture_output=True,
                                  text=True).stdout.splitlines()[0]
-    funcs, recursive = {}, []
-    for name in function_names:
-        stack = worst_case_stack(name, frames, calls)
-        if stack is None:
-            recursive.append(name)
-        # everything the function pulls in from the object (its static body casadi_fN,
-        # helpers): the code a controller links to call this one function
-        code = sum(sizes.get(g, 0) for g in _reachable(name, calls))
-        funcs[name] = {"code_bytes": code, "stack_bytes": stack}
-    return {"compiler": version, "flags": list(cmd[1:-4]), "functions": funcs,
-            "undefined_symbols": undefined, "recursive": recursive,
+    return {"compiler": version, "flags": list(target.cflags), "ldflags": list(target.ldflags),
+            **image, "undefined_symbols": undefined,
             "double_precision_helpers": [s for s in undefined if s.startswith("__aeabi_d")]}

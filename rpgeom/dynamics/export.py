@@ -101,7 +101,8 @@ def export_system(system: MetriplecticSystem, out_dir: Any, *, target: str = "ho
     meta = export_metadata(system, newton_iterations)
     if bake:
         values = {"p": list(system.parameter_vector)}
-        functions = {k: bake_parameters(f, values) for k, f in functions.items()}
+        names = {"p": list(system.parameter_names)}
+        functions = {k: bake_parameters(f, values, names) for k, f in functions.items()}
         meta = {**meta, "parameters": [], "parameter_values": {},
                 "baked_parameters": dict(system.parameters)}
     return export_c(system.name, functions, out_dir, metadata=meta, precision=precision,
