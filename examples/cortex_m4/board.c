@@ -117,6 +117,41 @@ void board_put_float(float x)
     put_decimal(x);
 }
 
+#define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
+#define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
+#define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
+#define TICK_MASK 0xFFFFFFu
+
+void board_ticks_start(void)
+{
+    SYST_RVR = TICK_MASK;
+    SYST_CVR = 0u;
+    SYST_CSR = 5u; /* enable, processor clock, no interrupt */
+}
+
+uint32_t board_ticks(void) { return (TICK_MASK - SYST_CVR) & TICK_MASK; }
+
+uint32_t board_instructions_per_tick_x256(void)
+{
+    uint32_t n = 200000u, t0 = board_ticks(), t1;
+    /* 2 instructions per iteration: subs, bne */
+    __asm__ volatile("1:\n\tsubs %0, %0, #1\n\tbne 1b" : "+r"(n) : : "cc");
+    t1 = board_ticks();
+    return (uint32_t)((2u * 200000u * 256u) / ((t1 - t0) & TICK_MASK));
+}
+
+__attribute__((noinline, naked)) uintptr_t board_sp(void)
+{
+    __asm__ volatile("mov r0, sp\n\tbx lr");
+}
+
+uint32_t board_stack_used(uintptr_t top)
+{
+    volatile uint32_t *p = (volatile uint32_t *)top - BOARD_PAINT_WORDS;
+    while ((uintptr_t)p < top && *p == BOARD_PAINT) { ++p; }
+    return (uint32_t)(top - (uintptr_t)p);
+}
+
 void reset_handler(void)
 {
     uint32_t *src = &_data_load, *dst = &_data_start;

@@ -14,6 +14,28 @@ void board_put_float(float x);
 void board_put_bits(float x);
 /* Write an unsigned integer in decimal. */
 void board_put_uint(uint32_t v);
+/* Start SysTick as a free-running 24-bit down-counter on the processor clock. Under
+ * QEMU with -icount shift=0 the virtual clock advances one nanosecond per instruction,
+ * so SysTick ticks are a deterministic instruction count (board_instructions). */
+void board_ticks_start(void);
+/* SysTick ticks since board_ticks_start (modulo 2^24). */
+uint32_t board_ticks(void);
+/* Instructions per SysTick tick, measured once on a loop of known length (2 instructions
+ * per iteration), scaled by 2^8 for resolution. */
+uint32_t board_instructions_per_tick_x256(void);
+/* The caller's stack pointer (board_sp is a leaf without a frame). */
+uintptr_t board_sp(void);
+/* Paint the 4 KiB below the stack pointer `top` (a macro: no call frame in the way);
+ * board_stack_used(top) then returns how far below `top` anything has been written
+ * since: the measured, not computed, stack use of the calls in between. */
+#define BOARD_PAINT 0xA5A5A5A5u
+#define BOARD_PAINT_WORDS 1024
+#define BOARD_STACK_PAINT(top) do { \
+        volatile uint32_t *paint_ = (volatile uint32_t *)(top); \
+        int k_; \
+        for (k_ = 1; k_ <= BOARD_PAINT_WORDS; ++k_) { *(paint_ - k_) = BOARD_PAINT; } \
+    } while (0)
+uint32_t board_stack_used(uintptr_t top);
 /* End the emulation with this exit status (0 = success). */
 void board_exit(int status);
 

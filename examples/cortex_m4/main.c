@@ -1,13 +1,15 @@
 /* Heavy-top firmware: the exported torque controller and structure-preserving step in a
  * control loop, on a Cortex-M4F (single precision, parameters baked into the code).
  *
- * Every call is logged as the bit patterns of its inputs and outputs, so the host can
- * re-evaluate each call in double precision and check it against rpgeom's running error
- * bound for single precision (tests/firmware/test_firmware.py). At the end the firmware prints the
- * relative energy drift of the closed loop and the final state.
+ * Every 40th call is logged as the bit patterns of its inputs and outputs, so the host
+ * can re-evaluate each call in double precision and check it against rpgeom's running
+ * error bound for single precision (tests/firmware/test_firmware.py). At the end the
+ * firmware prints the relative energy drift of the closed loop and the final state, then,
+ * for every exported function, its QEMU instruction count per call (SysTick under
+ * -icount shift=0) and its measured stack use (painted stack).
  *
- * All work arrays are static and sized by the header's *_SZ_* macros (+1: a size may be
- * 0); the generated functions are called with mem = 0. Nothing is allocated. */
+ * The calls go through the named entry points <name>_<f>_eval (rpgeom's stable API):
+ * the work arrays are theirs, nothing is allocated, p is NULL (the parameters are baked). */
 #include "board.h"
 #include "heavy_top.h"
 
@@ -17,20 +19,9 @@
 #ifndef LOG_EVERY
 #define LOG_EVERY 40
 #endif
+#define REPS 64
 
-#define CONTROL heavy_top_torque
-#define STEP heavy_top_step_midpoint
-#define INVARIANTS heavy_top_invariants
-#define N_INV HEAVY_TOP_INVARIANTS_NNZ_OUT_0
-
-/* One set of work arrays shared by every call (the calls never overlap); the _MAX_
- * macros are maxima over the exported functions, at least 1. */
-static const casadi_real *arg[HEAVY_TOP_MAX_SZ_ARG];
-static casadi_real *res[HEAVY_TOP_MAX_SZ_RES];
-static casadi_int iw[HEAVY_TOP_MAX_SZ_IW];
-static casadi_real w[HEAVY_TOP_MAX_SZ_W];
-
-static void put_vec(const casadi_real *v, int n)
+static void put_vec(const float *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
@@ -39,7 +30,7 @@ static void put_vec(const casadi_real *v, int n)
     }
 }
 
-static int finite(const casadi_real *v, int n)
+static int finite(const float *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
@@ -50,9 +41,8 @@ static int finite(const casadi_real *v, int n)
     return 1;
 }
 
-/* One log line: "call <name> in <bits of in[0..n_in)> | out <bits of out[0..n_out)>". */
-static void log_call(const char *name, const casadi_real *in, int n_in,
-                     const casadi_real *out, int n_out)
+/* One log line: "call <name> in <bits of the inputs but p> | out <bits of the outputs>". */
+static void log_call(const char *name, const float *in, int n_in, const float *out, int n_out)
 {
     board_puts("call ");
     board_puts(name);
@@ -63,44 +53,75 @@ static void log_call(const char *name, const casadi_real *in, int n_in,
     board_puts("\n");
 }
 
-static void invariants(const casadi_real *z, casadi_real *out)
+static void invariants(const float *z, float *out)
 {
-    arg[0] = z;
-    res[0] = out;
-    (void)INVARIANTS(arg, res, iw, w, 0);
-    log_call("invariants", z, 6, out, N_INV);
+    (void)heavy_top_invariants_eval(z, 0, &out[0], &out[1], &out[2], &out[3]);
+    log_call("invariants", z, 6, out, 4);
+}
+
+static uint32_t per_tick_x256;
+
+/* "cost <name> instructions <per call> stack <bytes>" */
+static void report(const char *name, uint32_t ticks, uint32_t stack)
+{
+    board_puts("cost ");
+    board_puts(name);
+    board_puts(" instructions ");
+    board_put_uint((uint32_t)(((uint64_t)ticks * per_tick_x256 + 128u * REPS) / (256u * REPS)));
+    board_puts(" stack ");
+    board_put_uint(stack);
+    board_puts("\n");
+}
+
+/* REPS calls timed on the instruction clock, the stack painted before them. */
+#define MEASURE(name, call) do { \
+        uintptr_t top_ = board_sp(); \
+        uint32_t t0_; \
+        int r_; \
+        BOARD_STACK_PAINT(top_); \
+        t0_ = board_ticks(); \
+        for (r_ = 0; r_ < REPS; ++r_) { (void)(call); } \
+        report(name, (board_ticks() - t0_) & 0xFFFFFFu, board_stack_used(top_)); \
+    } while (0)
+
+static void measure_all(const float *z, float dt)
+{
+    float out[36], res;
+    MEASURE("rhs", heavy_top_rhs_eval(z, 0, out));
+    MEASURE("jac", heavy_top_jac_eval(z, 0, out));
+    MEASURE("hamiltonian_field", heavy_top_hamiltonian_field_eval(z, 0, out));
+    MEASURE("dissipative_field", heavy_top_dissipative_field_eval(z, 0, out));
+    MEASURE("invariants", heavy_top_invariants_eval(z, 0, &out[0], &out[1], &out[2], &out[3]));
+    MEASURE("step_rk4", heavy_top_step_rk4_eval(z, 0, dt, out));
+    MEASURE("step_midpoint", heavy_top_step_midpoint_eval(z, 0, dt, out, &res));
+    MEASURE("torque", heavy_top_torque_eval(&z[0], &z[3], 0, out));
 }
 
 int main(void)
 {
-    casadi_real z[6] = {1.0f, 0.0f, 4.2f, 1.0f, 0.0f, 2.8f}; /* L(0), Gamma(0) */
-    casadi_real z_next[6], torque[3], inv0[N_INV];
-    casadi_real inv1[N_INV], drift;
-    const casadi_real dt = 0.05f;
-    int k, i, ok = 1;
+    float z[6] = {1.0f, 0.0f, 4.2f, 1.0f, 0.0f, 2.8f}; /* L(0), Gamma(0) */
+    float z_next[7], torque[3], inv0[4], inv1[4], drift;
+    const float dt = 0.05f;
+    int k, i, ok = 1, unconverged = 0;
 
+    board_ticks_start();
+    per_tick_x256 = board_instructions_per_tick_x256();
     board_puts("rpgeom firmware: heavy_top on cortex-m4f\n");
     invariants(z, inv0);
     for (k = 0; k < N_STEPS; ++k) {
         int log = (k % LOG_EVERY == 0) || (k == N_STEPS - 1);
         /* the controller: measured L and Gamma in, torque on L out */
-        arg[0] = &z[0];
-        arg[1] = &z[3];
-        res[0] = torque;
-        (void)CONTROL(arg, res, iw, w, 0);
-        /* the closed loop advanced by one implicit-midpoint step */
-        arg[0] = z;
-        arg[1] = &dt;
-        res[0] = z_next;
-        (void)STEP(arg, res, iw, w, 0);
+        (void)heavy_top_torque_eval(&z[0], &z[3], 0, torque);
+        /* the closed loop advanced by one implicit-midpoint step; z_next[6] = residual */
+        unconverged += heavy_top_step_midpoint_eval(z, 0, dt, z_next, &z_next[6]) != 0;
         if (log) {
-            casadi_real step_in[7]; /* the step's inputs as logged: z, then dt */
+            float step_in[7]; /* the step's inputs as logged: z, then dt */
             for (i = 0; i < 6; ++i) {
                 step_in[i] = z[i];
             }
             step_in[6] = dt;
             log_call("torque", z, 6, torque, 3);
-            log_call("step_midpoint", step_in, 7, z_next, 6);
+            log_call("step_midpoint", step_in, 7, z_next, 7);
         }
         ok = ok && finite(torque, 3) && finite(z_next, 6);
         for (i = 0; i < 6; ++i) {
@@ -111,6 +132,8 @@ int main(void)
     drift = (inv1[0] - inv0[0]) / inv0[0];
     board_puts("steps ");
     board_put_uint((uint32_t)N_STEPS);
+    board_puts("\nunconverged steps ");
+    board_put_uint((uint32_t)unconverged);
     board_puts("\nH0 ");
     board_put_float(inv0[0]);
     board_puts("\nH1 ");
@@ -122,6 +145,10 @@ int main(void)
         board_puts("\n  ");
         board_put_float(z[i]);
     }
-    board_puts(ok ? "\nstatus ok\n" : "\nstatus non-finite value\n");
+    board_puts("\ninstructions per tick x256 ");
+    board_put_uint(per_tick_x256);
+    board_puts("\n");
+    measure_all(z, dt);
+    board_puts(ok ? "status ok\n" : "status non-finite value\n");
     return ok ? 0 : 1;
 }

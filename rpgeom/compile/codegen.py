@@ -63,6 +63,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from rpgeom.compile.c_api import assemble
 from rpgeom.compile.c_output import (
     GENERATOR,
     MARKER,
@@ -70,9 +71,7 @@ from rpgeom.compile.c_output import (
     casadi_version,
     generate_c,
     postprocess_c,
-    postprocess_h,
     prepare_function,
-    size_macros,
 )
 from rpgeom.compile.float_error import uncovered_outputs
 from rpgeom.compile.identifiers import CASADI_API, c_identifier, check_suffixes
@@ -265,13 +264,15 @@ def export_c(
     work = {f.name(): c_work_sizes(c_raw, f.name()) for _, f in funs}
     described_work = {k: {**v, **accuracy[k]} for k, v in work.items()}
     c_text = postprocess_c(c_raw, cname, precision)
-    h_text = postprocess_h(h_raw, cname, precision, size_macros(cname, funs, work, metadata))
+    c_text, h_text = assemble(c_text, h_raw, cname, funs, work, precision, metadata,
+                              embedded=tgt.name != "host")
     sources = [(f"{cname}.c", c_text), (f"{cname}.h", h_text)]
     described: dict[str, Any] = {"name": tgt.name, "description": tgt.description,
                                  "compiler": tgt.compiler, "cflags": list(tgt.cflags)}
     if tgt.name != "host":
         described["ldflags"] = list(tgt.ldflags)
-        described["measured"] = measure(c_text, h_text, cname, [f.name() for _, f in funs], tgt)
+        entry_points = [n for _, f in funs for n in (f.name(), f.name() + "_eval")]
+        described["measured"] = measure(c_text, h_text, cname, entry_points, tgt)
         if "skipped" in described["measured"]:
             warnings.warn(f"{cname}: the files were not compiled for {tgt.name} "
                           f"({described['measured']['skipped']}): whether they build is "

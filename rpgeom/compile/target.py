@@ -6,7 +6,7 @@ flags the export is promised to build cleanly with (the test suite builds every
 registered system's export for every target with exactly these flags).
 
 Baking (:func:`bake_parameters`) substitutes the parameter input ``p`` of every
-function by its numeric value: the function loses that input, CasADi folds every
+function by its numeric value: the input stays (unread), CasADi folds every
 operation between constants (so :math:`1/I_1`, :math:`\lambda\xi`, ... become single
 constants), and :func:`fold_constant_divisions` then turns each remaining division by a
 constant, :math:`x / c`, into a multiplication by the precomputed reciprocal
@@ -50,7 +50,7 @@ class Target:
     casadi_int : str
         C type of CasADi's integer work arrays (``int`` on 32-bit microcontrollers).
     bake : bool
-        Parameters compiled in as constants (the functions have no ``p`` input).
+        Parameters compiled in as constants (the functions keep a ``p`` input they never read).
     compiler : str
         The C compiler the target is checked with.
     cflags : tuple of str
@@ -121,7 +121,8 @@ def bake_parameters(fun: ca.Function, values: Mapping[str, Sequence[float]],
                     names: Mapping[str, Sequence[str]] | None = None) -> ca.Function:
     """``fun`` with the inputs named in ``values`` replaced by those constants.
 
-    The other inputs keep their names and order; the outputs are unchanged. Raises
+    Every input keeps its name and place; the baked ones are no longer read (a C caller
+    may pass ``NULL`` for them). The outputs are unchanged. Raises
     ``ValueError`` if a value has the wrong length, is not finite or is subnormal, or if
     folding the constants gives an infinite or NaN one (``1/I1`` for ``I1 = 1e-320``):
     generated C must never compute with a baked ``inf``. ``names`` (``{"p": [...]}``)
@@ -155,11 +156,10 @@ def _bake(fun: ca.Function, values: Mapping[str, Sequence[float]]) -> ca.Functio
             call.append(v)
         else:
             call.append(sym)
-    keep = [i for i in range(fun.n_in()) if fun.name_in(i) not in values]
     outs = fun.call(call)
-    return fold_constant_divisions(ca.Function(
-        fun.name(), [syms[i] for i in keep], outs, [fun.name_in(i) for i in keep],
-        fun.name_out()))
+    # the baked inputs stay, unread, so that the C argument layout does not depend on baking
+    return fold_constant_divisions(ca.Function(fun.name(), syms, outs, fun.name_in(),
+                                               fun.name_out()))
 
 
 def fold_constant_divisions(fun: ca.Function) -> ca.Function:

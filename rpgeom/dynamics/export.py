@@ -18,8 +18,8 @@ from rpgeom.dynamics.steps import UNROLLED_ITERATIONS, midpoint_unrolled_step, r
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["step_functions", "control_function", "export_functions", "export_metadata",
-           "export_system"]
+__all__ = ["step_functions", "with_residual", "control_function", "export_functions",
+           "export_metadata", "export_system"]
 
 
 def step_functions(system: MetriplecticSystem, newton_iterations: int = UNROLLED_ITERATIONS
@@ -30,7 +30,28 @@ def step_functions(system: MetriplecticSystem, newton_iterations: int = UNROLLED
     the method ``"midpoint_unrolled"`` (:func:`rpgeom.dynamics.steps.midpoint_unrolled_step`).
     """
     return {"step_rk4": rk4_step(system.rhs),
-            "step_midpoint": midpoint_unrolled_step(system.rhs, system.jac, newton_iterations)}
+            "step_midpoint": with_residual(
+                midpoint_unrolled_step(system.rhs, system.jac, newton_iterations), system.rhs)}
+
+
+def with_residual(step: ca.Function, rhs: ca.Function) -> ca.Function:
+    r"""``(z, p, dt) -> (z_next, residual)``: the step and how well it solved its equation.
+
+    ``residual`` is :math:`\max_i |r_i| / (1 + \max_i |z_{next,i}|)` with
+    :math:`r = z_{next} - z - \Delta t\, f((z + z_{next})/2, p)`, the implicit-midpoint
+    equation left after the last Newton iteration, relative to the state's size. In
+    exact arithmetic it shrinks quadratically with the iterations; in floating point it
+    stops at a few unit roundoffs. The C entry point compares it with a tolerance
+    (:func:`rpgeom.compile.c_api.tolerance`) and returns a convergence flag.
+    """
+    z = ca.SX.sym("z", step.nnz_in(0))
+    p = ca.SX.sym("p", step.nnz_in(1))
+    dt = ca.SX.sym("dt")
+    z1 = step(z, p, dt)
+    r = z1 - z - dt * rhs((z + z1) / 2, p)
+    residual = ca.mmax(ca.fabs(r)) / (1 + ca.mmax(ca.fabs(z1)))
+    return ca.Function(step.name(), [z, p, dt], [z1, residual], ["z", "p", "dt"],
+                       [step.name_out(0), "residual"])
 
 
 def control_function(system: MetriplecticSystem, name: str) -> ca.Function:
@@ -89,10 +110,10 @@ def export_system(system: MetriplecticSystem, out_dir: Any, *, target: str = "ho
     precision : {"double", "single"}, optional
         Default the target's.
     bake : bool, optional
-        Compile the current parameter values in as constants (the functions lose their
-        ``p`` input; divisions by constants become multiplications by precomputed
-        reciprocals). Default the target's. The manifest records the baked values under
-        ``baked_parameters`` and lists no run-time ``parameters``.
+        Compile the current parameter values in as constants (the functions keep their
+        ``p`` input, unread, so the C layout does not change; divisions by constants
+        become multiplications by precomputed reciprocals). Default the target's. The
+        manifest records the baked values under ``baked_parameters``.
     """
     admit_run(system, "codegen", allow_indefinite)
     tgt = get_target(target)
@@ -103,7 +124,6 @@ def export_system(system: MetriplecticSystem, out_dir: Any, *, target: str = "ho
         values = {"p": list(system.parameter_vector)}
         names = {"p": list(system.parameter_names)}
         functions = {k: bake_parameters(f, values, names) for k, f in functions.items()}
-        meta = {**meta, "parameters": [], "parameter_values": {},
-                "baked_parameters": dict(system.parameters)}
+        meta = {**meta, "baked_parameters": dict(system.parameters)}
     return export_c(system.name, functions, out_dir, metadata=meta, precision=precision,
                     target=tgt, force=force)
