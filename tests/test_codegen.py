@@ -375,7 +375,10 @@ def test_header_macros_match_manifest(exported, case, precision):
             assert macros[f"{pre}_NNZ_IN_{i}"] == int(np.prod(io["shape"]))
         for i, io in enumerate(e["outputs"]):
             assert macros[f"{pre}_NNZ_OUT_{i}"] == int(np.prod(io["shape"]))
-        assert f"int {full}(const casadi_real** arg" in header.read_text()
+        # read-only tables (const float *const *arg) unless an MX function writes sub-tables
+        read_only = "arg1" not in c_file.read_text()
+        table = "const casadi_real*const* arg" if read_only else "const casadi_real** arg"
+        assert f"int {full}({table}" in header.read_text()
 
 
 # ---------------------------------------------------------------- compiled
@@ -550,7 +553,7 @@ def test_c_controller_example(tmp_path):
     h0 = float(system.invariants(z, p)[0])
     expected = []
     for k in range(1, steps + 1):
-        z = step(z, p, dt)
+        z = step(z, p, dt)[0]
         if k % 250 == 0:
             torque = np.array(system.dissipative_field_function(z, p)).ravel()[:3]
             expected.append([k * dt, float(system.invariants(z, p)[0]), *torque])

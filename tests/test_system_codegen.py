@@ -17,6 +17,8 @@ from helpers import cached_system
 
 import rpgeom.systems as systems
 from rpgeom.compile.codegen import compile_shared, load
+from rpgeom.dynamics.export import with_residual
+from rpgeom.dynamics.steps import midpoint_unrolled_step
 
 GCC = shutil.which("gcc")
 pytestmark = pytest.mark.skipif(GCC is None, reason="no C compiler (gcc) on PATH")
@@ -122,9 +124,31 @@ def test_steps_in_c_reproduce_python_steps(exported):
     for name in ("step_rk4", "step_midpoint"):
         c = load(so, f"{system.name}_{name}")
         for z in _states(system, rng, 10):
-            a = np.asarray(c(z, p, 0.01)).ravel()
-            b = np.asarray(steps[name](z, p, 0.01)).ravel()
-            assert np.allclose(a, b, rtol=1e-13, atol=1e-13)
+            a = [np.asarray(x).ravel() for x in _outputs(c(z, p, 0.01))]
+            b = [np.asarray(x).ravel() for x in _outputs(steps[name](z, p, 0.01))]
+            assert len(a) == len(b) == (2 if name == "step_midpoint" else 1)
+            for x, y in zip(a, b, strict=True):
+                assert np.allclose(x, y, rtol=1e-13, atol=1e-13)
+        if name == "step_midpoint":  # (z_next, residual): a converged step, small residual
+            assert 0 <= float(a[1][0]) <= 1e-12
+
+
+def _outputs(result):
+    return result if isinstance(result, tuple) else (result,)
+
+
+def test_midpoint_residual_is_the_midpoint_equation():
+    """The exported step's residual output, recomputed from its own z_next."""
+    system = systems.get("rigid_body")
+    step = system.step_functions()["step_midpoint"]
+    p, z, dt = system.parameter_vector, np.array([1.0, 0.5, 0.2]), 0.3
+    z1, residual = (np.asarray(x).ravel() for x in step(z, p, dt))
+    r = z1 - z - dt * np.asarray(system.rhs((z + z1) / 2, p)).ravel()
+    assert float(residual[0]) == pytest.approx(np.abs(r).max() / (1 + np.abs(z1).max()),
+                                               rel=1e-12, abs=1e-18)
+    # one Newton iteration from z leaves a residual orders above four iterations' residual
+    one = with_residual(midpoint_unrolled_step(system.rhs, system.jac, 1), system.rhs)
+    assert float(one(z, p, dt)[1]) > 1e3 * max(float(residual[0]), 1e-16)
 
 
 def test_controls_in_c_equal_the_dissipative_block(exported):

@@ -34,8 +34,8 @@ import casadi as ca
 from rpgeom.compile.c_output import marker_line, postprocess_h, size_macros
 from rpgeom.compile.identifiers import CASADI_API
 
-__all__ = ["const_tables", "embedded_c", "named_api", "embedded_h", "raw_prototypes",
-           "tolerance", "parameter_macros", "assemble", "c_parameter_names"]
+__all__ = ["read_only_tables", "const_tables", "embedded_c", "named_api", "embedded_h",
+           "raw_prototypes", "tolerance", "parameter_macros", "assemble", "c_parameter_names"]
 
 _ROUNDOFF = {"single": 2.0 ** -24, "double": 2.0 ** -53}
 
@@ -49,13 +49,16 @@ def _c_type(precision: str) -> str:
     return "float" if precision == "single" else "double"
 
 
-def const_tables(text: str) -> str:
-    """``const casadi_real** arg`` -> ``const casadi_real*const* arg`` (and ``res``).
+def read_only_tables(c_text: str) -> bool:
+    """Whether no generated body writes through ``arg``/``res`` (SX functions never do; an
+    MX call node builds sub-tables ``arg1``/``res1`` in the work arrays)."""
+    return re.search(r"\b(?:arg|res)\d+\b", c_text) is None
 
-    Only when no generated body writes through the tables (SX functions never do; an MX
-    call node builds sub-tables ``arg1``/``res1``), else ``text`` is returned unchanged.
-    """
-    if re.search(r"\b(?:arg|res)\d+\b", text):
+
+def const_tables(text: str, read_only: bool) -> str:
+    """``const casadi_real** arg`` -> ``const casadi_real*const* arg`` (and ``res``) when
+    the tables are ``read_only`` (:func:`read_only_tables` of the C file)."""
+    if not read_only:
         return text
     text = text.replace("const casadi_real** arg", "const casadi_real*const* arg")
     return text.replace("casadi_real** res", "casadi_real*const* res")
@@ -94,9 +97,10 @@ def embedded_c(text: str, cname: str, suffixes: Sequence[str], precision: str) -
     return re.sub(r"\bcasadi_int\b", "int", text)
 
 
-def raw_prototypes(cname: str, suffixes: Sequence[str], precision: str) -> str:
-    real = _c_type(precision)
-    return "".join(f"int {cname}_{s}(const {real} *const *arg, {real} *const *res, int *iw, "
+def raw_prototypes(cname: str, suffixes: Sequence[str], precision: str,
+                   read_only: bool = True) -> str:
+    real, c = _c_type(precision), "const " if read_only else ""
+    return "".join(f"int {cname}_{s}(const {real} *{c}*arg, {real} *{c}*res, int *iw, "
                    f"{real} *w, int mem);\n" for s in suffixes)
 
 
@@ -217,12 +221,12 @@ def parameter_macros(cname: str, metadata: Mapping, precision: str) -> str:
 
 
 def embedded_h(cname: str, marker: str, suffixes: Sequence[str], precision: str,
-               macros: str, api: str) -> str:
+               macros: str, api: str, read_only: bool = True) -> str:
     """The whole header of a microcontroller export (CasADi's declares the boilerplate)."""
     guard = f"{cname.upper()}_H_INCLUDED"
     return (f"{marker}#ifndef {guard}\n#define {guard}\n\n#ifdef __cplusplus\nextern \"C\" {{\n"
             f"#endif\n\n/* Argument-table entry points (CasADi's convention, fixed types). */\n"
-            + raw_prototypes(cname, suffixes, precision) + macros + api
+            + raw_prototypes(cname, suffixes, precision, read_only) + macros + api
             + f"\n#ifdef __cplusplus\n}} /* extern \"C\" */\n#endif\n\n#endif /* {guard} */\n")
 
 
@@ -239,9 +243,15 @@ def assemble(c_text: str, h_raw: str, cname: str, funs: Sequence[tuple[str, ca.F
     defs, decls = named_api(cname, funs, work, precision, metadata)
     macros = size_macros(cname, list(funs), dict(work), metadata) + parameter_macros(
         cname, metadata, precision)
-    c_text = const_tables(c_text + defs)
+    read_only = read_only_tables(c_text)
+    c_text = const_tables(c_text + defs, read_only)
     if embedded:
-        h_text = embedded_h(cname, marker_line(precision), suffixes, precision, macros, decls)
+        h_text = embedded_h(cname, marker_line(precision), suffixes, precision, macros, decls,
+                            read_only)
         return embedded_c(c_text, cname, suffixes, precision), h_text
-    h_text = postprocess_h(const_tables(h_raw), cname, precision, macros + decls)
-    return c_text, h_text
+    h_text = postprocess_h(const_tables(h_raw, read_only), cname, precision, "")
+    close = '#ifdef __cplusplus\n} /* extern "C" */\n#endif\n'
+    at = h_text.rfind(close)  # the named API inside CasADi's extern "C" block
+    if at < 0:
+        raise RuntimeError("unexpected CasADi header: no closing extern \"C\" block")
+    return c_text, h_text[:at] + macros + decls + "\n" + h_text[at:]
