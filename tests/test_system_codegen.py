@@ -144,7 +144,7 @@ def test_midpoint_residual_is_the_midpoint_equation():
     p, z, dt = system.parameter_vector, np.array([1.0, 0.5, 0.2]), 0.3
     z1, residual = (np.asarray(x).ravel() for x in step(z, p, dt))
     r = z1 - z - dt * np.asarray(system.rhs((z + z1) / 2, p)).ravel()
-    assert float(residual[0]) == pytest.approx(np.abs(r).max() / (1 + np.abs(z1).max()),
+    assert float(residual[0]) == pytest.approx(np.abs(r).sum() / (1 + np.abs(z1).sum()),
                                                rel=1e-12, abs=1e-18)
     # one Newton iteration from z leaves a residual orders above four iterations' residual
     one = with_residual(midpoint_unrolled_step(system.rhs, system.jac, 1), system.rhs)
@@ -189,3 +189,85 @@ def test_bad_blocks_and_controls_are_refused(blocks, controls, fragment):
     base = systems.get("heavy_top")
     with pytest.raises(ValueError, match=fragment):
         replace(base, blocks=blocks, controls=controls)
+
+
+# ------------------------------------------------ baking, missing tools, the float bound
+
+
+@pytest.mark.parametrize("flags", [["--target", "cortex-m4f"], ["--bake"]])
+def test_a_non_finite_baked_constant_is_refused_naming_the_parameter(tmp_path, capsys, flags):
+    """Defect: I1 = 1e-320 (subnormal) baked 1/I1 = inf into the C, exit 0."""
+    from rpgeom.app.cli import main
+
+    out = tmp_path / "o"
+    code = main(["codegen", "heavy_top", *flags, "--set", "I1=1e-320", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "I1 = 1e-320" in err, err
+    assert not out.exists()
+
+
+def test_baking_names_the_parameter_whose_folded_constant_overflows():
+    import casadi as ca
+
+    from rpgeom.compile.target import bake_parameters
+
+    x, p = ca.SX.sym("x"), ca.SX.sym("p", 2)
+    f = ca.Function("f", [x, p], [x / (p[0] * p[0]) + p[1]], ["x", "p"], ["y"])
+    with pytest.raises(ValueError, match=r"cannot bake a = 1e-200 into f"):
+        bake_parameters(f, {"p": [1e-200, 2.0]}, {"p": ["a", "b"]})
+    baked = bake_parameters(f, {"p": [1e-100, 2.0]}, {"p": ["a", "b"]})
+    assert baked.name_in() == ["x", "p"]  # the layout does not change with baking
+    assert float(baked(3.0, [0.0, 0.0])) == pytest.approx(3e200 + 2.0)
+
+
+def test_a_missing_cross_compiler_is_a_warning_not_silence(tmp_path, capsys, monkeypatch):
+    """Defect: without arm-none-eabi-gcc the files were written unchecked, silently."""
+    from dataclasses import replace
+
+    from rpgeom.app.cli import main
+    from rpgeom.compile import target as target_module
+
+    tgt = target_module.TARGETS["cortex-m4f"]
+    monkeypatch.setitem(target_module.TARGETS, "cortex-m4f",
+                        replace(tgt, compiler="rpgeom-no-such-gcc"))
+    code = main(["codegen", "rigid_body", "--target", "cortex-m4f", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 0
+    assert "warning" in err and "not compiled for cortex-m4f" in err, err
+    manifest = (tmp_path / "manifest.json").read_text()
+    assert '"skipped"' in manifest
+
+
+def test_log_of_one_plus_is_exported_as_log1p_and_the_bound_covers_libm(tmp_path):
+    """Defect: log(1 + x) lost x in float and the running bound did not cover log."""
+    import json
+
+    import casadi as ca
+
+    from rpgeom.compile.codegen import export_c
+    from rpgeom.compile.float_error import running_error_bound, uncovered_outputs
+
+    x = ca.SX.sym("x", 2)
+    f = ca.Function("f", [x], [ca.log(1 + x[0] ** 2 + x[1]), ca.sin(x[0]) * ca.exp(x[1]),
+                               ca.erf(x[0])], ["x"], ["a", "b", "c"])
+    export_c("lg", {"f": f}, tmp_path, metadata={}, precision="single")
+    entry = json.loads((tmp_path / "manifest.json").read_text())["functions"]["lg_f"]
+    assert entry["rewrites"] == {"log(1+x) -> log1p(x)": 1}
+    assert entry["error_bound_uncovered"] == {"c": ["erf"]}
+    assert "log1pf(" in (tmp_path / "lg.c").read_text()
+    assert uncovered_outputs(f) == {"c": ["erf"]}
+    # the bound of log(1 + x) at x = 1e-6: the rounding of 1 + x (u) over the result
+    # (~1e-6) is a relative error near 6%: covered, and visibly large
+    g = ca.Function("g", [x], [ca.log(1 + x[0])])
+    (value,), (bound,) = running_error_bound(g, [[1e-6, 0.0]])
+    assert 0.03 < bound[0] / value[0] < 0.1
+    h = ca.Function("h", [x], [ca.sin(x[0]) + ca.tan(x[1])])
+    (value,), (bound,) = running_error_bound(h, [[0.5, 0.3]])
+    assert 0 < bound[0] < 1e-6
+
+
+def test_named_entry_point_parameters_are_c_identifiers():
+    from rpgeom.compile.c_api import c_parameter_names
+
+    assert c_parameter_names(["z", "p", "Gamma^2", "Gamma.L", "w", "int", "Gamma_2", "2x"]) \
+        == ["z", "p", "Gamma_2", "Gamma_L", "w_", "int_", "Gamma_2_", "_2x"]

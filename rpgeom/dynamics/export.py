@@ -37,19 +37,21 @@ def step_functions(system: MetriplecticSystem, newton_iterations: int = UNROLLED
 def with_residual(step: ca.Function, rhs: ca.Function) -> ca.Function:
     r"""``(z, p, dt) -> (z_next, residual)``: the step and how well it solved its equation.
 
-    ``residual`` is :math:`\max_i |r_i| / (1 + \max_i |z_{next,i}|)` with
+    ``residual`` is :math:`\sum_i |r_i| / (1 + \sum_i |z_{next,i}|)` with
     :math:`r = z_{next} - z - \Delta t\, f((z + z_{next})/2, p)`, the implicit-midpoint
     equation left after the last Newton iteration, relative to the state's size. In
     exact arithmetic it shrinks quadratically with the iterations; in floating point it
     stops at a few unit roundoffs. The C entry point compares it with a tolerance
-    (:func:`rpgeom.compile.c_api.tolerance`) and returns a convergence flag.
+    (:func:`rpgeom.compile.c_api.tolerance`) and returns a convergence flag. Sums, not
+    maxima: ``fmax`` would be a libm call on a microcontroller and would drop a NaN,
+    which a sum keeps (a NaN residual is "not converged").
     """
     z = ca.SX.sym("z", step.nnz_in(0))
     p = ca.SX.sym("p", step.nnz_in(1))
     dt = ca.SX.sym("dt")
     z1 = step(z, p, dt)
     r = z1 - z - dt * rhs((z + z1) / 2, p)
-    residual = ca.mmax(ca.fabs(r)) / (1 + ca.mmax(ca.fabs(z1)))
+    residual = ca.sum1(ca.fabs(r)) / (1 + ca.sum1(ca.fabs(z1)))
     return ca.Function(step.name(), [z, p, dt], [z1, residual], ["z", "p", "dt"],
                        [step.name_out(0), "residual"])
 
