@@ -14,7 +14,7 @@ CFLAGS = $(CPU) -Os -std=c99 -Wall -Wextra -Werror -pedantic -Wconversion \
          -Wdouble-promotion -Wmissing-prototypes -fno-math-errno \
          -ffunction-sections -fdata-sections -fstack-usage
 LDFLAGS = $(CPU) -nostartfiles --specs=nano.specs -Wl,--gc-sections -T mps2_an386.ld
-QEMU = qemu-system-arm -M mps2-an386 -nographic -icount shift=0 \
+QEMU = qemu-system-arm -M mps2-an386 -nographic -icount shift=0,sleep=off \
        -semihosting-config enable=on,target=native
 
 OBJS = $(BUILD)/main.o $(BUILD)/board.o $(BUILD)/heavy_top.o

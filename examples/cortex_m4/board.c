@@ -129,7 +129,21 @@ void board_ticks_start(void)
     SYST_CSR = 5u; /* enable, processor clock, no interrupt */
 }
 
-uint32_t board_ticks(void) { return (TICK_MASK - SYST_CVR) & TICK_MASK; }
+uint32_t board_ticks(void) { return (SYST_RVR - SYST_CVR) & TICK_MASK; }
+
+void board_periodic_start(uint32_t reload)
+{
+    SYST_CSR = 0u;
+    SYST_RVR = reload & TICK_MASK;
+    SYST_CVR = 0u;
+    SYST_CSR = 7u; /* enable, interrupt, processor clock */
+}
+
+void board_wait_for_interrupt(void) { __asm__ volatile("wfi" ::: "memory"); }
+
+/* The firmware's periodic task; a firmware without one never enables the interrupt. */
+__attribute__((weak)) void board_tick_handler(void) { fault_handler(); }
+
 
 uint32_t board_instructions_per_tick_x256(void)
 {
@@ -174,5 +188,5 @@ __attribute__((section(".vectors"), used))
 static void (*const vectors[16])(void) = {
     (void (*)(void))(uintptr_t)&_stack_top, reset_handler,
     fault_handler, fault_handler, fault_handler, fault_handler, fault_handler,
-    0, 0, 0, 0, fault_handler, fault_handler, 0, fault_handler, fault_handler,
+    0, 0, 0, 0, fault_handler, fault_handler, 0, fault_handler, board_tick_handler,
 };

@@ -18,6 +18,13 @@ void board_put_uint(uint32_t v);
  * QEMU with -icount shift=0 the virtual clock advances one nanosecond per instruction,
  * so SysTick ticks are a deterministic instruction count (board_instructions). */
 void board_ticks_start(void);
+/* Start SysTick as a periodic interrupt every `reload + 1` processor-clock ticks (25 MHz
+ * on the MPS2 AN386): each interrupt calls board_tick_handler, which the firmware
+ * defines. board_ticks then counts within the current period. */
+void board_periodic_start(uint32_t reload);
+void board_tick_handler(void);
+/* Sleep until the next interrupt. */
+void board_wait_for_interrupt(void);
 /* SysTick ticks since board_ticks_start (modulo 2^24). */
 uint32_t board_ticks(void);
 /* Instructions per SysTick tick, measured once on a loop of known length (2 instructions

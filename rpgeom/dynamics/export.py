@@ -98,7 +98,7 @@ def export_metadata(system: MetriplecticSystem,
 def export_system(system: MetriplecticSystem, out_dir: Any, *, target: str = "host",
                   precision: str | None = None, bake: bool | None = None, force: bool = False,
                   newton_iterations: int = UNROLLED_ITERATIONS,
-                  allow_indefinite: bool = False) -> list[Any]:
+                  allow_indefinite: bool = False, c_name: str | None = None) -> list[Any]:
     """Write ``<name>.c``, ``<name>.h`` and ``manifest.json`` for ``target``.
 
     The gate of :mod:`rpgeom.dynamics.gate` applies first: a system whose dissipation is
@@ -116,6 +116,9 @@ def export_system(system: MetriplecticSystem, out_dir: Any, *, target: str = "ho
         ``p`` input, unread, so the C layout does not change; divisions by constants
         become multiplications by precomputed reciprocals). Default the target's. The
         manifest records the baked values under ``baked_parameters``.
+    c_name : str, optional
+        The name of the files and the prefix of every C symbol (default the system's
+        name): two exports of one system (a plant and a controller) link together.
     """
     admit_run(system, "codegen", allow_indefinite)
     tgt = get_target(target)
@@ -127,5 +130,5 @@ def export_system(system: MetriplecticSystem, out_dir: Any, *, target: str = "ho
         names = {"p": list(system.parameter_names)}
         functions = {k: bake_parameters(f, values, names) for k, f in functions.items()}
         meta = {**meta, "baked_parameters": dict(system.parameters)}
-    return export_c(system.name, functions, out_dir, metadata=meta, precision=precision,
+    return export_c(c_name or system.name, functions, out_dir, metadata=meta, precision=precision,
                     target=tgt, force=force)

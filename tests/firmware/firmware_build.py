@@ -30,7 +30,7 @@ HERE = Path(__file__).resolve().parent
 TARGET = TARGETS["cortex-m4f"]
 TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-nm", "qemu-system-arm", "make")
 MISSING = [t for t in TOOLS if shutil.which(t) is None]
-QEMU = ["qemu-system-arm", "-M", "mps2-an386", "-nographic", "-icount", "shift=0",
+QEMU = ["qemu-system-arm", "-M", "mps2-an386", "-nographic", "-icount", "shift=0,sleep=off",
         "-semihosting-config", "enable=on,target=native"]
 
 
