@@ -281,3 +281,15 @@ def test_trig_system_compiles_through_the_cli_with_float_math(tmp_path):
               "powf(", "log1pf("):
         assert f in text, f
     assert not re.search(r"(?<![\w.])(sin|cos|exp|pow|log1p)\(", text)
+
+
+def test_docs_figures_are_the_generated_ones(example):
+    """Defect: docs/embedded.rst quoted stale, hand-typed heavy-top figures."""
+    from rpgeom.compile.figures import BEGIN, END, figures_table
+
+    table = figures_table(example["manifest"], {k: v[0] for k, v in costs(example["out"]).items()})
+    doc = (ROOT / "docs" / "embedded.rst").read_text()
+    block = doc[doc.index(BEGIN) + len(BEGIN):doc.index(END)].strip()
+    assert block == table.strip(), (
+        "docs/embedded.rst is stale: run PYTHONPATH=.:systems python "
+        "tests/firmware/update_docs_figures.py")
