@@ -3,7 +3,8 @@
 :func:`generate_c` runs CasADi's code generator for the export (``casadi_int`` is
 ``int``, no memory functions); :func:`postprocess_c` adds ``(void)x;`` for unused
 parameters (``-Wextra`` clean), makes single-precision literals ``float`` and math
-type-generic (``<tgmath.h>``), includes the header and the rpgeom marker;
+calls single precision (``sinf``, not ``<tgmath.h>``: see :data:`LIBM_FUNCTIONS`),
+includes the header and the rpgeom marker;
 :func:`c_work_sizes` reads the sizes a C caller must supply, and :func:`size_macros` /
 :func:`postprocess_h` write them into the header.  :mod:`rpgeom.compile.codegen`
 assembles these into :func:`~rpgeom.compile.codegen.export_c`.

@@ -5,36 +5,30 @@ The pipeline is pure: ``export_c`` turns an ordered mapping of
 ``<name>.h`` and ``manifest.json``, and the same inputs give byte-identical
 files.
 
-C calling convention (CasADi's, unchanged)
-------------------------------------------
-Every exported function ``<name>_<suffix>`` has the signature::
+C calling convention
+--------------------
+Every exported function ``<name>_<suffix>`` has CasADi's signature, with read-only
+tables when no body writes through them (SX functions)::
 
-    int <name>_<suffix>(const casadi_real** arg, casadi_real** res,
+    int <name>_<suffix>(const casadi_real*const* arg, casadi_real*const* res,
                         casadi_int* iw, casadi_real* w, int mem);
 
-``arg[i]`` points to input ``i`` and ``res[i]`` to output ``i``; all inputs
-and outputs are dense and stored column-major (a Jacobian ``J`` is
-``J[i + n*j] = dzdot_i/dz_j``).  ``iw`` and ``w`` are caller-supplied work
-arrays and ``mem`` is 0; the return value is 0 on success.  The functions
-allocate no memory: the header defines, for each function, macros
-``<NAME>_<SUFFIX>_SZ_ARG``, ``_SZ_RES``, ``_SZ_IW``, ``_SZ_W`` (the lengths of
-``arg``, ``res``, ``iw``, ``w``), and ``<NAME>_MAX_SZ_*`` (maxima over the
-file, at least 1) so a caller can declare static arrays.  ``casadi_int`` is
-``int`` and ``casadi_real`` is ``double`` (``float`` for
-``precision="single"``); both are ``#ifndef``-guarded and can be overridden
-at compile time.
+``arg[i]`` points to input ``i`` and ``res[i]`` to output ``i``, dense and column-major;
+``iw`` and ``w`` are caller-supplied work arrays sized by the header's macros
+(``<NAME>_<SUFFIX>_SZ_*``, ``<NAME>_MAX_SZ_*``), ``mem`` is 0. Beside it, the named entry
+point ``<name>_<suffix>_eval`` takes one argument per input and output, and the header
+states the order and values of the state and parameters (:mod:`rpgeom.compile.c_api`,
+which also cuts the export down for a microcontroller target). On the host
+``casadi_int`` is ``int`` and ``casadi_real`` ``double`` (``float`` for
+``precision="single"``), ``#ifndef``-guarded as CasADi has them.
 
-Warnings
---------
-CasADi's raw output trips ``-Wunused-parameter``; the post-processing adds
-``(void)x;`` casts for unused parameters, so the export compiles with
-``gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -Wconversion``.  For
-single precision, floating literals get an ``f`` suffix and ``<tgmath.h>``
-replaces ``<math.h>`` (so ``sqrt`` on a float is ``sqrtf``), which also makes
-the code ``-Wdouble-promotion`` clean.  CasADi's runtime helpers (e.g.
-``<name>_sq``) are made ``static`` and those nothing calls are removed, so the export
-is ``-Wmissing-prototypes`` and ``-Wunused-function`` clean and two exports link
-together.
+The post-processing adds ``(void)x;`` casts for unused parameters, makes
+single-precision literals ``float`` and math calls single-precision (``sinf``), makes
+CasADi's runtime helpers ``static`` and drops those nothing calls, so the export compiles
+with ``gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -Wconversion
+-Wdouble-promotion -Wmissing-prototypes`` and two exports link together.
+``log(1 + x)`` and ``exp(x) - 1`` become ``log1p``/``expm1``
+(:mod:`rpgeom.compile.rewrite`).
 
 Loading back into Python
 ------------------------
@@ -160,6 +154,37 @@ def _is_ours(path: Path) -> bool:
         return False
 
 
+def _prepared(cname: str, functions: Mapping[str, ca.Function]
+              ) -> tuple[list[tuple[str, ca.Function]], dict[str, dict]]:
+    """``[(suffix, C-ready function)]`` and, by C name, the rewrites made and the outputs
+    the running error bound does not cover (for the manifest)."""
+    funs, accuracy = [], {}
+    for s in functions:
+        f, rewrites = cancellation_rewrites(prepare_function(f"{cname}_{s}", functions[s]))
+        funs.append((s, f))
+        accuracy[f.name()] = {"rewrites": rewrites, "error_bound_uncovered": (
+            uncovered_outputs(f) if f.is_a("SXFunction")
+            else {f.name_out(i): ["MX function"] for i in range(f.n_out())})}
+    return funs, accuracy
+
+
+def _described_target(tgt: Target, c_text: str, h_text: str, cname: str,
+                      funs: list[tuple[str, ca.Function]]) -> dict[str, Any]:
+    """The manifest's ``target``: flags and, off the host, the measured figures (a
+    warning when the cross compiler is missing and nothing could be measured)."""
+    described: dict[str, Any] = {"name": tgt.name, "description": tgt.description,
+                                 "compiler": tgt.compiler, "cflags": list(tgt.cflags)}
+    if tgt.name != "host":
+        described["ldflags"] = list(tgt.ldflags)
+        entry_points = [n for _, f in funs for n in (f.name(), f.name() + "_eval")]
+        described["measured"] = measure(c_text, h_text, cname, entry_points, tgt)
+        if "skipped" in described["measured"]:
+            warnings.warn(f"{cname}: the files were not compiled for {tgt.name} "
+                          f"({described['measured']['skipped']}): whether they build is "
+                          "unchecked and the manifest has no measured sizes", stacklevel=3)
+    return described
+
+
 def export_c(
     name: str,
     functions: Mapping[str, ca.Function],
@@ -193,10 +218,11 @@ def export_c(
     target : str or Target
         The machine the code is for (:data:`rpgeom.compile.target.TARGETS`). For a
         target other than ``"host"`` whose compiler is on ``PATH``, the export is
-        compiled with the target's flags and the manifest's ``"target"`` entry records,
-        per function, the code size and the worst-case stack use (call graph of
-        ``-fcallgraph-info=su``), the library symbols the object needs, and any
-        double-precision helper or recursion found. Parameters are baked in by the
+        compiled with the target's flags, each function linked alone, and the
+        manifest's ``"target"`` entry records, per function and entry point, the code,
+        data and worst-case stack of that image, the library functions it holds, and any
+        double-precision helper or recursion found (:mod:`rpgeom.compile.measure`); a
+        missing compiler is a warning. Parameters are baked in by the
         caller (:func:`rpgeom.compile.target.bake_parameters`), who says so in
         ``metadata``.
     force : bool
@@ -237,13 +263,7 @@ def export_c(
         raise ValueError(f"metadata keys {clash} are reserved for the generator")
     suffixes = list(functions)
     check_suffixes(suffixes)
-    funs, accuracy = [], {}
-    for s in suffixes:
-        f, rewrites = cancellation_rewrites(prepare_function(f"{cname}_{s}", functions[s]))
-        funs.append((s, f))
-        accuracy[f.name()] = {"rewrites": rewrites, "error_bound_uncovered": (
-            uncovered_outputs(f) if f.is_a("SXFunction")
-            else {f.name_out(i): ["MX function"] for i in range(f.n_out())})}
+    funs, accuracy = _prepared(cname, functions)
     for _, f in funs:
         for key, io_name in (("state", "z"), ("parameters", "p")):
             if key in metadata and io_name in f.name_in():
@@ -267,16 +287,7 @@ def export_c(
     c_text, h_text = assemble(c_text, h_raw, cname, funs, work, precision, metadata,
                               embedded=tgt.name != "host")
     sources = [(f"{cname}.c", c_text), (f"{cname}.h", h_text)]
-    described: dict[str, Any] = {"name": tgt.name, "description": tgt.description,
-                                 "compiler": tgt.compiler, "cflags": list(tgt.cflags)}
-    if tgt.name != "host":
-        described["ldflags"] = list(tgt.ldflags)
-        entry_points = [n for _, f in funs for n in (f.name(), f.name() + "_eval")]
-        described["measured"] = measure(c_text, h_text, cname, entry_points, tgt)
-        if "skipped" in described["measured"]:
-            warnings.warn(f"{cname}: the files were not compiled for {tgt.name} "
-                          f"({described['measured']['skipped']}): whether they build is "
-                          "unchecked and the manifest has no measured sizes", stacklevel=2)
+    described = _described_target(tgt, c_text, h_text, cname, funs)
     manifest = _manifest(name, cname, funs, described_work, {**metadata, "target": described},
                          precision, sources)
     files = sources + [("manifest.json", manifest)]

@@ -33,7 +33,8 @@ what rpgeom's tests use) plus ``n_instructions * 2**-149`` for gradual underflow
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -127,7 +128,8 @@ def _no_pole(lo: float, hi: float) -> bool:  # tan: no odd multiple of pi/2 in [
 
 
 #: ``op: (f, f', domain check of the interval)`` for the covered libm functions.
-_LIBM_UNARY = {
+_LIBM_UNARY: dict[int, tuple[Callable[[float], Any], Callable[[float], Any],
+                             Callable[[float, float], bool]]] = {
     ca.OP_SIN: (np.sin, np.cos, _everywhere),
     ca.OP_COS: (np.cos, lambda x: -np.sin(x), _everywhere),
     ca.OP_TAN: (np.tan, lambda x: 1 / np.cos(x) ** 2, _no_pole),
