@@ -271,3 +271,30 @@ def test_named_entry_point_parameters_are_c_identifiers():
 
     assert c_parameter_names(["z", "p", "Gamma^2", "Gamma.L", "w", "int", "Gamma_2", "2x"]) \
         == ["z", "p", "Gamma_2", "Gamma_L", "w_", "int_", "Gamma_2_", "_2x"]
+
+
+def test_microcontroller_export_is_cut_down_to_its_api(tmp_path):
+    """Two global functions per exported function, both prefixed; no ABI macro, no
+    CasADi boilerplate, no ## prefix machinery, no null tests, one declarator per
+    declaration (the cheap classes of cppcheck's MISRA C:2012 findings: 20.10, 12.3)."""
+    import re
+    import warnings
+
+    system = systems.get("heavy_top")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # without the cross compiler: "not compiled"
+        system.codegen(tmp_path, target="cortex-m4f")
+    c = (tmp_path / "heavy_top.c").read_text()
+    h = (tmp_path / "heavy_top.h").read_text()
+    suffixes = list(system.export_functions())
+    public = re.findall(r"^(?:CASADI_SYMBOL_EXPORT )?int (\w+)\(", c, re.M)
+    assert sorted(public) == sorted([f"heavy_top_{s}" for s in suffixes]
+                                    + [f"heavy_top_{s}_eval" for s in suffixes])
+    for text in (c, h):
+        assert "casadi_real" not in text and "casadi_int" not in text
+        assert "##" not in text and "CASADI_PREFIX" not in text
+        assert not re.search(r"_(checkout|release|incref|decref|sparsity_in|work)\(", text)
+    assert "arg[0]?" not in c and "!=0) res" not in c
+    assert not re.search(r"^ +float \w+, ", c, re.M)
+    assert "#define HEAVY_TOP_P_DEFAULTS {1.0f, 2.0f, 1.0f, 0.1f}" in h
+    assert "int heavy_top_torque(const float *const *arg, float *const *res," in h

@@ -90,11 +90,31 @@ def embedded_c(text: str, cname: str, suffixes: Sequence[str], precision: str) -
             text = re.sub(rf"^static const casadi_int {table}\[[^;]*;\n", "", text, flags=re.M)
             text = re.sub(rf"^#define {table} CASADI_PREFIX\({table[7:]}\)\n", "", text,
                           flags=re.M)
+    text = _resolved_prefix(text, cname)
     text = re.sub(r"arg\[(\d+)\]\? (arg\[\1\]\[\d+\]) : 0", r"\2", text)
     text = re.sub(r"if \(res\[\d+\]!=0\) ", "", text)
     text = re.sub(r"#ifndef casadi_(real|int)\n#define casadi_\1 [^\n]*\n#endif\n", "", text)
     text = re.sub(r"\bcasadi_real\b", _c_type(precision), text)
-    return re.sub(r"\bcasadi_int\b", "int", text)
+    text = re.sub(r"\bcasadi_int\b", "int", text)
+    # one declarator per declaration (MISRA C:2012 12.3 reads the commas as operators)
+    return re.sub(r"^( +)(float|double|int) ((?:\w+, )+\w+);$",
+                  lambda m: "\n".join(f"{m.group(1)}{m.group(2)} {v};"
+                                      for v in m.group(3).split(", ")), text, flags=re.M)
+
+
+def _resolved_prefix(text: str, cname: str) -> str:
+    """``casadi_f0`` -> ``<cname>_f0`` written out, without CasADi's ``##`` prefix macros
+    (a ``-DCASADI_CODEGEN_PREFIX`` cannot rename them, MISRA C:2012 20.10 is clean)."""
+    define = re.compile(r"^#define casadi_(\w+) CASADI_PREFIX\(\1\)\n", re.M)
+    names = define.findall(text)
+    text = define.sub("", text)
+    text = re.sub(r"/\* How to prefix internal symbols \*/\n#ifdef CASADI_CODEGEN_PREFIX\n"
+                  r".*?#endif\n", "", text, flags=re.S)
+    for name in names:
+        text = re.sub(rf"\bcasadi_{name}\b", f"{cname}_{name}", text)
+    if "CASADI_PREFIX" in text:
+        raise RuntimeError("unexpected CasADi output: CASADI_PREFIX left after resolving it")
+    return text
 
 
 def raw_prototypes(cname: str, suffixes: Sequence[str], precision: str,
@@ -186,9 +206,12 @@ def named_api(cname: str, funs: Sequence[tuple[str, ca.Function]], sizes: Mappin
         body += [f"  {real} w[{w['sz_w']}];"] if w["sz_w"] else []
         call = (f"{f.name()}(arg, res, {'iw' if w['sz_iw'] else '0'}, "
                 f"{'w' if w['sz_w'] else '0'}, 0)")
-        if residual:
-            body += [f"  if ({call} != 0) return -1;",
-                     f"  return *residual <= {up}_{suffix.upper()}_TOL ? 0 : {up}_NOT_CONVERGED;"]
+        if residual:  # one exit, explicit precedence (MISRA C:2012 15.5, 12.1)
+            body += [f"  int flag = {call};",
+                     # !(r <= tol): a NaN residual is not converged
+                     f"  if ((flag == 0) && !(*residual <= {up}_{suffix.upper()}_TOL)) {{\n"
+                     f"    flag = {up}_NOT_CONVERGED;\n  }}",
+                     "  return flag;"]
         else:
             body.append(f"  return {call};")
         defs.append(proto + " {\n" + "\n".join(body) + "\n}\n")
