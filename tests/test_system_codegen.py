@@ -17,6 +17,8 @@ from helpers import cached_system
 
 import rpgeom.systems as systems
 from rpgeom.compile.codegen import compile_shared, load
+from rpgeom.dynamics.export import with_residual
+from rpgeom.dynamics.steps import midpoint_unrolled_step
 
 GCC = shutil.which("gcc")
 pytestmark = pytest.mark.skipif(GCC is None, reason="no C compiler (gcc) on PATH")
@@ -122,9 +124,31 @@ def test_steps_in_c_reproduce_python_steps(exported):
     for name in ("step_rk4", "step_midpoint"):
         c = load(so, f"{system.name}_{name}")
         for z in _states(system, rng, 10):
-            a = np.asarray(c(z, p, 0.01)).ravel()
-            b = np.asarray(steps[name](z, p, 0.01)).ravel()
-            assert np.allclose(a, b, rtol=1e-13, atol=1e-13)
+            a = [np.asarray(x).ravel() for x in _outputs(c(z, p, 0.01))]
+            b = [np.asarray(x).ravel() for x in _outputs(steps[name](z, p, 0.01))]
+            assert len(a) == len(b) == (2 if name == "step_midpoint" else 1)
+            for x, y in zip(a, b, strict=True):
+                assert np.allclose(x, y, rtol=1e-13, atol=1e-13)
+        if name == "step_midpoint":  # (z_next, residual): a converged step, small residual
+            assert 0 <= float(a[1][0]) <= 1e-12
+
+
+def _outputs(result):
+    return result if isinstance(result, tuple) else (result,)
+
+
+def test_midpoint_residual_is_the_midpoint_equation():
+    """The exported step's residual output, recomputed from its own z_next."""
+    system = systems.get("rigid_body")
+    step = system.step_functions()["step_midpoint"]
+    p, z, dt = system.parameter_vector, np.array([1.0, 0.5, 0.2]), 0.3
+    z1, residual = (np.asarray(x).ravel() for x in step(z, p, dt))
+    r = z1 - z - dt * np.asarray(system.rhs((z + z1) / 2, p)).ravel()
+    assert float(residual[0]) == pytest.approx(np.abs(r).sum() / (1 + np.abs(z1).sum()),
+                                               rel=1e-12, abs=1e-18)
+    # one Newton iteration from z leaves a residual orders above four iterations' residual
+    one = with_residual(midpoint_unrolled_step(system.rhs, system.jac, 1), system.rhs)
+    assert float(one(z, p, dt)[1]) > 1e3 * max(float(residual[0]), 1e-16)
 
 
 def test_controls_in_c_equal_the_dissipative_block(exported):
@@ -165,3 +189,112 @@ def test_bad_blocks_and_controls_are_refused(blocks, controls, fragment):
     base = systems.get("heavy_top")
     with pytest.raises(ValueError, match=fragment):
         replace(base, blocks=blocks, controls=controls)
+
+
+# ------------------------------------------------ baking, missing tools, the float bound
+
+
+@pytest.mark.parametrize("flags", [["--target", "cortex-m4f"], ["--bake"]])
+def test_a_non_finite_baked_constant_is_refused_naming_the_parameter(tmp_path, capsys, flags):
+    """Defect: I1 = 1e-320 (subnormal) baked 1/I1 = inf into the C, exit 0."""
+    from rpgeom.app.cli import main
+
+    out = tmp_path / "o"
+    code = main(["codegen", "heavy_top", *flags, "--set", "I1=1e-320", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "I1 = 1e-320" in err, err
+    assert not out.exists()
+
+
+def test_baking_names_the_parameter_whose_folded_constant_overflows():
+    import casadi as ca
+
+    from rpgeom.compile.target import bake_parameters
+
+    x, p = ca.SX.sym("x"), ca.SX.sym("p", 2)
+    f = ca.Function("f", [x, p], [x / (p[0] * p[0]) + p[1]], ["x", "p"], ["y"])
+    with pytest.raises(ValueError, match=r"cannot bake a = 1e-200 into f"):
+        bake_parameters(f, {"p": [1e-200, 2.0]}, {"p": ["a", "b"]})
+    baked = bake_parameters(f, {"p": [1e-100, 2.0]}, {"p": ["a", "b"]})
+    assert baked.name_in() == ["x", "p"]  # the layout does not change with baking
+    assert float(baked(3.0, [0.0, 0.0])) == pytest.approx(3e200 + 2.0)
+
+
+def test_a_missing_cross_compiler_is_a_warning_not_silence(tmp_path, capsys, monkeypatch):
+    """Defect: without arm-none-eabi-gcc the files were written unchecked, silently."""
+    from dataclasses import replace
+
+    from rpgeom.app.cli import main
+    from rpgeom.compile import target as target_module
+
+    tgt = target_module.TARGETS["cortex-m4f"]
+    monkeypatch.setitem(target_module.TARGETS, "cortex-m4f",
+                        replace(tgt, compiler="rpgeom-no-such-gcc"))
+    code = main(["codegen", "rigid_body", "--target", "cortex-m4f", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 0
+    assert "warning" in err and "not compiled for cortex-m4f" in err, err
+    manifest = (tmp_path / "manifest.json").read_text()
+    assert '"skipped"' in manifest
+
+
+def test_log_of_one_plus_is_exported_as_log1p_and_the_bound_covers_libm(tmp_path):
+    """Defect: log(1 + x) lost x in float and the running bound did not cover log."""
+    import json
+
+    import casadi as ca
+
+    from rpgeom.compile.codegen import export_c
+    from rpgeom.compile.float_error import running_error_bound, uncovered_outputs
+
+    x = ca.SX.sym("x", 2)
+    f = ca.Function("f", [x], [ca.log(1 + x[0] ** 2 + x[1]), ca.sin(x[0]) * ca.exp(x[1]),
+                               ca.erf(x[0])], ["x"], ["a", "b", "c"])
+    export_c("lg", {"f": f}, tmp_path, metadata={}, precision="single")
+    entry = json.loads((tmp_path / "manifest.json").read_text())["functions"]["lg_f"]
+    assert entry["rewrites"] == {"log(1+x) -> log1p(x)": 1}
+    assert entry["error_bound_uncovered"] == {"c": ["erf"]}
+    assert "log1pf(" in (tmp_path / "lg.c").read_text()
+    assert uncovered_outputs(f) == {"c": ["erf"]}
+    # the bound of log(1 + x) at x = 1e-6: the rounding of 1 + x (u) over the result
+    # (~1e-6) is a relative error near 6%: covered, and visibly large
+    g = ca.Function("g", [x], [ca.log(1 + x[0])])
+    (value,), (bound,) = running_error_bound(g, [[1e-6, 0.0]])
+    assert 0.03 < bound[0] / value[0] < 0.1
+    h = ca.Function("h", [x], [ca.sin(x[0]) + ca.tan(x[1])])
+    (value,), (bound,) = running_error_bound(h, [[0.5, 0.3]])
+    assert 0 < bound[0] < 1e-6
+
+
+def test_named_entry_point_parameters_are_c_identifiers():
+    from rpgeom.compile.c_api import c_parameter_names
+
+    assert c_parameter_names(["z", "p", "Gamma^2", "Gamma.L", "w", "int", "Gamma_2", "2x"]) \
+        == ["z", "p", "Gamma_2", "Gamma_L", "w_", "int_", "Gamma_2_", "_2x"]
+
+
+def test_microcontroller_export_is_cut_down_to_its_api(tmp_path):
+    """Two global functions per exported function, both prefixed; no ABI macro, no
+    CasADi boilerplate, no ## prefix machinery, no null tests, one declarator per
+    declaration (the cheap classes of cppcheck's MISRA C:2012 findings: 20.10, 12.3)."""
+    import re
+    import warnings
+
+    system = systems.get("heavy_top")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # without the cross compiler: "not compiled"
+        system.codegen(tmp_path, target="cortex-m4f")
+    c = (tmp_path / "heavy_top.c").read_text()
+    h = (tmp_path / "heavy_top.h").read_text()
+    suffixes = list(system.export_functions())
+    public = re.findall(r"^(?:CASADI_SYMBOL_EXPORT )?int (\w+)\(", c, re.M)
+    assert sorted(public) == sorted([f"heavy_top_{s}" for s in suffixes]
+                                    + [f"heavy_top_{s}_eval" for s in suffixes])
+    for text in (c, h):
+        assert "casadi_real" not in text and "casadi_int" not in text
+        assert "##" not in text and "CASADI_PREFIX" not in text
+        assert not re.search(r"_(checkout|release|incref|decref|sparsity_in|work)\(", text)
+    assert "arg[0]?" not in c and "!=0) res" not in c
+    assert not re.search(r"^ +float \w+, ", c, re.M)
+    assert "#define HEAVY_TOP_P_DEFAULTS {1.0f, 2.0f, 1.0f, 0.1f}" in h
+    assert "int heavy_top_torque(const float *const *arg, float *const *res," in h

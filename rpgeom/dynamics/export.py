@@ -18,8 +18,8 @@ from rpgeom.dynamics.steps import UNROLLED_ITERATIONS, midpoint_unrolled_step, r
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["step_functions", "control_function", "export_functions", "export_metadata",
-           "export_system"]
+__all__ = ["step_functions", "with_residual", "control_function", "export_functions",
+           "export_metadata", "export_system"]
 
 
 def step_functions(system: MetriplecticSystem, newton_iterations: int = UNROLLED_ITERATIONS
@@ -30,7 +30,30 @@ def step_functions(system: MetriplecticSystem, newton_iterations: int = UNROLLED
     the method ``"midpoint_unrolled"`` (:func:`rpgeom.dynamics.steps.midpoint_unrolled_step`).
     """
     return {"step_rk4": rk4_step(system.rhs),
-            "step_midpoint": midpoint_unrolled_step(system.rhs, system.jac, newton_iterations)}
+            "step_midpoint": with_residual(
+                midpoint_unrolled_step(system.rhs, system.jac, newton_iterations), system.rhs)}
+
+
+def with_residual(step: ca.Function, rhs: ca.Function) -> ca.Function:
+    r"""``(z, p, dt) -> (z_next, residual)``: the step and how well it solved its equation.
+
+    ``residual`` is :math:`\sum_i |r_i| / (1 + \sum_i |z_{next,i}|)` with
+    :math:`r = z_{next} - z - \Delta t\, f((z + z_{next})/2, p)`, the implicit-midpoint
+    equation left after the last Newton iteration, relative to the state's size. In
+    exact arithmetic it shrinks quadratically with the iterations; in floating point it
+    stops at a few unit roundoffs. The C entry point compares it with a tolerance
+    (:func:`rpgeom.compile.c_api.tolerance`) and returns a convergence flag. Sums, not
+    maxima: ``fmax`` would be a libm call on a microcontroller and would drop a NaN,
+    which a sum keeps (a NaN residual is "not converged").
+    """
+    z = ca.SX.sym("z", step.nnz_in(0))
+    p = ca.SX.sym("p", step.nnz_in(1))
+    dt = ca.SX.sym("dt")
+    z1 = step(z, p, dt)
+    r = z1 - z - dt * rhs((z + z1) / 2, p)
+    residual = ca.sum1(ca.fabs(r)) / (1 + ca.sum1(ca.fabs(z1)))
+    return ca.Function(step.name(), [z, p, dt], [z1, residual], ["z", "p", "dt"],
+                       [step.name_out(0), "residual"])
 
 
 def control_function(system: MetriplecticSystem, name: str) -> ca.Function:
@@ -75,7 +98,7 @@ def export_metadata(system: MetriplecticSystem,
 def export_system(system: MetriplecticSystem, out_dir: Any, *, target: str = "host",
                   precision: str | None = None, bake: bool | None = None, force: bool = False,
                   newton_iterations: int = UNROLLED_ITERATIONS,
-                  allow_indefinite: bool = False) -> list[Any]:
+                  allow_indefinite: bool = False, c_name: str | None = None) -> list[Any]:
     """Write ``<name>.c``, ``<name>.h`` and ``manifest.json`` for ``target``.
 
     The gate of :mod:`rpgeom.dynamics.gate` applies first: a system whose dissipation is
@@ -89,10 +112,13 @@ def export_system(system: MetriplecticSystem, out_dir: Any, *, target: str = "ho
     precision : {"double", "single"}, optional
         Default the target's.
     bake : bool, optional
-        Compile the current parameter values in as constants (the functions lose their
-        ``p`` input; divisions by constants become multiplications by precomputed
-        reciprocals). Default the target's. The manifest records the baked values under
-        ``baked_parameters`` and lists no run-time ``parameters``.
+        Compile the current parameter values in as constants (the functions keep their
+        ``p`` input, unread, so the C layout does not change; divisions by constants
+        become multiplications by precomputed reciprocals). Default the target's. The
+        manifest records the baked values under ``baked_parameters``.
+    c_name : str, optional
+        The name of the files and the prefix of every C symbol (default the system's
+        name): two exports of one system (a plant and a controller) link together.
     """
     admit_run(system, "codegen", allow_indefinite)
     tgt = get_target(target)
@@ -101,8 +127,8 @@ def export_system(system: MetriplecticSystem, out_dir: Any, *, target: str = "ho
     meta = export_metadata(system, newton_iterations)
     if bake:
         values = {"p": list(system.parameter_vector)}
-        functions = {k: bake_parameters(f, values) for k, f in functions.items()}
-        meta = {**meta, "parameters": [], "parameter_values": {},
-                "baked_parameters": dict(system.parameters)}
-    return export_c(system.name, functions, out_dir, metadata=meta, precision=precision,
+        names = {"p": list(system.parameter_names)}
+        functions = {k: bake_parameters(f, values, names) for k, f in functions.items()}
+        meta = {**meta, "baked_parameters": dict(system.parameters)}
+    return export_c(c_name or system.name, functions, out_dir, metadata=meta, precision=precision,
                     target=tgt, force=force)
