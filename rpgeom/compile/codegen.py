@@ -293,8 +293,7 @@ def export_c(
     files = sources + [("manifest.json", manifest)]
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    if not force:
+    if not force:  # checked before the directory is made: a refusal creates nothing
         for fname, _ in files:
             path = out / fname
             if path.exists() and not _is_ours(path):
@@ -307,7 +306,9 @@ def export_c(
             known.is_file() and _is_ours(known)) else None
         if other not in (None, cname):  # one manifest describes one system's files
             raise FileExistsError(f"{out}: its manifest.json describes the export of {other!r}; "
-                                  f"export {cname!r} into another directory, or force=True")
+                                  f"export {cname!r} into another directory, or pass force=True "
+                                  "(rpgeom codegen --force) to overwrite")
+    out.mkdir(parents=True, exist_ok=True)
     atomic_write_all({out / fname: text for fname, text in files}, mode=0o644)
     return [out / fname for fname, _ in files]
 
