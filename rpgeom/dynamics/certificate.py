@@ -149,7 +149,8 @@ def relative_spectrum(system: MetriplecticSystem, subs: dict[Any, Any], basis: s
     poly = flint.fmpq_poly([flint.fmpq(int(c.p), int(c.q)) for c in reversed(coeffs)])
     if poly.coeffs()[0] == 0:
         return False  # a zero eigenvalue
-    for root, _mult in poly.complex_roots():
+    roots: list[tuple[Any, int]] = list(poly.complex_roots())  # type: ignore[arg-type]
+    for root, _mult in roots:
         if root.real < 0:
             continue
         return False if root.real >= 0 else None
@@ -207,9 +208,10 @@ def certify(system: MetriplecticSystem, z_eq: Sequence[Any], *, tol: float = 1e-
     scale = max([1.0, *(abs(float(x)) for x in grad_s)])
     r = float(sympy.sqrt(sum(x**2 for x in res)).evalf())
     if r > tol * scale:
+        shown = ", ".join(f"{n}: {float(m):.6g}" for n, m in zip(d.names, mu, strict=True))
         raise ValueError(f"z is not a critical point of S on its level set: the Lagrange "
                          f"residual |grad S - sum mu_a grad G_a| = {r:.3g} (multipliers "
-                         f"{', '.join(f'{n}: {float(m):.6g}' for n, m in zip(d.names, mu))})")
+                         f"{shown})")
     _check_equilibrium(system, subs, tol * scale)
     mult = {n: sympy.nsimplify(m) for n, m in zip(d.names, mu, strict=True)}
     p = ec.projected_hessian(d, mu, basis, subs)

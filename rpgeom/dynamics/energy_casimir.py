@@ -29,8 +29,8 @@ import sympy
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["Derivatives", "derivatives", "jacobian", "parameter_values", "exact_state", "multipliers",
-           "tangent_basis", "projected_hessian"]
+__all__ = ["Derivatives", "derivatives", "jacobian", "parameter_values", "exact_state",
+           "multipliers", "tangent_basis", "projected_hessian"]
 
 _CACHE: dict[tuple[str, tuple[str, ...]], Derivatives] = {}
 _JACOBIANS: dict[tuple[str, tuple[str, ...]], sympy.Matrix] = {}

@@ -54,7 +54,7 @@ class PathResult:
     lowest: float
 
 
-def _balls(x: Sequence[float], rad: float = 0.0) -> list[Ball]:
+def _balls(x: Sequence[float] | np.ndarray, rad: float = 0.0) -> list[Ball]:
     return [flint.arb(float(v), rad) for v in x]
 
 
@@ -159,7 +159,7 @@ def certify_path(f: LevelFunctions, points: np.ndarray, threshold: Ball, *,
 
 def _joint(f: LevelFunctions, prev: tuple[np.ndarray, np.ndarray, list[Ball]],
            w0: np.ndarray, w1: np.ndarray, s0: float, box: list[Ball]) -> bool:
-    """Both pieces' solutions at the shared point are the unique one in the hull of boxes.
+    r"""Both pieces' solutions at the shared point are the unique one in the hull of boxes.
 
     ``prev`` is ``(start of its segment, [s where it ended], box)``; the shared point is the
     same exact point :math:`\ell(s_0)` of this segment (``s0 = 0``: the vertex ``w0``)."""

@@ -95,7 +95,7 @@ def reduce_form(matrix: Sequence[Sequence[Any]]) -> Reduction:
             if sign_of(a[i][j]) is None:
                 return Reduction("uncertain", tuple(pivots))
             # a_ii = a_jj = 0: x_i -> x_i - sign(a_ij) x_j makes a_ii = -2|a_ij| < 0
-            _congruence(a, v, i, j, -one if sign_of(a[i][j]) > 0 else one)
+            _congruence(a, v, i, j, -one if sign_of(a[i][j]) == 1 else one)
             continue
         p = pos[0]
         pivots.append(a[p][p])

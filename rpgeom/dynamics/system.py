@@ -36,8 +36,8 @@ import sympy
 
 from rpgeom.core.exact import is_zero
 from rpgeom.dynamics import admissibility as adm
+from rpgeom.dynamics import basin, certificate, criterion, export, integrate, stability
 from rpgeom.dynamics import casadi_functions as sxf
-from rpgeom.dynamics import export, integrate, stability
 from rpgeom.dynamics.declarations import (
     Constraint,
     canonicalizer,
@@ -55,6 +55,7 @@ from rpgeom.geometry.metric import Metric
 from rpgeom.geometry.poisson import PoissonStructure
 
 if TYPE_CHECKING:
+    from rpgeom.dynamics.basin import Basin
     from rpgeom.dynamics.families import Criteria, Family
     from rpgeom.dynamics.stability import Equilibrium, Linearization
     from rpgeom.dynamics.trajectory import Trajectory
@@ -367,6 +368,14 @@ class MetriplecticSystem:
 
     def linearize(self, z_eq: Sequence[float] | np.ndarray, **options: Any) -> Linearization:
         return stability.linearize(self, z_eq, **options)  # see dynamics.stability.linearize
+
+    def certify(self, z_eq: Sequence[Any], **options: Any) -> certificate.Certificate:
+        return certificate.certify(self, z_eq, **options)  # see dynamics.certificate
+    def basin(self, z_eq: Sequence[Any]) -> Basin:
+        return basin.basin(self, z_eq)  # see dynamics.basin
+    def stability_criterion(self, family: Family | criterion.EquilibriumFamily,
+                            **options: Any) -> criterion.Criterion:
+        return criterion.stability_criterion(self, family, **options)  # see dynamics.criterion
 
     def step_functions(self, **options: Any) -> dict[str, ca.Function]:
         return export.step_functions(self, **options)  # see dynamics.export
