@@ -21,6 +21,7 @@ import warnings
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
+from rpgeom.app import certify_command
 from rpgeom.app import geometry_commands as geo
 from rpgeom.app import system_commands as sc
 from rpgeom.app.cli_support import (
@@ -124,6 +125,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
                    help="linearize at this state (give this or --z0)")
     p.add_argument("--allow-indefinite", action="store_true", help=sc.ALLOW_INDEFINITE_HELP)
     p.set_defaults(func=sc.cmd_stability)
+    certify_command.extend_stability(p)  # --certify, --basin-z0
 
 
 def _add_codegen(sub: argparse._SubParsersAction) -> None:

@@ -52,8 +52,14 @@ from rpgeom.dynamics.sympy_arb import to_arb, to_fraction_or_arb
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
 
-__all__ = ["Stability", "STABLE", "UNSTABLE", "UNDECIDED", "Certificate", "certify",
+__all__ = ["show", "Stability", "STABLE", "UNSTABLE", "UNDECIDED", "Certificate", "certify",
            "relative_spectrum"]
+
+
+def show(x: Any) -> str:
+    """An exact number as its word (``-13/10``), or as 12 digits when it is long."""
+    text = str(x)
+    return text if len(text) <= 32 else f"{float(sympy.sympify(x)):.12g}"
 
 
 class Stability(Word):
@@ -116,10 +122,14 @@ class Certificate:
                 "lagrange_residual": self.residual, "reason": self.reason}
 
     def summary(self) -> str:
-        mult = ", ".join(f"{k}: {v}" for k, v in self.multipliers.items())
+        mult = ", ".join(f"{k}: {show(v)}" for k, v in self.multipliers.items())
         out = [f"{self.system}: {self.verdict} (multipliers {mult})", self.reason]
+        if self.asymptotic is not None:
+            out.append("exponentially attracting on the level set (linearization on T Sigma "
+                       "certified Hurwitz)" if self.asymptotic else "not certified "
+                       "exponentially attracting on the level set (a root with Re >= 0)")
         if self.witness is not None:
-            out.append(f"witness direction: ({', '.join(str(w) for w in self.witness)})")
+            out.append(f"witness direction: ({', '.join(show(w) for w in self.witness)})")
         return "\n".join(out)
 
     def _repr_html_(self) -> str:
@@ -165,7 +175,7 @@ def _decide(system: MetriplecticSystem, p: sympy.Matrix, basis: sympy.Matrix
         else "certified ball"
     if red.kind == "definite":
         return STABLE, (f"the projected Hessian of F = -S + mu H + sum nu C is positive definite "
-                        f"({kind} pivots {', '.join(str(x) for x in red.pivots)}): a strict "
+                        f"({kind} pivots {', '.join(show(x) for x in red.pivots)}): a strict "
                         f"local maximum of S on the level set, Lyapunov stable"), None, None
     if red.kind == "uncertain":
         return UNDECIDED, ("a pivot of the projected Hessian could not be separated from 0 in "
@@ -175,7 +185,7 @@ def _decide(system: MetriplecticSystem, p: sympy.Matrix, basis: sympy.Matrix
                                 else sympy.Float(str(x.mid())) for x in red.witness])
     if red.kind == "negative":
         return UNSTABLE, (f"the projected Hessian has a negative direction (v^T P v = "
-                          f"{red.value}): states on the level set near z* along the witness "
+                          f"{show(red.value)}): states on the level set near z* along the witness "
                           f"have higher entropy and never return"), tuple(vec), red.value
     return UNDECIDED, (f"the projected Hessian is only semi-definite ({red.zeros} zero "
                        f"eigenvalue(s)): the quadratic test cannot decide"), tuple(vec), 0
