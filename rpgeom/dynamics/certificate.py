@@ -199,9 +199,9 @@ def certify(system: MetriplecticSystem, z_eq: Sequence[Any], *, tol: float = 1e-
     of the Lagrange condition above ``tol`` times the gradients' scale, named) or not an
     equilibrium of the flow.
     """
-    d = ec.derivatives(system)
     z = ec.exact_state(system, z_eq)
     system.check_state([float(x) for x in z])  # length, finiteness, domain (e.g. Gamma.L > 0)
+    d = ec.derivatives(system)
     subs = {**ec.parameter_values(system), **dict(zip(d.coords, z, strict=True))}
     grad_s = d.grad_entropy.subs(subs).applyfunc(sympy.cancel)
     grads = [g.subs(subs).applyfunc(sympy.cancel) for g in d.grads]
