@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any, final
 import numpy as np
 import sympy
 
+from rpgeom.core.exact import is_zero
 from rpgeom.dynamics import energy_casimir as ec
 
 if TYPE_CHECKING:
@@ -37,6 +38,9 @@ if TYPE_CHECKING:
 
 __all__ = ["EquilibriumFamily", "Criterion", "stability_criterion", "equilibrium_family",
            "simplify_conditions"]
+
+
+_CACHE: dict[tuple[Any, ...], Criterion] = {}
 
 
 @final
@@ -139,6 +143,16 @@ def stability_criterion(system: MetriplecticSystem, family: Family | Equilibrium
     Raises ValueError if the family's states are not critical points of S on their level sets.
     """
     fam = family if isinstance(family, EquilibriumFamily) else equilibrium_family(system, family)
+    # symbolic in the parameters: one derivation per system source, family and assumptions
+    key = (system.source_hash, fam, tuple(map(str, positive)),
+           tuple(sorted((str(k), str(v)) for k, v in (substitute or {}).items())))
+    if key not in _CACHE:
+        _CACHE[key] = _derive(system, fam, positive, substitute)
+    return _CACHE[key]
+
+
+def _derive(system: MetriplecticSystem, fam: EquilibriumFamily, positive: Sequence[Any],
+            substitute: Mapping[str, Any] | None) -> Criterion:
     d = ec.derivatives(system)
     table = {str(s): s for s in system.parameter_symbols}
     subs: dict[Any, Any] = {table[k] if k in table else sympy.Symbol(k):
@@ -150,7 +164,7 @@ def stability_criterion(system: MetriplecticSystem, family: Family | Equilibrium
     if solved is None:
         raise ValueError(f"family {fam.name!r}: the invariants' gradients are dependent")
     mu, res = solved
-    if any(sympy.simplify(r) != 0 for r in res):
+    if not all(is_zero(r) for r in res):
         raise ValueError(f"family {fam.name!r}: its states are not critical points of S on "
                          f"their level sets (Lagrange residual {list(res)})")
     basis = ec.tangent_basis(grads)

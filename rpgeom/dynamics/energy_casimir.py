@@ -21,10 +21,13 @@ substitutes their values (floats read as exact decimals, like :mod:`.admissibili
 from __future__ import annotations
 
 from collections.abc import Sequence
+from itertools import combinations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, final
 
 import sympy
+
+from rpgeom.core.exact import is_zero
 
 if TYPE_CHECKING:
     from rpgeom.dynamics.system import MetriplecticSystem
@@ -108,25 +111,32 @@ def exact_state(system: MetriplecticSystem, z: Sequence[Any]) -> tuple[sympy.Exp
 
 def multipliers(grad_s: sympy.Matrix, grads: Sequence[sympy.Matrix]
                 ) -> tuple[sympy.Matrix, sympy.Matrix] | None:
-    r"""Solve :math:`\nabla S = \sum_a \mu_a \nabla G_a` in the least-squares sense, exactly.
+    r"""Solve :math:`\nabla S = \sum_a \mu_a \nabla G_a` exactly.
 
-    Returns ``(mu, residual)`` with ``residual`` :math:`= \nabla S - A\mu`
-    (:math:`A = [\nabla G_a]`), or None when the gradients are linearly dependent (the
-    level set is not a manifold there: no unique multipliers).
+    The multipliers solve the first square subsystem (rows of :math:`A = [\nabla G_a]`) with
+    a nonzero determinant; ``residual`` :math:`= \nabla S - A\mu` is zero exactly when
+    :math:`\nabla S \in \mathrm{span}\,\nabla G_a`. Returns ``(mu, residual)``, or None when
+    the gradients are linearly dependent (the level set is not a manifold there).
     """
     a = sympy.Matrix.hstack(*grads)
-    gram = (a.T * a).applyfunc(sympy.cancel)
-    det = sympy.cancel(gram.det())
-    if det == 0:
+    n, m = a.shape
+    subs = [(rows, a.extract(list(rows), list(range(m)))) for rows in combinations(range(n), m)]
+    dets = [(rows, sub, sympy.cancel(sub.det())) for rows, sub in subs]
+    dets = [x for x in dets if not is_zero(x[2])]
+    if not dets:
         return None
-    mu = (gram.LUsolve(a.T * grad_s)).applyfunc(sympy.cancel)
+    if all(x[2].is_number for x in dets):
+        # numbers (a state solved only approximately): the best-conditioned subsystem
+        dets.sort(key=lambda x: -abs(float(x[2])))
+    rows, sub, _ = dets[0]
+    mu = sub.LUsolve(grad_s.extract(list(rows), [0])).applyfunc(sympy.cancel)
     return mu, (grad_s - a * mu).applyfunc(sympy.cancel)
 
 
 def tangent_basis(grads: Sequence[sympy.Matrix]) -> sympy.Matrix:
     """Columns spanning :math:`\\ker[\\nabla G_a^T]` (exact; generic pivots if symbolic)."""
     rows = sympy.Matrix.hstack(*grads).T
-    basis = rows.nullspace(simplify=True)
+    basis = rows.nullspace(iszerofunc=is_zero)
     if not basis:
         return sympy.zeros(rows.shape[1], 0)
     return sympy.Matrix.hstack(*basis).applyfunc(sympy.cancel)
