@@ -21,8 +21,8 @@ substitutes their values (floats read as exact decimals, like :mod:`.admissibili
 from __future__ import annotations
 
 from collections.abc import Sequence
-from itertools import combinations
 from dataclasses import dataclass
+from itertools import combinations
 from typing import TYPE_CHECKING, Any, final
 
 import sympy
