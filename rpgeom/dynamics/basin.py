@@ -194,6 +194,65 @@ def _regular(gs: Sequence[sympy.Expr], levels: Sequence[sympy.Expr],
     return list(sympy.groebner(eqs, *beta, *coords, order="grevlex").exprs) == [1]
 
 
+def _inner(system: MetriplecticSystem, p: sympy.Expr) -> tuple[sympy.Expr, sympy.Expr] | None:
+    """``(q, phi(t))`` when p = phi(q) for a monitored Casimir q and a polynomial phi of
+    degree >= 2 (the Gröbner basis of q's critical points is far cheaper than p's)."""
+    t = sympy.Symbol("t")
+    z = list(system.coords)
+    for q in (system.casimirs or {}).values():
+        dq, dp = sympy.Poly(q, *z).total_degree(), sympy.Poly(p, *z).total_degree()
+        if dq < 1 or dp % dq or dp // dq < 2:
+            continue
+        a = sympy.symbols(f"a0:{dp // dq + 1}")
+        phi = sum((c * t**k for k, c in enumerate(a)), sympy.S.Zero)
+        diff = sympy.Poly(sympy.expand(p - phi.subs(t, q)), *z)
+        sol = sympy.solve(diff.coeffs(), a, dict=True)
+        if sol:
+            return sympy.sympify(q), sympy.expand(phi.subs(sol[0]).subs({c: 0 for c in a}))
+    return None
+
+
+def _composite(elim: sympy.Poly, phi: sympy.Poly, q_star: sympy.Expr, p_star: sympy.Expr
+               ) -> tuple[tuple[sympy.Rational, sympy.Rational], ...]:
+    """Enclosures of phi(c) for every real candidate critical value c of q and every real
+    root c of phi' (where p = phi(q) is critical whatever q does); exact (p*, p*) for the
+    values equal to p* (decided by a common root with phi - p*)."""
+    t = elim.gens[0]
+    cands = [*_isolate(elim, q_star)]
+    dphi = phi.diff(t)
+    if dphi.degree() > 0:
+        cands += [(sympy.Rational(a), sympy.Rational(b)) for (a, b), _m in
+                  dphi.intervals(eps=sympy.Rational(1, 10**12))]
+    level = sympy.Poly(phi.as_expr() - p_star, t)
+    out: set[tuple[sympy.Rational, sympy.Rational]] = {(p_star, p_star)}
+    for a, b in cands:
+        if a == b:
+            value = phi.eval(a)
+            out.add((value, value))
+            continue
+        common = sympy.gcd(level, elim * dphi if dphi.degree() > 0 else elim)
+        if common.degree() > 0 and common.count_roots(a, b) > 0:
+            continue  # exactly at the level p*
+        lo, hi = _enclose(phi, a, b)
+        if lo <= p_star <= hi:
+            raise ValueError("a critical value cannot be separated from S(z*)")
+        out.add((lo, hi))
+    return tuple(sorted(out))
+
+
+def _enclose(phi: sympy.Poly, a: sympy.Rational, b: sympy.Rational
+             ) -> tuple[sympy.Rational, sympy.Rational]:
+    """Rational bounds of phi on [a, b] (ball arithmetic, then exact endpoints)."""
+    x = flint.arb(flint.fmpq(int(a.p), int(a.q))).union(flint.arb(flint.fmpq(int(b.p), int(b.q))))
+    val = compile_arb(phi.as_expr(), phi.gens)(x)
+    return _exact(val.lower()), _exact(val.upper())
+
+
+def _exact(x: flint.arb) -> sympy.Rational:
+    man, exp = x.mid().man_exp()
+    return sympy.Rational(int(man)) * sympy.Rational(2) ** int(exp)
+
+
 def _isolate(elim: sympy.Poly, p_star: sympy.Expr
              ) -> tuple[tuple[sympy.Rational, sympy.Rational], ...]:
     """Exact isolating intervals of the real roots of ``elim``, the root ``p_star`` exactly
@@ -238,9 +297,17 @@ def basin(system: MetriplecticSystem, z_eq: Sequence[Any]) -> Basin:
                                                                            strict=True)),
                                   sympy.S.Zero) for v in z]
     eqs += [g - c for g, c in zip(gs, levels, strict=True)] + [t - p]
-    elim = _eliminant([sympy.expand(e) for e in eqs], z, mults, t)
     p_star = p.subs(at)
-    intervals = _isolate(sympy.Poly(elim, t), p_star)
+    inner = _inner(system, p)
+    if inner is None:
+        elim = _eliminant([sympy.expand(e) for e in eqs], z, mults, t)
+        intervals = _isolate(sympy.Poly(elim, t), p_star)
+    else:  # p = phi(q), q a Casimir: the critical values of q, mapped by phi
+        q, phi_t = inner
+        eqs = [sympy.diff(q, v) - sum((m * sympy.diff(g, v) for m, g in zip(
+            mults, gs, strict=True)), sympy.S.Zero) for v in z] + eqs[len(z):-1] + [t - q]
+        elim = _eliminant([sympy.expand(e) for e in eqs], z, mults, t)
+        intervals = _composite(sympy.Poly(elim, t), sympy.Poly(phi_t, t), q.subs(at), p_star)
     below = [b for a, b in intervals if b < p_star]
     p_crit = max(below) if below else None
     if p_crit is None:
