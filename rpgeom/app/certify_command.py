@@ -19,7 +19,7 @@ from typing import Any
 
 from rpgeom.app.cli_support import UsageError, emit, parse_floats, system_from_args
 
-__all__ = ["extend_stability", "cmd_certify"]
+__all__ = ["extend_stability", "extend_map", "cmd_certify", "cmd_certified_map"]
 
 
 def extend_stability(p: argparse.ArgumentParser) -> None:
@@ -41,6 +41,46 @@ def extend_stability(p: argparse.ArgumentParser) -> None:
         else:
             plain(args)
     p.set_defaults(func=dispatch)
+
+
+def extend_map(p: argparse.ArgumentParser) -> None:
+    """Add ``--certify`` to the ``map`` parser ``p``: the map, then its certified layer
+    (:mod:`rpgeom.app.certified_map`) in the summary and the JSON."""
+    p.add_argument("--certify", action="store_true",
+                   help="also certify every cell (exact energy–Casimir criterion of the "
+                        "family) and count contradictions with the sampled stability")
+    plain: Callable[[argparse.Namespace], None] = p.get_default("func")
+    p.set_defaults(func=lambda args: cmd_certified_map(args) if args.certify else plain(args))
+
+
+def cmd_certified_map(args: argparse.Namespace) -> None:
+    """``rpgeom map --certify``: the map of ``cmd_map`` and the certified cells."""
+    from rpgeom.app.certified_map import certify_cells
+    from rpgeom.app.cli_support import check_map_budget, output_dir, parse_range, plain_stem
+    from rpgeom.app.stability_map import stability_map
+    from rpgeom.dynamics.gate import admit_run
+
+    s = system_from_args(args)
+    admit_run(s, "map", args.allow_indefinite)
+    ga, gb = parse_range(args.a, "--a"), parse_range(args.b, "--b")
+    output_dir(args.out, "--out"), plain_stem(args.stem)
+    check_map_budget(len(ga), len(gb), args.t_final, args.dt)
+    extra = {"dask": args.dask} if args.dask else {}
+    smap = stability_map(s, args.family, ga, gb, args.t_final, dt=args.dt,
+                         allow_indefinite=args.allow_indefinite, **extra)
+    try:
+        cells = certify_cells(s, smap)
+    except ValueError as exc:
+        raise UsageError(f"{s.name}: --certify: {exc}") from None
+    paths = smap.save(args.out, args.stem)
+    data = {"system": s.name, "family": args.family, "shape": list(smap.shape),
+            "fractions": smap.fractions(), "files": [str(p) for p in paths],
+            "certified": {w: int((cells.verdict == w).sum())
+                          for w in ("stable", "unstable", "undecided")},
+            "contradictions": int(cells.contradictions.sum()),
+            "criterion": cells.criterion.latex(), "summary": smap.summary() + cells.summary()}
+    emit(args, data, smap.summary() + cells.summary()
+         + "\n".join(f"wrote {p}" for p in paths))
 
 
 def cmd_certify(args: argparse.Namespace) -> None:

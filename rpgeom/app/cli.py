@@ -170,6 +170,7 @@ def _add_map(sub: argparse._SubParsersAction) -> None:
                    "(default: run in this process)")
     p.add_argument("--allow-indefinite", action="store_true", help=sc.ALLOW_INDEFINITE_HELP)
     p.set_defaults(func=sc.cmd_map)
+    certify_command.extend_map(p)  # --certify
 
 
 def _add_reproduce(sub: argparse._SubParsersAction) -> None:
