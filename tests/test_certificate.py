@@ -126,3 +126,14 @@ def test_json_and_html():
     assert len(data["witness"]) == 6
     assert "unstable" in cert._repr_html_()
     assert np.isfinite(float(sympy.Rational(data["witness_value"])))
+
+
+def test_cli_certify_json_and_refusal(capsys):
+    from rpgeom.app.cli import main
+
+    assert main(["stability", "heavy_top", "--equilibrium", "0,0,3,0,0,3", "--certify",
+                 "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["verdict"] == "unstable" and data["witness"] == ["1/2", "0", "0", "1", "0", "0"]
+    assert main(["stability", "heavy_top", "--equilibrium", "0.1,0,5,0,0,3", "--certify"]) == 2
+    assert "not a critical point" in capsys.readouterr().err

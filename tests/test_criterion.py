@@ -137,3 +137,29 @@ def test_latex_and_kirchhoff_family():
     z[:, 2], z[:, 5] = A, B
     classes, _ = linear_classification(s, z)
     assert np.array_equal(crit.holds({"a": A, "b": B, **s.parameters}), classes == STABLE)
+
+
+def test_certified_map_cells_exact_and_consistent():
+    """The map layer on a small grid (a stand-in map carrying what certify_cells reads): the
+    exact per-cell verdicts equal helpers.corrected_stable off the boundary, the cell (4, 4)
+    on L² = 4G is undecided, and a planted inconsistency is counted as a contradiction."""
+    from types import SimpleNamespace
+
+    from rpgeom.app.certified_map import certify_cells
+    from rpgeom.app.stability_map import NOT_CONV
+
+    s = cached_system("heavy_top", entropy="linear")
+    ga, gb = np.array([1.0, 3.0, 4.0, 6.0]), np.array([0.5, 2.0, 4.0])
+    want = np.array([[corrected_stable("linear", a, b, 0.1, 1.0, 1.0) for b in gb] for a in ga])
+    linear = np.where(want, STABLE, "unstable").astype(object)
+    linear[0, 0] = STABLE  # planted: (L, G) = (1, 0.5) is certified unstable
+    fake = SimpleNamespace(at_equilibria=True, family="equilibrium", grid_a=ga, grid_b=gb,
+                           linear=linear, returned=want, outcome=np.full(want.shape, "upright"))
+    cells = certify_cells(s, fake)
+    assert cells.verdict[2, 2] == "undecided"
+    off = np.ones(want.shape, bool)
+    off[2, 2] = False
+    assert np.array_equal(cells.verdict[off] == "stable", want[off])
+    assert cells.contradictions.sum() == 1 and cells.contradictions[0, 0]
+    assert "contradictions with the linear classification: 1" in cells.summary()
+    assert NOT_CONV not in fake.outcome
