@@ -9,6 +9,10 @@ Heavy top, I1 = 1, I3 = 2, xi = 1, lam = 1, the three entropies:
 * ``basin`` on the level set of z* (Gröbner eliminant, exact root isolation) and
   ``basin.contains`` of one state of that level set (simulation + Krawczyk path).
 
+* the certified layer of a 256 x 256 map of the ``equilibrium`` family
+  (:func:`rpgeom.app.certified_map.certify_cells`, exact per cell; the sampled map itself is
+  timed by ``rpgeom map ... --certify``, see benchmarks/README or the issue's report).
+
 Targets (issue 21): one certificate <= 1 s, a basin on one level set <= 10 s.
 """
 
@@ -16,10 +20,12 @@ from __future__ import annotations
 
 import math
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
 import rpgeom
+from rpgeom.app.certified_map import certify_cells
 
 Z_STAR = [0, 0, 5, 0, 0, 3]
 
@@ -49,5 +55,19 @@ def main() -> None:
               f"{tc:>8.2f}s  {cert.verdict} / {b.s_crit:.6g} / {member.certified}")
 
 
+def map_layer() -> None:
+    top = rpgeom.systems.get("heavy_top", entropy="linear")
+    ga, gb = np.linspace(1, 8, 256), np.linspace(0.5, 5, 256)
+    shape = (ga.size, gb.size)
+    stand_in = SimpleNamespace(at_equilibria=True, family="equilibrium", grid_a=ga, grid_b=gb,
+                               linear=np.full(shape, "n/a", dtype=object),
+                               returned=np.zeros(shape, bool),
+                               outcome=np.full(shape, "upright", dtype=object))
+    cells, dt = _timed(certify_cells, top, stand_in)
+    print(f"certified layer of a 256 x 256 map (linear entropy): {dt:.2f} s, "
+          f"{int((cells.verdict == 'stable').sum())} cells certified stable")
+
+
 if __name__ == "__main__":
+    map_layer()
     main()

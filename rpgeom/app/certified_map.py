@@ -85,9 +85,28 @@ def certify_cells(system: MetriplecticSystem, smap: StabilityMap) -> CertifiedCe
     syms = [a_sym, b_sym, *values]
     args = [A, B, *values.values()]
 
+    fargs = [np.asarray(A, float), np.asarray(B, float), *map(float, values.values())]
+
     def exact(expr: Any) -> np.ndarray:
-        fn = sympy.lambdify(syms, expr, modules="numpy")
-        return np.broadcast_to(np.asarray(fn(*args), dtype=object), A.shape)
+        r"""The value of ``expr`` per cell, exact where its sign matters: the expanded
+        polynomial is evaluated in floats with the rounding bound
+        :math:`10^{-12}\,\tilde p(|x|)` (:math:`\tilde p`: absolute coefficients; the
+        bound dwarfs the float error of evaluation and of reading the decimals), and cells
+        within the bound of 0 are evaluated again in Fractions."""
+        poly = sympy.Poly(sympy.expand(expr), *syms)
+        value = sympy.lambdify(syms, poly.as_expr(), modules="numpy")
+        bound = sympy.lambdify(syms, sum((abs(c) * sympy.Mul(*(x**k for x, k in zip(
+            syms, m, strict=True))) for m, c in poly.terms()), sympy.S.Zero), modules="numpy")
+        approx = np.broadcast_to(np.asarray(value(*fargs), float), A.shape)
+        margin = 1e-12 * np.broadcast_to(np.asarray(bound(*map(np.abs, fargs)), float),
+                                         A.shape)
+        out = np.sign(approx).astype(object)
+        near = np.abs(approx) <= margin
+        if near.any():
+            fn = sympy.lambdify(syms, poly.as_expr(), modules="numpy")
+            sub = [a[near] if isinstance(a, np.ndarray) else a for a in args]
+            out[near] = np.asarray(fn(*sub), dtype=object)
+        return out
 
     stable = np.ones(A.shape, dtype=bool)
     # the conditions are products of integer polynomials (factor_list), so Fractions in give
