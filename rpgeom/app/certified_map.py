@@ -97,9 +97,10 @@ def certify_cells(system: MetriplecticSystem, smap: StabilityMap) -> CertifiedCe
         value = sympy.lambdify(syms, poly.as_expr(), modules="numpy")
         bound = sympy.lambdify(syms, sum((abs(c) * sympy.Mul(*(x**k for x, k in zip(
             syms, m, strict=True))) for m, c in poly.terms()), sympy.S.Zero), modules="numpy")
-        approx = np.broadcast_to(np.asarray(value(*fargs), float), A.shape)
-        margin = 1e-12 * np.broadcast_to(np.asarray(bound(*map(np.abs, fargs)), float),
-                                         A.shape)
+        approx = np.broadcast_to(np.asarray(value(*fargs), dtype=np.float64), A.shape)
+        absolute = [np.abs(x) for x in fargs]
+        margin = np.broadcast_to(np.asarray(bound(*absolute), dtype=np.float64), A.shape)
+        margin = margin * 1e-12
         out = np.sign(approx).astype(object)
         near = np.abs(approx) <= margin
         if near.any():
