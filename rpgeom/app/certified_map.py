@@ -85,7 +85,8 @@ def certify_cells(system: MetriplecticSystem, smap: StabilityMap) -> CertifiedCe
     syms = [a_sym, b_sym, *values]
     args = [A, B, *values.values()]
 
-    fargs = [np.asarray(A, float), np.asarray(B, float), *map(float, values.values())]
+    fargs: list[Any] = [np.asarray(A, float), np.asarray(B, float),
+                        *map(float, values.values())]
 
     def exact(expr: Any) -> np.ndarray:
         r"""The value of ``expr`` per cell, exact where its sign matters: the expanded
