@@ -82,3 +82,18 @@ def test_off_the_level_set_is_not_certified(upright):
 def test_unstable_equilibrium_has_no_basin(top):
     with pytest.raises(ValueError, match="not exactly certified stable"):
         basin(top, [0, 0, 3, 0, 0, 3])
+
+
+def test_compactness_test():
+    """The bounded-level-set test: the heavy top's invariants bound Γ, then L; a hyperbolic
+    invariant bounds nothing (hand check)."""
+    import sympy
+
+    from rpgeom.dynamics.basin import _compact
+
+    L1, L2, L3, G1, G2, G3 = sympy.symbols("L1 L2 L3 G1 G2 G3")
+    h = (L1**2 + L2**2) / 2 + L3**2 / 4 + G3
+    c = G1**2 + G2**2 + G3**2
+    assert _compact([h, c], [L1, L2, L3, G1, G2, G3])
+    assert not _compact([h], [L1, L2, L3, G1, G2, G3])
+    assert not _compact([L1**2 - L2**2], [L1, L2])

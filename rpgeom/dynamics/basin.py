@@ -13,11 +13,11 @@ are those of :math:`p|_\Sigma` and are ordered alike.
    complex critical points: a superset, which only makes the basin smaller). Its real roots are
    isolated exactly (rational intervals, Sturm/Vincent). Positive-dimensional critical sets
    (the circles of tilted heavy tops) are covered: :math:`p` is constant on them.
-2. **Regularity.** :math:`\Sigma` is a compact manifold: compact because one conserved
-   invariant is coercive on it (for the heavy top :math:`|\Gamma|^2 = c` bounds
-   :math:`\Gamma` and then :math:`H = h` bounds :math:`L`; checked here as a Gröbner basis
-   ``[1]`` of :math:`\{\sum\beta_a\nabla G_a = 0, G = g, |\beta|^2 = 1\}`, i.e. the gradients
-   are independent on all of :math:`\Sigma`).
+2. **Regularity.** :math:`\Sigma` is a compact manifold: bounded because invariants bound the
+   variables in turn (``_compact``: for the heavy top :math:`|\Gamma|^2 = c` bounds
+   :math:`\Gamma` and then :math:`H = h` bounds :math:`L`), a manifold because the gradients
+   are independent on all of it (a Gröbner basis ``[1]`` of
+   :math:`\{\sum\beta_a\nabla G_a = 0, G = g, |\beta|^2 = 1\}`).
 3. **The basin.** With :math:`p_c` the largest candidate value below :math:`p^* = p(z^*)`
    (for a logarithm at least 0, the domain's edge), the component :math:`U` of
    :math:`\{z\in\Sigma : p(z) > p_c\}` containing :math:`z^*` is forward invariant
@@ -271,6 +271,31 @@ def _isolate(elim: sympy.Poly, p_star: sympy.Expr
     return tuple(sorted(out))
 
 
+def _compact(gs: Sequence[sympy.Expr], coords: Sequence[sympy.Symbol]) -> bool:
+    """A sufficient test that the level set is bounded: repeatedly, an invariant whose part
+    of degree 2 in its not yet bounded variables V is a constant positive definite form, with
+    the rest of degree <= 1 in V (coefficients in bounded variables), bounds V on the level
+    set (|Gamma|^2 = c bounds Gamma; then H = h bounds L)."""
+    bounded: set[sympy.Symbol] = set()
+    progress = True
+    while progress and len(bounded) < len(coords):
+        progress = False
+        for g in gs:
+            v = [x for x in coords if x not in bounded and g.has(x)]
+            if not v:
+                continue
+            poly = sympy.Poly(g, *v)
+            if poly.total_degree() != 2:
+                continue
+            quad = sympy.hessian(sum((c * sympy.Mul(*(x**k for x, k in zip(v, m, strict=True)))
+                                      for m, c in poly.terms() if sum(m) == 2), sympy.S.Zero), v)
+            if quad.free_symbols or not quad.is_positive_definite:
+                continue
+            bounded |= set(v)
+            progress = True
+    return len(bounded) == len(coords)
+
+
 def basin(system: MetriplecticSystem, z_eq: Sequence[Any]) -> Basin:
     """The certified :class:`Basin` of the stable equilibrium ``z_eq`` (module docstring).
 
@@ -288,6 +313,9 @@ def basin(system: MetriplecticSystem, z_eq: Sequence[Any]) -> Basin:
     gs = [sympy.expand(sympy.sympify(g).subs(subs)) for g in d.invariants]
     at = dict(zip(z, cert.state, strict=True))
     levels = [g.subs(at) for g in gs]
+    if not _compact(gs, z):
+        raise ValueError("cannot prove the level set bounded (no invariant bounds all the "
+                         "state variables): the basin argument needs a compact level set")
     if not _regular(gs, levels, z):
         raise ValueError("the level set is not a manifold everywhere (dependent gradients of "
                          "the conserved invariants somewhere on it)")
