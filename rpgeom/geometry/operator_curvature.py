@@ -67,6 +67,7 @@ from rpgeom.geometry.lie_operations import (
 from rpgeom.geometry.metric import ConstantMetric, EuclideanMetric, Metric
 from rpgeom.geometry.metric_operator import MetricOperator, TraceForm
 from rpgeom.geometry.poisson import LiePoisson
+from rpgeom.geometry.skew_field import SkewField
 
 if TYPE_CHECKING:
     from rpgeom.geometry.connection import ContravariantConnection
@@ -190,6 +191,23 @@ class OperatorCurvature(Curvature):
         r = gam(h, x - w, sh, None, ops.bracket(h, x + w)) - gam(s, y, ss)
         return -ops.sharp(r)
 
+    @cached_property
+    def _skew(self) -> SkewField | None:
+        # so, su, u with a metric keeping the algebra: one product per commutator, the
+        # double bracket for a certified bi-invariant metric (rpgeom.geometry.skew_field)
+        ops = self.operations
+        if not isinstance(ops, MatrixOperations):
+            return None
+        return SkewField.of(ops.representation, ops.metric, ops.sign)
+
+    def _numeric_field(self, h: np.ndarray, s: np.ndarray, checked: bool = False) -> Any:
+        """``_field`` for numeric matrices: the skew-Hermitian form where it applies
+        (``checked``: the inputs are known elements of the algebra)."""
+        fast = self._skew
+        if fast is not None and (checked or fast.accepts(h, s)):
+            return fast(h, s)
+        return self._field(h, s)
+
     def _hamiltonian(self, z: Any, dh: Any) -> Any:
         # J^{ij} h_j = sign C^{ij}_k z^k h_j = -sign coad(h, z)_i
         return -self.operations.sign * self.operations.coad(dh, z)
@@ -230,7 +248,8 @@ class OperatorCurvature(Curvature):
         One action instead of ``n`` (pair symmetry; see the module docstring).
         """
         h, s = self._element(dh, "dH"), self._element(ds, "dS")
-        return self.operations.dual_coordinates(self._field(h, s))
+        # elements built from coordinates are in the algebra: no skewness check
+        return self.operations.dual_coordinates(self._numeric_field(h, s, checked=True))
 
     def hamiltonian_field(self, z: Any, dh: Any) -> np.ndarray:
         """:math:`J^{ij}\\partial_j H = c^{ij}_k z^k\\,\\partial_jH`."""
@@ -279,12 +298,12 @@ class OperatorCurvature(Curvature):
     def metriplectic_field_matrix(self, dh: Any, ds: Any) -> np.ndarray:
         """The dual matrix M (Frobenius-identified, :math:`z_k = \\langle M, E_k\\rangle_F`)
         of :math:`-g^\\sharp R(DH, DS)DH`."""
-        return np.asarray(self._field(*self._matrices(dh, ds)))
+        return np.asarray(self._numeric_field(*self._matrices(dh, ds)))
 
     def vector_field_matrix(self, z: Any, dh: Any, ds: Any, scale: float = 1.0) -> np.ndarray:
         """The dual matrix of :math:`J\\nabla H + s\\,M\\nabla S` at the dual matrix ``Z``."""
         zz, h, s = self._matrices(z, dh, ds)
-        return np.asarray(self._hamiltonian(zz, h) + scale * self._field(h, s))
+        return np.asarray(self._hamiltonian(zz, h) + scale * self._numeric_field(h, s))
 
     # -- admissibility ----------------------------------------------------------------------
     def dissipation_verdict(self) -> DissipationVerdict:
