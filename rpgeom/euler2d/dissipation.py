@@ -12,13 +12,16 @@ field of rpgeom, :math:`-\sharp R(D_H, D_S)D_H`, is then the double bracket
 :func:`curvature_field` returns that field as rpgeom's operator curvature computes it
 (:meth:`OperatorCurvature.metriplectic_field_matrix
 <rpgeom.geometry.operator_curvature.OperatorCurvature.metriplectic_field_matrix>` on the
-matrix representation of ``su``), never from the formula above; :func:`double_bracket` is the
-formula, kept as the independent second method the tests compare with.
+matrix representation of ``su``): for the trace form, certified bi-invariant, the curvature
+itself selects this double bracket (two products, :mod:`rpgeom.geometry.skew_field`), so the
+tests also compare :func:`curvature_field` with the exact curvature tensors;
+:func:`double_bracket` is the formula written out, the second method they compare with.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
@@ -47,11 +50,13 @@ def curvature_field(n: int) -> tuple[MatrixField, str]:
     matrix representation, Lie–Poisson sign -1. Returns the field and a one-line name of its
     source (recorded in run summaries). The construction is cheap (the representation builds
     its structure constants lazily, and the matrix backend never needs them); one evaluation
-    is a handful of :math:`N \times N` products, :math:`O(N^3)`.
+    is two :math:`N \times N` products, :math:`O(N^3)` (the double bracket, one product
+    per commutator: :mod:`rpgeom.geometry.skew_field`).
     """
     algebra = algebras.get("su", n=n)
     curvature = OperatorCurvature.for_matrices(algebra.representation, metric=TraceForm(),
                                                sign=-1)
-    field: MatrixField = curvature.metriplectic_field_matrix
+    # the model's D_H = -P, D_S = -W are su(N) elements (skew-Hermitian): no per-call check
+    field: MatrixField = partial(curvature.metriplectic_field_matrix, in_algebra=True)
     return field, "OperatorCurvature.for_matrices(su(N), TraceForm(), sign=-1)"
 

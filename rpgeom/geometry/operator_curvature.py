@@ -37,8 +37,11 @@ bincounts over the structure constants (:math:`O(\mathrm{nnz}\,C)`) or by matrix
 :math:`R(a,b)c = \tfrac14[a,[b,c]] - \tfrac14[b,[a,c]] - \tfrac12[[a,b],c] = -\tfrac14[[a,b],c]`,
 so the field is the double bracket :math:`\tfrac14 g^\sharp[[dH, dS], dH]`,
 :math:`(a, b; a, b) = \tfrac14|[a,b]|^2` and :math:`\dot S = \tfrac{s}{4}|[dH, dS]|^2 \ge 0`.
-The code does not special-case this; the tests show it, and
-:meth:`OperatorCurvature.dissipation_verdict` uses it.
+:meth:`OperatorCurvature.dissipation_verdict` uses it, and for so, su, u with a metric
+certified bi-invariant (the trace form; equal basis weights) the numeric field is this double
+bracket; otherwise those families take the general formula in one product per commutator
+(:mod:`rpgeom.geometry.skew_field`, ten products instead of twenty). ``field_elements`` (and
+every other backend) keeps the formulas above, written once; the tests compare the two.
 
 Numbers are floats; the exact tensors
 (:class:`~rpgeom.geometry.tensor_curvature.TensorCurvature`) remain the reference and the
@@ -295,10 +298,16 @@ class OperatorCurvature(Curvature):
         """:math:`R(A, B)C`, an ``(N, N)`` matrix of the algebra."""
         return np.asarray(self._action(*self._matrices(a, b, c)))
 
-    def metriplectic_field_matrix(self, dh: Any, ds: Any) -> np.ndarray:
+    def metriplectic_field_matrix(self, dh: Any, ds: Any, in_algebra: bool = False) -> np.ndarray:
         """The dual matrix M (Frobenius-identified, :math:`z_k = \\langle M, E_k\\rangle_F`)
-        of :math:`-g^\\sharp R(DH, DS)DH`."""
-        return np.asarray(self._numeric_field(*self._matrices(dh, ds)))
+        of :math:`-g^\\sharp R(DH, DS)DH`.
+
+        For so, su, u the one-product form of :mod:`rpgeom.geometry.skew_field` is used when
+        both matrices are skew-Hermitian (checked to 1e-10 relative, O(N^2)); ``in_algebra``
+        true: the caller vouches that they are elements of the algebra, the check is skipped.
+        """
+        h, s = self._matrices(dh, ds)
+        return np.asarray(self._numeric_field(h, s, checked=in_algebra))
 
     def vector_field_matrix(self, z: Any, dh: Any, ds: Any, scale: float = 1.0) -> np.ndarray:
         """The dual matrix of :math:`J\\nabla H + s\\,M\\nabla S` at the dual matrix ``Z``."""

@@ -16,20 +16,23 @@ module's ``_field`` (four Γ, [h, s] once) is, term by term,
 
 .. math::
    a = [\mathcal Gs, h] + [\mathcal Gh, s],\quad b = [\mathcal Gh, h],\quad
-   x = \Gamma(s, h) = \tfrac\sigma2(-[h, s] - \mathcal G^{-1}a),\quad
-   y = \Gamma(h, h) = -\sigma\mathcal G^{-1}b,\quad w = \sigma[h, s],
+   C = [h, s],\quad A = \mathcal G^{-1}a,\quad Y = \mathcal G^{-1}b:
 
-   k = [h, x + w] - [s, y],\qquad
-   c = [\mathcal Gh, u] + [\mathcal Gu, h] - [\mathcal Gs, y] - [\mathcal Gy, s]
-   \quad (u = x - w),
+   x = \Gamma(s, h) = -\tfrac\sigma2(C + A),\quad y = \Gamma(h, h) = -\sigma Y,\quad
+   w = \sigma C,
 
-   -\mathcal G R(h, s)h = -\tfrac\sigma2(\mathcal G k - c):
+and with :math:`R(h, s)h = \Gamma(h, x - w) + \sigma[h, w] - \Gamma(s, y)`,
+:math:`\mathcal G(x - w) = -\tfrac\sigma2(3\mathcal GC + a)` and :math:`\mathcal Gy = -\sigma b`
+(no solve), the last solve of the Γ meeting the final :math:`\mathcal G` (they cancel) and
+:math:`\sigma^2 = 1`,
 
-the last solve of the four Γ meets the final :math:`\mathcal G` and cancels, and
-:math:`\mathcal Gu = \tfrac\sigma2(-3\mathcal G[h, s] - a)`,
-:math:`\mathcal Gy = -\sigma b` need no solve. That is ten products (five commutators'
-worth), four applications of :math:`\mathcal G` and two solves, against twenty products,
-five applications and four solves in the general form.
+.. math::
+   -\mathcal G R(h, s)h = \tfrac14\Big(\mathcal G\big([h, A - C] - 2[s, Y]\big)
+   - [\mathcal Gh, A + 3C] - [3\mathcal GC + a, h] + 2[\mathcal Gs, Y] + 2[b, s]\Big).
+
+Each bracketed sum is one :math:`P - P^\dagger`: ten products (five commutators' worth),
+four applications of :math:`\mathcal G` and two solves, against twenty products, five
+applications and four solves in the general form (the sign drops out, as it does from R).
 
 **Certified bi-invariant metrics** (:class:`~rpgeom.geometry.metric_operator.TraceForm`, and
 :class:`~rpgeom.geometry.metric_operator.BasisWeight` with equal weights, whose
@@ -144,27 +147,22 @@ class SkewField:
         return self._general(h, s, hs)
 
     def _general(self, h: np.ndarray, s: np.ndarray, hs: np.ndarray) -> np.ndarray:
-        sigma, half = self.sign, 0.5 * self.sign
+        # the module docstring's terms with the signs and halves collected: x = -σ/2 (C + A),
+        # y = -σ Y, u = -σ/2 (A + 3C), x + w = -σ/2 (A - C), Gu = -σ/2 (3 GC + a), Gy = -σ b
+        # (C = [h, s], A = G^-1 a, Y = G^-1 b); σ^2 = 1 leaves
+        # field = ¼ (G[h, A - C] - 2G[s, Y] - [Gh, A + 3C] - [3GC + a, h] + 2[Gs, Y] + 2[b, s])
         gh, gs = self._g(h), self._g(s)
         p = gs @ h
         p += gh @ s
         a = _skew_part(p)  # [Gs, h] + [Gh, s]
         b = _skew_part(gh @ h)  # [Gh, h]
-        ghs = self._g(hs)
-        x = -half * (hs + self._g_inv(a))  # Γ(s, h)
-        y = -sigma * self._g_inv(b)  # Γ(h, h)
-        w = sigma * hs
-        u, v = x - w, x + w
-        gu = -half * (3.0 * ghs + a)  # G(x - w) without a solve
-        gy = -sigma * b  # G y
-        q = h @ v
-        q -= s @ y
-        k = _skew_part(q)  # [h, x + w] - [s, y]
-        p = gh @ u
-        p += gu @ h
-        p -= gs @ y
-        p -= gy @ s
-        c = _skew_part(p)  # [Gh, u] + [Gu, h] - [Gs, y] - [Gy, s]
-        out = self._g(k) - c
-        out *= -half
+        big_a, y2 = self._g_inv(a), 2.0 * self._g_inv(b)
+        q = h @ (big_a - hs)
+        q -= s @ y2
+        p = gh @ (big_a + 3.0 * hs)
+        p += (3.0 * self._g(hs) + a) @ h
+        p -= gs @ y2
+        p -= (2.0 * b) @ s
+        out = self._g(_skew_part(q)) - _skew_part(p)
+        out *= 0.25
         return out
