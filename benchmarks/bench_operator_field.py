@@ -7,6 +7,10 @@ Koszul formula R(h,s)h = G(h,G(s,h)) - G(s,G(h,h)) - G(sign[h,s],h) with the met
 operator's apply/solve, and the double bracket 1/4 [[H,S],H] for the trace form),
 (b) one N x N commutator and (c) the bincount path (structure-constant backend) for
 so(40)/so(80). Then su(128) (dim 16,383): time per evaluation and peak memory.
+Target (issue 25, item 3): the library rows <= 12x one commutator of the representation's
+dtype; each library row says met or missed (and by how much). Products per evaluation: the
+library's skew-Hermitian form (rpgeom.geometry.skew_field) 10 for a general metric, 2 for a
+certified bi-invariant one (the double bracket); the direct formula (a) 40, (a') 4.
 Run: python benchmarks/bench_operator_field.py
 """
 
@@ -21,6 +25,7 @@ os.environ.setdefault("RPGEOM_MAX_ALGEBRA_DIM", "4000")
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+import subprocess  # noqa: E402
 import time  # noqa: E402
 import tracemalloc  # noqa: E402
 
@@ -71,8 +76,28 @@ def double_bracket(h, s):
     return 0.25 * (hs @ h - h @ hs)
 
 
+TARGET = 12.0  # x one commutator (issue 25, item 3)
+
+
 def row(label, t, ref_direct, ref_comm):
-    print(f"  {label:<52} {1e3 * t:>9.3f} ms {t / ref_direct:>9.2f}x {t / ref_comm:>9.1f}x")
+    verdict = ""
+    if not label.startswith("("):  # a library row: against the target
+        ratio = t / ref_comm
+        verdict = ("  target <= 12x: met" if ratio <= TARGET else
+                   f"  target <= 12x: MISSED by {ratio / TARGET:.2f}x")
+        SUMMARY.append((ratio <= TARGET, ratio))
+    print(f"  {label:<52} {1e3 * t:>9.3f} ms {t / ref_direct:>9.2f}x {t / ref_comm:>9.1f}x"
+          f"{verdict}")
+
+
+SUMMARY: list[tuple[bool, float]] = []
+
+
+def load() -> str:
+    try:
+        return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    except OSError:
+        return "uptime unavailable"
 
 
 def matrix_rows(family, n, rng):
@@ -144,6 +169,7 @@ def large_row(rng):
 
 def main() -> None:
     print(__doc__.strip().splitlines()[0])
+    print(f"load: {load()}")
     rng = np.random.default_rng(0)
     for family, n in (("so", 80), ("su", 64)):
         matrix_rows(family, n, rng)
@@ -151,7 +177,12 @@ def main() -> None:
     for n in (40, 80):
         bincount_rows(n, rng)
     large_row(rng)
-    print("targets: <= 3x the direct numpy formula, <= 15x one commutator (so(80), su(64))")
+    met = sum(ok for ok, _ in SUMMARY)
+    worst = max(r for _, r in SUMMARY)
+    print(f"target <= 12x one commutator (so(80), su(64); trace form and BasisWeight; matrix "
+          f"and coordinates): {met} of {len(SUMMARY)} rows met, worst {worst:.1f}x"
+          f" -- {'met' if met == len(SUMMARY) else 'MISSED'}")
+    print(f"load after: {load()}")
 
 
 if __name__ == "__main__":

@@ -101,6 +101,11 @@ def test_fast_field_takes_batches():
     assert batch.shape == (3, rep.n, rep.n)
     for k in range(3):
         _close(batch[k], reference_field(hs[0, k], hs[1, k], metric.apply, metric.solve, -1))
+    # any memory layout: Fortran order, a transposed view of a copy
+    H, S = hs[0, 0], hs[1, 0]
+    want = reference_field(H, S, metric.apply, metric.solve, -1)
+    _close(op.metriplectic_field_matrix(np.asfortranarray(H), S), want)
+    _close(op.metriplectic_field_matrix(np.ascontiguousarray(H.T).T, S.T.copy().T), want)
 
 
 def test_matrices_outside_the_algebra_take_the_general_formula():

@@ -76,11 +76,15 @@ def _skew_part(p: np.ndarray) -> np.ndarray:
     return p - _adjoint(p)
 
 
+def _largest(a: np.ndarray) -> float:
+    # max |entry| of the real and imaginary parts (views, any memory layout): no sqrt
+    if a.dtype.kind != "c":
+        return float(np.abs(a).max(initial=0.0))
+    return max(float(np.abs(a.real).max(initial=0.0)), float(np.abs(a.imag).max(initial=0.0)))
+
+
 def _is_skew(a: np.ndarray, tol: float = _SKEW_TOL) -> bool:
-    d = a + _adjoint(a)
-    if d.dtype.kind == "c":
-        d, a = d.view(np.float64), np.ascontiguousarray(a).view(np.float64)
-    return bool(np.abs(d).max(initial=0.0) <= tol * np.abs(a).max(initial=0.0))
+    return _largest(a + _adjoint(a)) <= tol * _largest(a)
 
 
 def _keeps_the_algebra(metric: MetricOperator, rep: Any) -> bool:
