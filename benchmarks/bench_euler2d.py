@@ -54,7 +54,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from rpgeom.euler2d.dissipation import curvature_field  # noqa: E402
+from rpgeom.euler2d.dissipation import curvature_field, double_bracket  # noqa: E402
 from rpgeom.euler2d.evolution import FieldRun, evolve  # noqa: E402
 from rpgeom.euler2d.initial import random_vorticity  # noqa: E402
 from rpgeom.euler2d.integrators import isospectral_step  # noqa: E402
@@ -218,6 +218,7 @@ def main(argv: list[str] | None = None) -> int:
           flush=True)
     rows = []
     model = ZeitlinModel(a.n, field, scale=a.scale, source=source)
+    _field_cost(field, model, w0)
     start = time.perf_counter()
     run = evolve(model, w0, a.t_final, a.dt, steady_tol=a.steady_tol)
     relax_wall = time.perf_counter() - start
@@ -232,6 +233,26 @@ def main(argv: list[str] | None = None) -> int:
           f"(target at N = 64 <= 60 s: {_verdict(relax_wall / 60, 1.0)})", flush=True)
     _peer_section(a)
     return 0 if run.converged else 1
+
+
+def _field_cost(field, model: ZeitlinModel, w: np.ndarray) -> None:
+    """One dissipative field evaluation (what each solver iteration calls) beside the double
+    bracket written out and one commutator, best of round-robin rounds."""
+    p = model.stream(w)
+    cands = {"field": lambda: field(-p, -w), "written": lambda: double_bracket(-p, -w),
+             "comm": lambda: p @ w - w @ p}
+    best = dict.fromkeys(cands, float("inf"))
+    for _ in range(20):
+        for k, f in cands.items():
+            t = time.perf_counter()
+            for _ in range(5):
+                f()
+            best[k] = min(best[k], (time.perf_counter() - t) / 5)
+    print(f"dissipative field per evaluation: {1e3 * best['field']:.3f} ms = "
+          f"{best['field'] / best['comm']:.1f}x one commutator (2 products: the double "
+          f"bracket in one product per commutator); written out 1/4[[H,S],H] "
+          f"{1e3 * best['written']:.3f} ms; one commutator {1e3 * best['comm']:.3f} ms",
+          flush=True)
 
 
 def _peer_section(a: argparse.Namespace) -> None:
