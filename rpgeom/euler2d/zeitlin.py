@@ -65,7 +65,8 @@ class ZeitlinModel:
         The truncation :math:`N`.
     metriplectic : MatrixField
         ``(D_H, D_S) -> -♯R(D_H, D_S)D_H`` as a matrix (see
-        :func:`rpgeom.euler2d.dissipation.curvature_field`).
+        :func:`rpgeom.euler2d.dissipation.curvature_field`); quadratic in ``D_H`` and linear
+        in ``D_S``, as the curvature's field is (the model calls it at ``(P, W)`` and negates).
     scale : float
         The dissipation scale :math:`s \ge 0` (0: pure Euler).
     casimir_orders : int
@@ -127,7 +128,9 @@ class ZeitlinModel:
         if self.scale == 0:
             return np.zeros_like(w)
         p = self.stream(w) if p is None else p
-        return self.scale * self.metriplectic(-p, -w)
+        # M(-P, -W) = -M(P, W): the field is quadratic in D_H and linear in D_S (R is
+        # trilinear, the metric linear), so the two negations fold into the scale
+        return (-self.scale) * self.metriplectic(p, w)
 
     def field(self, w: np.ndarray) -> np.ndarray:
         """The total field, Hamiltonian plus dissipative (one Poisson solve)."""

@@ -147,7 +147,11 @@ class SkewField:
         r""":math:`-\mathcal G R(h, s)h` for skew-Hermitian ``h``, ``s`` (or batches)."""
         hs = _skew_part(h @ s)  # [h, s]
         if self.double_bracket:
-            return 0.25 * self._g(_skew_part(hs @ h))  # ¼ G[[h, s], h]
+            out = self._g(_skew_part(hs @ h))  # G[[h, s], h]: a fresh array for G = 1
+            if self.identity:
+                out *= 0.25
+                return out
+            return 0.25 * out
         return self._general(h, s, hs)
 
     def _general(self, h: np.ndarray, s: np.ndarray, hs: np.ndarray) -> np.ndarray:
