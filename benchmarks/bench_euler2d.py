@@ -11,7 +11,9 @@ converged, wall time, solver iterations per step, max relative energy drift, S i
 final, the smallest per-step S change, the relative change of c_2..c_5, the steadiness
 |[P,W]|/(|P||W|) at the start and the end, and the final enstrophy over 4H (1 exactly for
 the pure l = 1 state, the enstrophy minimum at fixed energy). "steady" is n/a for the
-pure-Euler row (no criterion: Euler flow does not relax).
+pure-Euler row (no criterion: Euler flow does not relax). Before the table: one evaluation
+of the dissipative field (2 products: the operator curvature's double bracket for the
+certified trace form) beside the double bracket written out and one commutator.
 
 Peer section (optional): with ``RPGEOM_QUFLOW_PATH`` pointing at a checkout of Modin and
 Viviani's quflow (github klasmodin/quflow; not on PyPI, not a dependency of rpgeom, it needs
