@@ -12,13 +12,13 @@ and a dissipation scale :math:`s`. From these it derives, exactly (sympy):
   (decided at construction, with S a Casimir and :math:`s > 0`: :mod:`.admissibility`);
 
 and, numerically (CasADi SX), ``rhs(z, p)``, ``jac(z, p)``, both fields, the invariants.
-Simulation, relaxation and linearization are in :mod:`rpgeom.dynamics.integrate` and
-:mod:`rpgeom.dynamics.stability`; C export in :mod:`rpgeom.compile.codegen`; batches in
-:func:`rpgeom.simulate_batch` (a function, not a method: the batch layer sits above this one).
+Simulation, relaxation, linearization and certified stability are in :mod:`.integrate`,
+:mod:`.stability`, :mod:`.certificate`, :mod:`.basin` and :mod:`.criterion`; C export in
+:mod:`rpgeom.compile.codegen`; batches in :func:`rpgeom.simulate_batch` (the batch layer
+sits above this one).
 
-Names: one name per quantity. The exact (sympy) quantity ``X`` is an attribute ``X``; its
-CasADi function ``(z, p) -> X`` is ``X_function``, its exported C function ``<system name>_X``
-(``hamiltonian_field`` / ``hamiltonian_field_function`` / ``<name>_hamiltonian_field``; also
+Names: the exact (sympy) quantity ``X`` is an attribute ``X``, its CasADi function ``(z, p)
+-> X`` is ``X_function``, its exported C function ``<system name>_X`` (``hamiltonian_field``,
 ``dissipative_field``, ``conserved``); ``rhs`` (of ``equations``) and ``jac`` stay short.
 """
 
@@ -372,10 +372,11 @@ class MetriplecticSystem:
 
     def certify(self, z_eq: Sequence[Any], **options: Any) -> certificate.Certificate:
         return certificate.certify(self, z_eq, **options)  # see dynamics.certificate
+
     def basin(self, z_eq: Sequence[Any]) -> Basin:
         return basin.basin(self, z_eq)  # see dynamics.basin
-    def stability_criterion(self, family: Family | criterion.EquilibriumFamily,
-                            **options: Any) -> criterion.Criterion:
+
+    def stability_criterion(self, family: Any, **options: Any) -> criterion.Criterion:
         return criterion.stability_criterion(self, family, **options)  # see dynamics.criterion
 
     def step_functions(self, **options: Any) -> dict[str, ca.Function]:
@@ -388,11 +389,9 @@ class MetriplecticSystem:
         return export.export_functions(self, **options)  # see dynamics.export
 
     def codegen(self, out_dir: Any, **options: Any) -> list[Any]:
-        """Write ``<name>.c``, ``<name>.h``, ``manifest.json``; the options (``target``,
-        ``precision``, ``bake``, ``force``, ``newton_iterations``, ``allow_indefinite``) are
-        those of :func:`rpgeom.dynamics.export.export_system` (targets, baking, the gate);
-        :func:`rpgeom.compile.codegen.export_c` states the C calling convention.
-        """
+        """Write ``<name>.c``, ``<name>.h``, ``manifest.json``: the options are those of
+        :func:`rpgeom.dynamics.export.export_system` (``target``, ``precision``, ``bake``,
+        ``force``, ``allow_indefinite``, ...); the C API is in :mod:`rpgeom.compile.c_api`."""
         return export.export_system(self, out_dir, **options)
 
 
