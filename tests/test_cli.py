@@ -357,3 +357,9 @@ def test_output_directories_are_checked_before_the_run(tmp_path, capsys):
     assert "has 300 bytes" in capsys.readouterr().err
     assert not (tmp_path / "m").exists() and not (tmp_path / "elsewhere.json").exists()
     assert time.monotonic() - start < 20  # refused up front, not after a run
+
+
+def test_a_negative_seed_is_refused_naming_the_option(capsys):
+    assert main(["euler2d", "--n", "4", "--t-final", "1", "--seed=-1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["rpgeom: error: --seed must be an integer from 0 to 2^63 - 1, got -1"]

@@ -83,6 +83,8 @@ def _check_args(args: argparse.Namespace) -> None:
     if args.initial is not None and (args.seed is not None or args.modes is not None):
         raise UsageError("--initial gives the initial vorticity; do not combine it with "
                          "--seed or --modes")
+    if args.seed is not None and not 0 <= args.seed < 2**63:  # numpy's seeds: non-negative
+        raise UsageError(f"--seed must be an integer from 0 to 2^63 - 1, got {args.seed}")
     if args.modes is not None and not 1 <= args.modes <= n - 1:
         raise UsageError(f"--modes must be between 1 and N - 1 = {n - 1}, got {args.modes}")
     for flag, value in (("--t-final", args.t_final), ("--dt", args.dt)):
