@@ -13,15 +13,20 @@ from rpgeom.core.interrupts import held_interrupts, interrupted_by_signal
 
 
 def test_an_interrupt_inside_the_block_is_delivered_after_it():
-    reached_end = False
-    with pytest.raises(KeyboardInterrupt):
-        with held_interrupts():
-            os.kill(os.getpid(), signal.SIGINT)
-            for _ in range(1000):  # bytecodes run: an undeferred handler would fire here
-                pass
-            reached_end = True
-    assert reached_end
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    # Python's own SIGINT handler (a test worker process may have set SIGINT aside)
+    saved = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        reached_end = False
+        with pytest.raises(KeyboardInterrupt):
+            with held_interrupts():
+                os.kill(os.getpid(), signal.SIGINT)
+                for _ in range(1000):  # bytecodes run: an undeferred handler would fire here
+                    pass
+                reached_end = True
+        assert reached_end
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    finally:
+        signal.signal(signal.SIGINT, saved)
 
 
 def test_the_command_handlers_turn_sigterm_into_an_interrupt_with_its_status():

@@ -345,6 +345,37 @@ def option_cases() -> list[Case]:
                                                "--t-final", "1"), refused=True)]
 
 
+def round_two_budget_cases() -> list[Case]:
+    """Exact work past its budget on every subcommand that takes an algebra, symbolic work
+    through every command that checks a system file, stiff explicit runs, and constants that
+    bake into infinities: each refused in one line (or, for the stiff run, a failed run that
+    says why), within the corpus' time limit."""
+    out = [replace(c, refused=True) for c in [
+        Case(f"budget2-{cmd}-{alg}", argv)
+        for alg in ("su:n=16", "heisenberg:m=249", "so:n=32")
+        for cmd, argv in (("curvature", ("curvature", alg)),
+                          ("describe", ("algebras", "--describe", alg)))]]
+    heavy = {"power-200": "L1**200 + L2**2", "power-tower": "L1**L2**L3**L1",
+             "nested-exp": "exp(" * 60 + "L1" + ")" * 60}
+    for key, h in heavy.items():
+        expr = f"[expressions]\nhamiltonian = {_toml_str(h)}\n"
+        for cmd, argv in (("check", ("check", "sys.toml")),
+                          ("bracket", ("bracket", "--file", "sys.toml")),
+                          ("simulate", ("simulate", "--file", "sys.toml", "--z0", "1,0.5,0.2",
+                                        "--t-final", "1"))):
+            out.append(Case(f"budget2-{key}-{cmd}", argv, {"sys.toml": toml(expr=expr)},
+                            refused=key != "nested-exp"))
+    z0 = ("--z0", "1,0,4.2,1,0,2.8", "--t-final", "10")
+    out += [Case("budget2-stiff-erk", ("simulate", "heavy_top", "--method", "erk", "--set",
+                                       "lam=1e8", *z0)),
+            Case("budget2-stiff-default", ("simulate", "heavy_top", "--set", "lam=1e8", *z0))]
+    for key, extra in {"cortex": ("--target", "cortex-m4f"), "host-bake": ("--bake",)}.items():
+        out.append(Case(f"budget2-baked-inf-{key}", ("codegen", "heavy_top", *extra, "--set",
+                                                     "I1=1e-320", "--out", "{out}"),
+                        refused=True))
+    return out
+
+
 def output_before_run_cases() -> list[Case]:
     """Output paths that cannot be written, refused before any computation."""
     long = "x" * 300
@@ -499,7 +530,8 @@ def cases() -> list[Case]:
     """Every case, ids unique."""
     every = list(itertools.chain(inject_cases(), budget_cases(), malformed_cases(),
                                  path_cases(), unicode_cases(), number_cases(), field_cases(),
-                                 option_cases(), output_before_run_cases()))
+                                 option_cases(), output_before_run_cases(),
+                                 round_two_budget_cases()))
     ids = [c.id for c in every]
     assert len(ids) == len(set(ids)), "duplicate case ids"
     return every
