@@ -1,7 +1,7 @@
 """The documentation builds warning-free and its code examples run.
 
-* ``test_sphinx_build``: ``sphinx-build -W -q -b html docs <tmp>`` exits 0 (skipped only
-  when Sphinx is not installed: ``pip install -e ".[docs]"``).
+* ``test_sphinx_build``: ``sphinx-build -W -q -b html docs <tmp>`` exits 0 (Sphinx is the
+  docs extra, ``pip install -e ".[docs]"``, which .ci/run installs for the slow step).
 * ``test_page_examples``: for every page under ``docs/`` with code blocks, runs them in
   order in a fresh temporary directory: ``python`` blocks as doctests (outputs compared),
   ``console`` blocks line by line (``$ cmd`` must exit 0), and blocks with a ``:caption:``
@@ -125,9 +125,10 @@ def test_tutorials_have_examples() -> None:
 
 @pytest.mark.slow
 def test_sphinx_build(tmp_path: Path) -> None:
-    # Sphinx is in the test extras: its absence is a broken install, not a reason to skip
+    # Sphinx is in the docs extra, which .ci/run installs for this (slow) test: its absence
+    # is a broken set-up, not a reason to skip
     assert importlib.util.find_spec("sphinx") is not None, \
-        'Sphinx is not installed (pip install -e ".[test]")'
+        'Sphinx is not installed (pip install -e ".[docs]")'
 
     proc = subprocess.run(
         [sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html", str(DOCS),
