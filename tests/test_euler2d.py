@@ -341,7 +341,12 @@ def test_cli_writes_everything(tmp_path, capsys):
     w = np.load(out / "final_state.npy")
     assert w.shape == (6, 6) and np.allclose(w, -w.conj().T)
     rows = (out / "series.csv").read_text().splitlines()
-    assert rows[0].startswith("t,H,S,c2") and len(rows) == summary["run"]["steps"] + 2
+    # a header, then records at the start, after every RECORD_EVERY-th step and after the last
+    from rpgeom.euler2d.evolution import RECORD_EVERY
+
+    steps = summary["run"]["steps"]
+    records = 1 + steps // RECORD_EVERY + (1 if steps % RECORD_EVERY else 0)
+    assert rows[0].startswith("t,H,S,c2") and len(rows) == 1 + records
     assert (out / "initial.png").read_bytes()[:4] == b"\x89PNG"
 
 
