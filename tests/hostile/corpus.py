@@ -350,15 +350,19 @@ def round_two_budget_cases() -> list[Case]:
     through every command that checks a system file, stiff explicit runs, and constants that
     bake into infinities: each refused in one line (or, for the stiff run, a failed run that
     says why), within the corpus' time limit."""
-    out = [replace(c, refused=True) for c in [
-        Case(f"budget2-{cmd}-{alg}", argv)
-        for alg in ("su:n=16", "heisenberg:m=249", "so:n=32")
-        for cmd, argv in (("curvature", ("curvature", alg)),
-                          ("describe", ("algebras", "--describe", alg)))]]
+    # refused, or (heisenberg's description: nilpotent, a trivial Killing form) answered
+    # within the time limit
+    out = [Case(f"budget2-{cmd}-{alg}", argv,
+                refused=cmd == "curvature" or alg != "heisenberg:m=249")
+           for alg in ("su:n=16", "heisenberg:m=249", "so:n=32")
+           for cmd, argv in (("curvature", ("curvature", alg)),
+                             ("describe", ("algebras", "--describe", alg)))]
     heavy = {"power-200": "L1**200 + L2**2", "power-tower": "L1**L2**L3**L1",
              "nested-exp": "exp(" * 60 + "L1" + ")" * 60}
     for key, h in heavy.items():
-        expr = f"[expressions]\nhamiltonian = {_toml_str(h)}\n"
+        # with an entropy: the dissipation matrix (the symbolic work) is built
+        expr = (f"[expressions]\nhamiltonian = {_toml_str(h)}\n"
+                'entropy = "(L1**2 + L2**2 + L3**2)/2"\n')
         for cmd, argv in (("check", ("check", "sys.toml")),
                           ("bracket", ("bracket", "--file", "sys.toml")),
                           ("simulate", ("simulate", "--file", "sys.toml", "--z0", "1,0.5,0.2",

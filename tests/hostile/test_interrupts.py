@@ -99,6 +99,8 @@ def test_sigint_reproduce_exits_130_without_traceback(tmp_path, warm_cache, dela
 
 BATCH_SCRIPT = """
 import signal, sys, time
+# Python's SIGINT handler: a process started from a test worker may inherit SIGINT ignored
+signal.signal(signal.SIGINT, signal.default_int_handler)
 import numpy as np
 from rpgeom import simulate_batch, systems
 s = systems.get("heavy_top")
@@ -192,11 +194,11 @@ def test_sigterm_at_any_moment_leaves_no_temporary_file(tmp_path, warm_cache, de
 
 def test_a_closed_pipe_is_a_quiet_exit(tmp_path):
     """`rpgeom systems --json | head -0`: the reader is gone before anything is written."""
-    proc = subprocess.Popen([*CMD, "systems", "--json"], cwd=tmp_path, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    proc.stdout.close()  # as `head` does once it has what it wants
-    err = proc.stderr.read()
-    proc.wait(timeout=60)
+    with subprocess.Popen([*CMD, "systems", "--json"], cwd=tmp_path, stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True) as proc:
+        proc.stdout.close()  # as `head` does once it has what it wants
+        err = proc.stderr.read()
+        proc.wait(timeout=60)
     assert proc.returncode == 141, err
     assert err == ""
 
