@@ -1,7 +1,5 @@
 """``python -m rpgeom``: the rpgeom command."""
 
-import sys
+from rpgeom.app.console import run
 
-from rpgeom.app.console import main
-
-sys.exit(main())
+run()

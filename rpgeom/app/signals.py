@@ -27,7 +27,7 @@ from contextlib import contextmanager
 from types import FrameType
 
 __all__ = ["Interrupted", "install", "interrupted_status", "quiet_broken_pipe",
-           "EXIT_BROKEN_PIPE", "wall_budget", "interrupt_message"]
+           "EXIT_BROKEN_PIPE", "wall_budget", "interrupt_message", "block"]
 
 #: Exit status after a closed output pipe: 128 + SIGPIPE (13).
 EXIT_BROKEN_PIPE = 128 + 13
@@ -87,6 +87,14 @@ def interrupt_message() -> str:
         return (f"rpgeom: stopped: the wall-clock budget of {_budget[-1]} s ran out "
                 "(RPGEOM_MAX_WALL_SECONDS); what was finished is written, marked partial")
     return "rpgeom: interrupted"
+
+
+def block() -> None:
+    """Block SIGINT, SIGTERM, SIGHUP and SIGALRM in this thread (a finished command)."""
+    if hasattr(signal, "pthread_sigmask"):
+        names = ("SIGINT", "SIGTERM", "SIGHUP", "SIGALRM")
+        signal.pthread_sigmask(signal.SIG_BLOCK,
+                               {getattr(signal, n) for n in names if hasattr(signal, n)})
 
 
 def interrupted_status() -> int:
