@@ -59,6 +59,7 @@ from __future__ import annotations
 import ctypes
 import shutil
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -72,6 +73,7 @@ from strategies import constant_metrics, lie_algebras, small_rationals
 from rpgeom import LiePoisson
 from rpgeom.compile.codegen import c_identifier, compile_shared, load
 from rpgeom.compile.float_error import running_error_bound
+from rpgeom.dynamics.gate import AdmissibilityWarning
 from rpgeom.dynamics.system import MetriplecticSystem, parameter_symbols
 
 GCC = shutil.which("gcc")
@@ -190,9 +192,12 @@ class CFunction:
 
 # -- the test ----------------------------------------------------------------------------------
 def _export_and_compile(system, out_dir, precision):
-    # random systems may be violated: the export's numerics are tested here, not the gate
-    paths = system.codegen(out_dir, precision=precision, newton_iterations=NEWTON,
-                           allow_indefinite=True)
+    # random systems may be violated or (opted in) not metriplectic: the export's numerics are
+    # tested here, not the gate, so its warning about them is expected
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", AdmissibilityWarning)
+        paths = system.codegen(out_dir, precision=precision, newton_iterations=NEWTON,
+                               allow_indefinite=True)
     return compile_shared(paths, out_dir, flags=STRICT,
                           casadi_int="long long" if precision == "double" else None)
 
